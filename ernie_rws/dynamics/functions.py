@@ -1,0 +1,114 @@
+"""The dynamics interface: named CasADi functions of minimal coordinates (q, v), each of length nv.
+
+==================  =====================  ==========================================================
+function            inputs -> outputs      meaning
+==================  =====================  ==========================================================
+``mass_matrix``     q -> M                 M(q), nv x nv (equals ``pinocchio.crba``)
+``bias``            q, v -> b              C(q, v) v + G(q) (equals ``pinocchio.nonLinearEffects``)
+``gravity``         q -> g                 G(q) (equals ``pinocchio.computeGeneralizedGravity``)
+``foot_position``   q -> p                 world (x, z) of each foot, stacked [x1, z1, x2, z2] [m]
+``foot_jacobian``   q -> J                 d p / d q, (2 n_feet) x nv (x, z rows of the
+                                           LOCAL_WORLD_ALIGNED frame Jacobian)
+``foot_velocity``   q, v -> pdot           J(q) v [m/s]
+==================  =====================  ==========================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ConfigError
+from ..model import ErnieModel
+from .rnea_casadi import CasadiRBD
+
+
+def available_backends() -> tuple[str, ...]:
+    """Backends that work in this environment, preferred first."""
+    try:
+        import pinocchio.casadi  # noqa: F401
+    except ImportError:
+        return ("casadi-rnea",)
+    return ("pinocchio-casadi", "casadi-rnea")
+
+
+@dataclass(frozen=True, eq=False)
+class Dynamics:
+    """CasADi functions of one robot model (see the module docstring for the table)."""
+
+    robot: ErnieModel
+    backend: str
+    mass_matrix: ca.Function
+    bias: ca.Function
+    gravity: ca.Function
+    foot_position: ca.Function
+    foot_jacobian: ca.Function
+    foot_velocity: ca.Function
+
+    @property
+    def nv(self) -> int:
+        return self.robot.nv
+
+
+def _pinocchio_q(robot: ErnieModel, q):
+    """Minimal coordinates to Pinocchio's q, symbolically ((cos, sin) for unbounded joints)."""
+    parts = []
+    for joint in robot.model.joints[1:]:
+        qi = q[joint.idx_v : joint.idx_v + joint.nv]
+        parts.append(qi if joint.nq == joint.nv else ca.vertcat(ca.cos(qi), ca.sin(qi)))
+    return ca.vertcat(*parts)
+
+
+def _expressions_casadi_rnea(robot: ErnieModel, q, v):
+    rbd = CasadiRBD(robot.model)
+    zero = ca.SX.zeros(robot.nv)
+    a = ca.SX.sym("a", robot.nv)
+    # RNEA is linear in a: M is its Jacobian with velocity and gravity removed
+    M = ca.jacobian(rbd.rnea(q, zero, a, gravity=np.zeros(3)), a)
+    bias = rbd.rnea(q, v, zero)
+    grav = rbd.rnea(q, zero, zero)
+    feet = [rbd.frame_position(q, robot.foot_frame_id(f)) for f in robot.foot_frames]
+    return M, bias, grav, feet
+
+
+def _expressions_pinocchio_casadi(robot: ErnieModel, q, v):
+    import pinocchio.casadi as cpin
+
+    cmodel = cpin.Model(robot.model)
+    cdata = cmodel.createData()
+    qp = _pinocchio_q(robot, q)
+    M = cpin.crba(cmodel, cdata, qp)
+    M = ca.triu(M) + ca.triu(M, False).T  # crba fills the upper triangle only
+    bias = cpin.nonLinearEffects(cmodel, cdata, qp, v)
+    grav = cpin.computeGeneralizedGravity(cmodel, cdata, qp)
+    cpin.framesForwardKinematics(cmodel, cdata, qp)
+    feet = [cdata.oMf[robot.foot_frame_id(f)].translation for f in robot.foot_frames]
+    return M, bias, grav, feet
+
+
+def build_dynamics(robot: ErnieModel, backend: str | None = None) -> Dynamics:
+    """CasADi dynamics of ``robot``; ``backend`` is ``"pinocchio-casadi"``, ``"casadi-rnea"`` or
+    None for the first of :func:`available_backends`."""
+    backends = available_backends()
+    backend = backends[0] if backend is None else backend
+    if backend not in backends:
+        raise ConfigError("backend", backend, f"available here: {list(backends)}")
+    q = ca.SX.sym("q", robot.nv)
+    v = ca.SX.sym("v", robot.nv)
+    build = _expressions_pinocchio_casadi if backend == "pinocchio-casadi" else _expressions_casadi_rnea
+    M, bias, grav, feet = build(robot, q, v)
+    # x and z only: the motion is planar
+    p = ca.vertcat(*[ca.vertcat(f[0], f[2]) for f in feet])
+    J = ca.jacobian(p, q)  # dq/dt = v in minimal coordinates, so dp/dt = J v
+    return Dynamics(
+        robot=robot,
+        backend=backend,
+        mass_matrix=ca.Function("mass_matrix", [q], [M], ["q"], ["M"]),
+        bias=ca.Function("bias", [q, v], [bias], ["q", "v"], ["b"]),
+        gravity=ca.Function("gravity", [q], [grav], ["q"], ["g"]),
+        foot_position=ca.Function("foot_position", [q], [p], ["q"], ["p"]),
+        foot_jacobian=ca.Function("foot_jacobian", [q], [J], ["q"], ["J"]),
+        foot_velocity=ca.Function("foot_velocity", [q, v], [J @ v], ["q", "v"], ["pdot"]),
+    )
