@@ -1,0 +1,26 @@
+# The README's two set-up commands: `make demo` and `make test`, each from a fresh clone.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PYTHON ?= python3
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+$(VENV)/.installed: pyproject.toml | $(PY)
+	$(PY) -m pip install -q -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(PY)
+	$(PY) -m pip install -q -e '.[test]'
+	touch $@
+
+.PHONY: demo test bench
+demo: $(VENV)/.installed
+	$(VENV)/bin/ernie-rws demo --out out
+
+test: $(VENV)/.installed-test
+	$(PY) -m pytest -v --durations=25
+
+bench: $(VENV)/.installed
+	$(PY) benchmarks/dynamics.py

@@ -1,0 +1,183 @@
+"""The problem configuration: every number that defines one energy-optimal gait problem.
+
+A :class:`ProblemConfig` is frozen; derive variants with :func:`dataclasses.replace`. Its
+:meth:`~ProblemConfig.key` (a hash of every field) names the problem in a results store.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+
+from .errors import ConfigError
+from .robot import LEG_MASS, ROBOT_KINDS, WHEEL_RADIUS
+
+RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+
+DEFAULT_IPOPT: tuple[tuple[str, object], ...] = (
+    ("linear_solver", "mumps"),
+    ("hessian_approximation", "exact"),
+    ("max_iter", 3000),
+    ("tol", 1e-8),
+    ("acceptable_tol", 1e-6),
+    ("constr_viol_tol", 1e-8),
+    ("print_level", 0),
+)
+
+
+@dataclass(frozen=True)
+class ProblemConfig:
+    """One gait problem (PROBLEM.md; Table I of the paper). Units in brackets.
+
+    Robot
+        robot: ``"base"``, ``"point-mass"`` or ``"wheel"``.
+        added_mass: mass of the wheel, or of the point mass at the hip [kg] (ignored for base).
+        wheel_radius: radius at which all of the wheel's mass sits [m].
+        eta_neg_wheel: regenerative efficiency of the wheel motor, eta_neg in [0, 1] [-].
+    Transcription
+        N: waypoints of the half step [-] (>= 3; 60 in the paper).
+        speed: normalized speed v* = d_s / (T sqrt(g l)) [-], or None.
+        step_length: normalized step length d_s / l [-], or None. At most one of the two may be
+            given; with neither, both are free (the optimal gait).
+        knee_flex: minimum knee flexion K_flex, both knees, every waypoint [deg] in [0, 90].
+        clearance: whether the swing foot keeps the clearance parabola (11).
+        clearance_max: C_max [m]; clearance_scale: k of c(s) = min(C_max, k 4 C_max s (1 - s)) [-].
+        mu: friction coefficient [-]; lambda_min: minimum total normal force (7) [N].
+    Bounds (Table I)
+        h_min, h_max: time step [s]; hip_height_min, hip_height_max [m];
+        limb_angle_max: absolute thigh and shank angles [rad]; pitch_max: torso pitch [rad];
+        joint_rate_max [rad/s] (120 rpm); wheel_rate_max, relative to the torso [rad/s] (240 rpm);
+        joint_torque_max [N m]; wheel_torque_max [N m]; step_min, step_max: d_s [m].
+    Energy (eqs. 12-14)
+        ra_over_kt2: R_a / k_t^2 of the motor [W/(N m)^2] (Maxon RE 40 148877 stand-in: 319).
+        eta_pos: efficiency of positive work [-]; eta_neg_limbs: regeneration of limb motors [-].
+        eta_band: half-width delta of the C1 blend of eta around zero power [W].
+    Solver
+        complementarity_tol: final relaxation eps of the homotopy, the largest allowed
+            complementarity product [N m] / [N m/s]; ipopt: extra IPOPT options as (name, value) pairs.
+    """
+
+    robot: str = "wheel"
+    added_mass: float = 10.0
+    wheel_radius: float = WHEEL_RADIUS
+    eta_neg_wheel: float = 1.0
+
+    N: int = 60
+    speed: float | None = 0.18
+    step_length: float | None = None
+    knee_flex: float = 15.0
+    clearance: bool = True
+    clearance_max: float = 0.10
+    clearance_scale: float = 2.0
+    mu: float = 0.9
+    lambda_min: float = 10.0
+
+    h_min: float = 0.005
+    h_max: float = 0.05
+    hip_height_min: float = 0.43
+    hip_height_max: float = 0.72
+    limb_angle_max: float = math.pi / 2
+    pitch_max: float = 0.1
+    joint_rate_max: float = 120 * RPM
+    wheel_rate_max: float = 240 * RPM
+    joint_torque_max: float = 40.0
+    wheel_torque_max: float = 20.0
+    step_min: float = 0.1
+    step_max: float = 2.0
+
+    ra_over_kt2: float = 319.0
+    eta_pos: float = 1.0
+    eta_neg_limbs: float = 0.0
+    eta_band: float = 0.05
+
+    complementarity_tol: float = 1e-6
+    ipopt: tuple[tuple[str, object], ...] = field(default=())
+
+    def __post_init__(self):
+        validate(self)
+
+    # -- derived ---------------------------------------------------------------------------
+    @property
+    def has_wheel(self) -> bool:
+        return self.robot == "wheel"
+
+    @property
+    def robot_mass(self) -> float:
+        """Mass added to the base biped [kg]."""
+        return 0.0 if self.robot == "base" else self.added_mass
+
+    def ipopt_options(self) -> dict[str, object]:
+        """IPOPT options: the defaults, overridden by ``ipopt``."""
+        return {**dict(DEFAULT_IPOPT), **dict(self.ipopt)}
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["ipopt"] = [list(p) for p in self.ipopt]
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ProblemConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError("configuration keys", unknown, f"known keys: {sorted(known)}")
+        data = dict(data)
+        if "ipopt" in data:
+            data["ipopt"] = tuple(tuple(p) for p in data["ipopt"])
+        return cls(**data)
+
+    def key(self) -> str:
+        """A stable hash of every field: the problem's name in a results store."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+    def replace(self, **changes) -> "ProblemConfig":
+        return replace(self, **changes)
+
+
+def mass_for_ratio(ratio: float, body_mass: float = 13.6) -> float:
+    """Point mass at the hip [kg] that gives a body-to-leg mass ratio (Fig. 4)."""
+    return ratio * LEG_MASS - body_mass
+
+
+def _positive(cfg, name, strict=True):
+    value = getattr(cfg, name)
+    ok = isinstance(value, (int, float)) and math.isfinite(value) and (value > 0 if strict else value >= 0)
+    if not ok:
+        raise ConfigError(name, value, "a finite number " + ("> 0" if strict else ">= 0"))
+
+
+def validate(cfg: ProblemConfig) -> None:
+    """Refuse an inconsistent or out-of-range configuration, naming the field."""
+    if cfg.robot not in ROBOT_KINDS:
+        raise ConfigError("robot", cfg.robot, f"one of {list(ROBOT_KINDS)}")
+    if not isinstance(cfg.N, int) or isinstance(cfg.N, bool) or cfg.N < 3:
+        raise ConfigError("N", cfg.N, "an integer number of waypoints >= 3")
+    if cfg.speed is not None and cfg.step_length is not None:
+        raise ConfigError("speed/step_length", (cfg.speed, cfg.step_length),
+                          "fix at most one of speed and step_length (neither: both free)")
+    for name in ("speed", "step_length"):
+        value = getattr(cfg, name)
+        if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ConfigError(name, value, "a finite normalized value > 0, or None")
+    for name in ("added_mass",):
+        _positive(cfg, name, strict=cfg.robot == "wheel")
+    for name in ("wheel_radius", "clearance_max", "clearance_scale", "mu", "h_min", "h_max", "hip_height_max",
+                 "limb_angle_max", "pitch_max", "joint_rate_max", "wheel_rate_max", "joint_torque_max",
+                 "wheel_torque_max", "step_min", "step_max", "ra_over_kt2", "eta_pos", "eta_band", "complementarity_tol"):
+        _positive(cfg, name)
+    for name in ("lambda_min", "hip_height_min"):
+        _positive(cfg, name, strict=False)
+    for name in ("eta_neg_wheel", "eta_neg_limbs"):
+        value = getattr(cfg, name)
+        if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+            raise ConfigError(name, value, "a regenerative efficiency in [0, 1]")
+    if not (isinstance(cfg.knee_flex, (int, float)) and 0.0 <= cfg.knee_flex <= 90.0):
+        raise ConfigError("knee_flex", cfg.knee_flex, "a minimum knee flexion in [0, 90] deg")
+    for lo, hi in (("h_min", "h_max"), ("hip_height_min", "hip_height_max"), ("step_min", "step_max")):
+        if getattr(cfg, lo) >= getattr(cfg, hi):
+            raise ConfigError(f"{lo}/{hi}", (getattr(cfg, lo), getattr(cfg, hi)), f"{lo} < {hi}")
+    if not isinstance(cfg.ipopt, tuple) or any(not (isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str)) for p in cfg.ipopt):
+        raise ConfigError("ipopt", cfg.ipopt, "a tuple of (option name, value) pairs")

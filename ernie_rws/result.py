@@ -1,0 +1,223 @@
+"""The result of one gait optimisation, and its gait file (``.npz``, loaded without pickle).
+
+Trajectories have time along axis 0: ``t`` (N,), ``q`` and ``v`` (N, nv), ``u`` (N, nu), ``lam``
+(N, n_lam). Contact variables, in ``lam`` order: (x, z) force of each foot [N], then the knee
+hardstop torque of each knee [N m].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .config import ProblemConfig
+from .errors import GaitFileError
+from .model import GRAVITY, LEG_LENGTH
+
+FORMAT = "ernie-rws-gait"
+FORMAT_VERSION = 1
+ARRAYS = ("t", "q", "v", "u", "lam")
+
+
+@dataclass(eq=False)
+class GaitResult:
+    """An optimised (or, with ``success=False``, the last unconverged) half-step gait.
+
+    Units: t [s], q [m, rad], v [m/s, rad/s], u [N m], lam [N, N m], h [s], energy [J],
+    solve_time [s]; cost_of_transport c_et = E / (m g d_s) [-] with the sharp eta switch,
+    ``cost_of_transport_smooth`` the value with the smoothed eta the optimiser saw.
+    """
+
+    config: ProblemConfig
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    lam: np.ndarray
+    coordinate_names: tuple[str, ...]
+    actuator_names: tuple[str, ...]
+    contact_names: tuple[str, ...]
+    foot_frames: tuple[str, ...]
+    urdf: str
+    total_mass: float
+    success: bool
+    status: str
+    iterations: int
+    solve_time: float
+    complementarity_residual: float
+    violations: dict[str, float]
+    energy: float
+    energy_per_motor: np.ndarray
+    cost_of_transport: float
+    cost_of_transport_smooth: float
+    stages: list[dict] = field(default_factory=list)
+    seed: str = ""
+
+    # -- derived figures -------------------------------------------------------------------
+    @property
+    def N(self) -> int:
+        return len(self.t)
+
+    @property
+    def h(self) -> float:
+        """Time step [s]."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def duration(self) -> float:
+        """T = (N - 1) h [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def step_length(self) -> float:
+        """d_s = x_h(N) - x_h(1) [m]."""
+        i = self.coordinate_names.index("x_h")
+        return float(self.q[-1, i] - self.q[0, i])
+
+    @property
+    def speed(self) -> float:
+        """Normalized speed v* = d_s / (T sqrt(g l)) [-]."""
+        return self.step_length / (self.duration * math.sqrt(GRAVITY * LEG_LENGTH))
+
+    @property
+    def step_length_normalized(self) -> float:
+        """d_s / l [-]."""
+        return self.step_length / LEG_LENGTH
+
+    @property
+    def max_constraint_violation(self) -> float:
+        return max(self.violations.values()) if self.violations else float("nan")
+
+    def is_optimal(self) -> bool:
+        """IPOPT converged and the complementarity residual is within the configured tolerance."""
+        return bool(self.success) and self.complementarity_residual <= self.config.complementarity_tol * (1 + 1e-6)
+
+    def summary(self) -> dict:
+        """Scalar figures, JSON-ready."""
+        return {
+            "success": bool(self.success),
+            "status": self.status,
+            "robot": self.config.robot,
+            "added_mass": self.config.robot_mass,
+            "cost_of_transport": self.cost_of_transport,
+            "cost_of_transport_smooth": self.cost_of_transport_smooth,
+            "energy": self.energy,
+            "energy_per_motor": dict(zip(self.actuator_names, map(float, self.energy_per_motor))),
+            "speed": self.speed,
+            "step_length": self.step_length_normalized,
+            "step_length_m": self.step_length,
+            "h": self.h,
+            "total_mass": self.total_mass,
+            "iterations": int(self.iterations),
+            "solve_time_s": float(self.solve_time),
+            "complementarity_residual": float(self.complementarity_residual),
+            "max_constraint_violation": float(self.max_constraint_violation),
+            "seed": self.seed,
+        }
+
+    def metadata(self) -> dict:
+        return {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "coordinate_names": list(self.coordinate_names),
+            "velocity_names": list(self.coordinate_names),
+            "actuator_names": list(self.actuator_names),
+            "contact_names": list(self.contact_names),
+            "foot_frames": list(self.foot_frames),
+            "config": self.config.to_dict(),
+            "solver": {
+                "success": bool(self.success),
+                "status": self.status,
+                "iterations": int(self.iterations),
+                "solve_time_s": float(self.solve_time),
+                "complementarity_residual": float(self.complementarity_residual),
+                "violations": {k: float(v) for k, v in self.violations.items()},
+                "stages": self.stages,
+                "seed": self.seed,
+            },
+            "figures": self.summary(),
+            "total_mass": self.total_mass,
+            "energy_per_motor": [float(e) for e in self.energy_per_motor],
+            "urdf": self.urdf,
+        }
+
+
+def save_gait(result: GaitResult, path: str | Path) -> Path:
+    """Write a gait file atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = json.dumps(result.metadata(), default=_json_default)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp.npz")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, t=result.t, q=result.q, v=result.v, u=result.u, lam=result.lam, metadata=np.array(meta))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _json_default(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serializable: {type(x)}")
+
+
+def load_gait(path: str | Path) -> GaitResult:
+    """Read a gait file; validates the arrays' shapes against the names in its metadata."""
+    path = Path(path)
+    if not path.is_file():
+        raise GaitFileError(path, "no such file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: np.asarray(data[k], dtype=float) for k in ARRAYS if k in data.files}
+            missing = [k for k in ARRAYS + ("metadata",) if k not in data.files]
+            if missing:
+                raise GaitFileError(path, f"missing arrays {missing}; a gait file holds {list(ARRAYS) + ['metadata']}")
+            meta = json.loads(str(data["metadata"]))
+    except GaitFileError:
+        raise
+    except Exception as exc:  # zipfile, pickle refusal, JSON
+        raise GaitFileError(path, f"not a readable gait file ({type(exc).__name__}: {exc})") from None
+    if meta.get("format") != FORMAT:
+        raise GaitFileError(path, f"metadata format {meta.get('format')!r}; expected {FORMAT!r}")
+    try:
+        names = {k: tuple(meta[k]) for k in ("coordinate_names", "actuator_names", "contact_names", "foot_frames")}
+        N = arrays["t"].shape[0]
+        expected = {"t": (N,), "q": (N, len(names["coordinate_names"])), "v": (N, len(names["coordinate_names"])),
+                    "u": (N, len(names["actuator_names"])), "lam": (N, len(names["contact_names"]))}
+        for k, shape in expected.items():
+            if arrays[k].shape != shape:
+                raise GaitFileError(path, f"array {k!r} has shape {arrays[k].shape}; its metadata names imply {shape}")
+            if not np.all(np.isfinite(arrays[k])):
+                raise GaitFileError(path, f"array {k!r} holds NaN or inf")
+        config = ProblemConfig.from_dict(meta["config"])
+        if config.N != N:
+            raise GaitFileError(path, f"{N} waypoints in the arrays but N={config.N} in the configuration")
+        solver, figures = meta["solver"], meta["figures"]
+        return GaitResult(
+            config=config, **arrays, **names, urdf=meta["urdf"], total_mass=float(meta["total_mass"]),
+            success=bool(solver["success"]), status=str(solver["status"]), iterations=int(solver["iterations"]),
+            solve_time=float(solver["solve_time_s"]), complementarity_residual=float(solver["complementarity_residual"]),
+            violations=dict(solver["violations"]), energy=float(figures["energy"]),
+            energy_per_motor=np.asarray(meta["energy_per_motor"], dtype=float),
+            cost_of_transport=float(figures["cost_of_transport"]),
+            cost_of_transport_smooth=float(figures["cost_of_transport_smooth"]),
+            stages=list(solver.get("stages", [])), seed=str(solver.get("seed", "")),
+        )
+    except GaitFileError:
+        raise
+    except (KeyError, TypeError, ValueError) as exc:
+        raise GaitFileError(path, f"metadata incomplete or invalid ({type(exc).__name__}: {exc})") from None
