@@ -76,7 +76,12 @@ def _parse_xml(text: str | bytes) -> etree._Element:
         root = etree.fromstring(data, parser=parser)
     except etree.XMLSyntaxError as exc:
         raise RobotDescriptionError("URDF XML", str(exc), "well-formed XML") from None
-    doctype = root.getroottree().docinfo.internalDTD
+    docinfo = root.getroottree().docinfo
+    if docinfo.system_url is not None or docinfo.public_id is not None:
+        # an external DTD subset is itself an external entity: never fetched, always refused
+        raise RobotDescriptionError("<!DOCTYPE> external DTD", docinfo.system_url or docinfo.public_id,
+                                    "no external DTD in a URDF")
+    doctype = docinfo.internalDTD
     if doctype is not None and len(list(doctype.iterentities())) > 0:
         names = [e.name for e in doctype.iterentities()]
         raise RobotDescriptionError("<!DOCTYPE> entities", names, "no entity declarations in a URDF")
@@ -98,6 +103,16 @@ def _float(element: etree._Element, attr: str, where: str) -> float:
     return value
 
 
+def _label(el: etree._Element) -> str:
+    """``link 'left_thigh' <mass>``: the element and its nearest named ancestor (an <inertial> has no name)."""
+    owner = el.getparent()
+    while owner is not None and owner.get("name") is None:
+        owner = owner.getparent()
+    if owner is None or owner is el.getroottree().getroot():
+        return f"<{el.tag}>"
+    return f"{owner.tag} '{owner.get('name')}' <{el.tag}>"
+
+
 def _check_finite_numbers(root: etree._Element) -> None:
     """Every numeric attribute (xyz, rpy, mass, inertia, limits, colours) must be finite."""
     for el in root.iter():
@@ -112,9 +127,7 @@ def _check_finite_numbers(root: etree._Element) -> None:
                 except ValueError:
                     continue
                 if not math.isfinite(value):
-                    owner = el.getparent()
-                    label = f"<{el.tag}> of '{owner.get('name')}'" if owner is not None and owner.get("name") else f"<{el.tag}>"
-                    raise RobotDescriptionError(f"{label} attribute '{attr}'", raw, "finite numbers (no NaN or inf)")
+                    raise RobotDescriptionError(f"{_label(el)} attribute '{attr}'", raw, "finite numbers (no NaN or inf)")
 
 
 def _check_inertials(root: etree._Element) -> None:
