@@ -1,0 +1,42 @@
+"""Session fixtures: each seeded optimisation runs once and is shared by every test that needs it."""
+
+from __future__ import annotations
+
+import pytest
+
+from problems import CASES
+
+_SOLVED: dict[str, object] = {}
+
+
+def solved(name: str):
+    """The result of CASES[name] from the built-in seed, solved once per test session."""
+    if name not in _SOLVED:
+        from ernie_rws.solve import solve_gait
+
+        _SOLVED[name] = solve_gait(CASES[name])
+    return _SOLVED[name]
+
+
+@pytest.fixture(scope="session")
+def wheel_gait():
+    """The default 10 kg, 100 % regenerative wheel gait at v* = 0.18 (Fig. 6)."""
+    return solved("wheel")
+
+
+@pytest.fixture(scope="session")
+def base_gait():
+    return solved("base")
+
+
+@pytest.fixture(scope="session")
+def point_mass_gait():
+    return solved("point_mass")
+
+
+@pytest.fixture(scope="session")
+def wheel_gait_file(tmp_path_factory, wheel_gait):
+    """The wheel gait written to a gait file."""
+    from ernie_rws.result import save_gait
+
+    return save_gait(wheel_gait, tmp_path_factory.mktemp("gaits") / "wheel.npz")

@@ -1,0 +1,44 @@
+"""The optimize command: JSON summary, exit codes, the unconverged last iterate."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ernie_rws.cli import main
+from ernie_rws.result import load_gait
+
+pytestmark = pytest.mark.slow
+
+
+def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gait):
+    """--json ends with one JSON object holding the required keys; --out writes a loadable gait."""
+    seed = tmp_path / "seed.npz"
+    from ernie_rws.result import save_gait
+
+    save_gait(point_mass_gait, seed)
+    out = tmp_path / "pm.npz"
+    code = main(["optimize", "--robot", "point-mass", "--speed", "0.19", "--seed", str(seed), "--out", str(out), "--json"])
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    summary = json.loads(last)
+    for key in ("success", "status", "cost_of_transport", "speed", "step_length", "iterations", "solve_time_s",
+                "complementarity_residual", "max_constraint_violation"):
+        assert key in summary
+    assert code == 0 and summary["success"] is True
+    assert summary["speed"] == pytest.approx(0.19, abs=1e-9)
+    assert load_gait(out).cost_of_transport == pytest.approx(summary["cost_of_transport"])
+
+
+def test_failed_solve_exits_nonzero_and_marks_the_file(tmp_path, capsys, monkeypatch):
+    """A solve that does not converge exits 1, writes the last iterate marked unsuccessful, prints no optimum."""
+    import ernie_rws.config as config
+
+    monkeypatch.setattr(config, "DEFAULT_IPOPT", config.DEFAULT_IPOPT + (("max_iter", 2),))
+    out = tmp_path / "fail.npz"
+    code = main(["optimize", "--robot", "base", "--speed", "0.18", "--out", str(out), "--json"])
+    text = capsys.readouterr().out
+    assert code == 1
+    assert "NOT CONVERGED" in text and "OPTIMAL:" not in text
+    assert json.loads(text.strip().splitlines()[-1])["success"] is False
+    assert not load_gait(out).success
