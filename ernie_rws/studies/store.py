@@ -1,0 +1,452 @@
+"""A results store: one gait file per solved problem, one record per configuration, one index table.
+
+Layout of a store folder::
+
+    gaits/<key>.npz     the gait (load_gait); for an infeasible point, its last iterate if one was kept
+    records/<key>.json  the point's record: configuration, status, every attempt, timestamp
+    index.csv           one row per configuration: flattened config, summary() figures, status, attempts
+    .lock               the lock every writer holds (filelock)
+
+``<key>`` is :meth:`ProblemConfig.key`. The gait and record files are the truth; ``index.csv`` is
+derived from them and rebuilt by :meth:`ResultStore.reindex` whenever it misses one (a writer killed
+between its writes). Every file is written atomically (temporary file in the same folder, fsync,
+``os.replace``), and a writer holds the lock for the whole of a put, so a SIGKILL at any moment
+loses at most the put in progress and never leaves a partial file under a final name. Readers take
+no lock: they see each file either before or after a write, never in between.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import os
+import re
+import tempfile
+import time
+from collections.abc import Callable, Iterable
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import IO
+
+import filelock
+import numpy as np
+
+from ..config import ProblemConfig
+from ..errors import GaitFileError, StoreError
+from ..result import ARRAYS, GaitResult, load_gait, save_gait
+
+INDEX_NAME = "index.csv"
+LOCK_NAME = ".lock"
+GAITS_DIR, RECORDS_DIR = "gaits", "records"
+LOCK_TIMEOUT = 300.0  # [s] a put holds the lock for milliseconds; this only guards against a hung writer
+STALE_TEMP_AGE = 3600.0  # [s] temporary files older than this are leftovers of a killed writer
+_KEY = re.compile(r"^[0-9a-f]{20}$")
+
+# leading index columns; then config.<field>, then the figures of GaitResult.summary()
+BASE_COLUMNS = ("key", "status", "success", "has_gait", "timestamp", "n_attempts", "attempts")
+# GaitResult.summary() figures, always present as columns (NaN for an infeasible point)
+FIGURE_COLUMNS = ("robot", "added_mass", "cost_of_transport", "cost_of_transport_smooth", "energy", "speed",
+                  "step_length", "step_length_m", "h", "total_mass", "iterations", "solve_time_s",
+                  "complementarity_residual", "max_constraint_violation", "seed")
+# figures an infeasible point keeps from its last iterate: solver diagnostics, never a cost
+DIAGNOSTICS = ("iterations", "solve_time_s", "complementarity_residual", "max_constraint_violation", "seed")
+
+
+def atomic_write(path: str | Path, write: Callable[[IO], None], *, binary: bool = False) -> Path:
+    """Write ``path`` through ``write(fh)`` atomically: temporary file in the same folder, fsync, rename.
+
+    If ``write`` raises (or the process dies) the final name keeps its previous content, or stays
+    absent; the temporary file is removed on an exception.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(path.parent)
+    return path
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename durable (POSIX); a no-op where directories cannot be opened."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def attempt_record(result: GaitResult, seed: str | None = None) -> dict:
+    """One attempt at a point, as stored in its record: seed label, success, status, cost, effort."""
+    return {
+        "seed": result.seed if seed is None else seed,
+        "success": bool(result.success),
+        "status": result.status,
+        "cost_of_transport": float(result.cost_of_transport) if result.success else None,
+        "iterations": int(result.iterations),
+        "solve_time_s": float(result.solve_time),
+    }
+
+
+class ResultStore:
+    """A folder of solved gait problems keyed by :meth:`ProblemConfig.key` (see the module docstring).
+
+    Opening a store creates the folder if needed and, with ``repair=True``, rebuilds the index when
+    it misses a record or a gait file. Safe to share between processes and machines that see one
+    file system with working ``flock``. Pickles as its path, so it can be handed to workers.
+    """
+
+    def __init__(self, root: str | Path, *, repair: bool = True, lock_timeout: float = LOCK_TIMEOUT):
+        self.root = Path(root)
+        self.lock_timeout = lock_timeout
+        self.gaits_dir = self.root / GAITS_DIR
+        self.records_dir = self.root / RECORDS_DIR
+        self.index_path = self.root / INDEX_NAME
+        for folder in (self.gaits_dir, self.records_dir):
+            folder.mkdir(parents=True, exist_ok=True)
+        self._lock = filelock.FileLock(str(self.root / LOCK_NAME), timeout=lock_timeout)
+        if repair and not self.is_consistent():
+            self.repair()
+
+    def __repr__(self) -> str:
+        return f"ResultStore({str(self.root)!r})"
+
+    def __reduce__(self):
+        return (type(self), (str(self.root),), None)
+
+    # -- paths -------------------------------------------------------------------------------
+    def gait_path(self, config: ProblemConfig | str) -> Path:
+        return self.gaits_dir / f"{_key(config)}.npz"
+
+    def record_path(self, config: ProblemConfig | str) -> Path:
+        return self.records_dir / f"{_key(config)}.json"
+
+    # -- reading -------------------------------------------------------------------------------
+    def has(self, config: ProblemConfig | str) -> bool:
+        """Whether the point is done: solved, or recorded as infeasible."""
+        return self.record_path(config).is_file() or self.gait_path(config).is_file()
+
+    def get(self, config: ProblemConfig | str, *, infeasible: bool = False) -> GaitResult | None:
+        """The converged gait of a point, or None if it is not stored or did not converge.
+
+        With ``infeasible=True`` an infeasible point's last iterate (``success=False``) is returned
+        when one was kept.
+        """
+        record = self.record(config)
+        path = self.gait_path(config)
+        if record is None:
+            if not path.is_file():
+                return None
+            result = load_gait(path)  # gait written, record not yet (writer killed between the two)
+            return result if (result.success or infeasible) else None
+        if not record["has_gait"] or not (record["success"] or infeasible):
+            return None
+        if not path.is_file():
+            raise StoreError(f"{self.root}: record {record['key']} names a gait file but {path.name} is missing")
+        return load_gait(path)
+
+    def record(self, config: ProblemConfig | str) -> dict | None:
+        """The stored record of a point (``key, config, status, success, has_gait, timestamp, attempts,
+        figures``), or None."""
+        path = self.record_path(config)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            return None
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise StoreError(f"{path}: not a readable record ({exc})") from None
+
+    def status(self, config: ProblemConfig | str) -> str | None:
+        """The solver status stored for a point, or None if it is not stored."""
+        record = self.record(config)
+        if record is not None:
+            return record["status"]
+        path = self.gait_path(config)
+        return load_gait(path).status if path.is_file() else None
+
+    def keys(self) -> list[str]:
+        """Keys of every stored point (from the record and gait files, not the index)."""
+        return sorted(_keys_in(self.records_dir, ".json") | _keys_in(self.gaits_dir, ".npz"))
+
+    def records(self) -> list[dict]:
+        """Every stored record, oldest first; ``config`` as a :class:`ProblemConfig`."""
+        out = []
+        for key in _keys_in(self.records_dir, ".json"):
+            record = self.record(key)
+            if record is not None:
+                out.append({**record, "config": ProblemConfig.from_dict(record["config"])})
+        return sorted(out, key=lambda r: (r["timestamp"], r["key"]))
+
+    def index_rows(self) -> list[dict[str, str]]:
+        """The rows of ``index.csv`` as strings, as written (an empty list before the first put)."""
+        try:
+            with open(self.index_path, encoding="utf-8", newline="") as fh:
+                return list(csv.DictReader(fh))
+        except FileNotFoundError:
+            return []
+
+    def statuses(self) -> dict[str, bool]:
+        """``key -> success`` of every point in the index (cheap: one file read)."""
+        return {row["key"]: row["success"] == "True" for row in self.index_rows()}
+
+    def table(self):
+        """The index as a :class:`pandas.DataFrame`, one row per configuration.
+
+        Columns: ``key, status, success, has_gait, timestamp, n_attempts, attempts`` (JSON), then
+        ``config.<field>`` for every field of :class:`ProblemConfig`, then the figures of
+        :meth:`GaitResult.summary` (``energy_per_motor.<motor>`` flattened). An infeasible point has
+        NaN figures: its cost is never reported.
+        """
+        import pandas as pd
+
+        try:
+            text = self.index_path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            text = ""
+        if not text.strip():
+            return pd.DataFrame(columns=_standard_columns())
+        df = pd.read_csv(io.StringIO(text), dtype={"key": str, "status": str, "attempts": str})
+        for column in ("success", "has_gait"):
+            df[column] = df[column].astype(str) == "True"
+        return df
+
+    # -- writing -------------------------------------------------------------------------------
+    def put(self, result: GaitResult, attempts: list[dict] | None = None) -> Path:
+        """Store a solved gait (its gait file, its record and its index row); returns the gait path.
+
+        ``attempts`` (every try at this point: seed label, success, cost, ...) replaces any stored
+        before; by default the single attempt that produced ``result``. A result with
+        ``success=False`` is stored as infeasible (:meth:`put_infeasible`).
+        """
+        if not result.success:
+            self.put_infeasible(result.config, result.status, result, attempts=attempts)
+            return self.gait_path(result.config)
+        attempts = [attempt_record(result)] if attempts is None else list(attempts)
+        record = _record(result.config, result.status, True, True, attempts, result.summary())
+        with self._locked():
+            save_gait(result, self.gait_path(result.config))
+            self._write_record(record)
+            self._write_index_row(record)
+        return self.gait_path(result.config)
+
+    def put_infeasible(self, config: ProblemConfig, status: str, last_iterate: GaitResult | None = None,
+                       attempts: list[dict] | None = None) -> None:
+        """Record that a point did not converge, with the solver's status (never dropped).
+
+        ``last_iterate`` (an unconverged result) is kept as the point's gait file when given, for
+        inspection; :meth:`get` does not return it unless asked (``infeasible=True``). A last iterate
+        holding NaN or inf (a diverged solve) is not kept: a gait file must load.
+        """
+        if last_iterate is not None and last_iterate.config.key() != config.key():
+            raise StoreError(f"last iterate of configuration {last_iterate.config.key()} given for {config.key()}")
+        if attempts is None and last_iterate is not None:
+            attempts = [attempt_record(last_iterate)]
+        if last_iterate is not None and not all(np.all(np.isfinite(getattr(last_iterate, k))) for k in ARRAYS):
+            last_iterate = None
+        if attempts is None:
+            attempts = [{"seed": None, "success": False, "status": status, "cost_of_transport": None}]
+        figures = {}
+        if last_iterate is not None:
+            summary = last_iterate.summary()
+            figures = {k: summary[k] for k in DIAGNOSTICS}
+        record = _record(config, status, False, last_iterate is not None, list(attempts), figures)
+        with self._locked():
+            path = self.gait_path(config)
+            if last_iterate is not None:
+                save_gait(last_iterate, path)
+            elif path.is_file():
+                path.unlink()  # a gait of an earlier solve of this point no longer describes it
+            self._write_record(record)
+            self._write_index_row(record)
+
+    # -- consistency ----------------------------------------------------------------------------
+    def is_consistent(self) -> bool:
+        """Whether the index holds exactly one row per stored point (no lock; a quick check)."""
+        try:
+            rows = self.index_rows()
+        except (OSError, csv.Error, UnicodeDecodeError):
+            return False
+        keys = [row.get("key") for row in rows]
+        return len(keys) == len(set(keys)) and set(keys) == set(self.keys())
+
+    def repair(self) -> bool:
+        """Rebuild the index if, under the lock, it is still inconsistent; returns whether it was."""
+        with self._locked():
+            if self.is_consistent():
+                return False
+            self.reindex()
+            return True
+
+    def reindex(self) -> int:
+        """Rebuild ``index.csv`` from the record and gait files; returns the number of rows.
+
+        A gait file without a record (a writer killed between the two writes) gets its record back,
+        built from the gait file. Stale temporary files of killed writers are removed.
+        """
+        with self._locked():
+            self._remove_stale_temporaries()
+            gait_keys = _keys_in(self.gaits_dir, ".npz")
+            record_keys = _keys_in(self.records_dir, ".json")
+            records = []
+            for key in sorted(gait_keys | record_keys):
+                record = self.record(key)
+                if record is None:
+                    record = self._record_from_gait(key)
+                    self._write_record(record)
+                elif record["has_gait"] and key not in gait_keys:
+                    raise StoreError(f"{self.root}: record {key} names a gait file but gaits/{key}.npz is missing")
+                records.append(record)
+            records.sort(key=lambda r: (r["timestamp"], r["key"]))
+            self._write_index([_index_row(r) for r in records])
+            return len(records)
+
+    # -- internals -------------------------------------------------------------------------------
+    def _locked(self):
+        try:
+            return self._lock.acquire()
+        except filelock.Timeout:
+            raise StoreError(f"{self.root}: could not take {LOCK_NAME} within {self.lock_timeout} s "
+                             "(another writer holds it)") from None
+
+    def _record_from_gait(self, key: str) -> dict:
+        path = self.gaits_dir / f"{key}.npz"
+        try:
+            result = load_gait(path)
+        except GaitFileError as exc:
+            raise StoreError(f"{self.root}: unreadable gait file ({exc})") from None
+        if result.config.key() != key:
+            raise StoreError(f"{path}: holds configuration {result.config.key()}, not {key}")
+        attempt = {**attempt_record(result), "note": "record rebuilt from the gait file; earlier attempts unknown"}
+        summary = result.summary()
+        figures = summary if result.success else {k: summary[k] for k in DIAGNOSTICS}
+        timestamp = datetime.fromtimestamp(path.stat().st_mtime, timezone.utc).isoformat()
+        return _record(result.config, result.status, bool(result.success), True, [attempt], figures, timestamp)
+
+    def _write_record(self, record: dict) -> None:
+        text = json.dumps(record, indent=1, default=_json_default)
+        atomic_write(self.record_path(record["key"]), lambda fh: fh.write(text))
+
+    def _write_index_row(self, record: dict) -> None:
+        """Replace the point's row (or append it) and rewrite the index atomically; hold the lock."""
+        rows = [row for row in self.index_rows() if row["key"] != record["key"]]
+        rows.append(_index_row(record))
+        self._write_index(rows)
+
+    def _write_index(self, rows: list[dict]) -> None:
+        text = _rows_to_csv(rows)
+        atomic_write(self.index_path, lambda fh: fh.write(text))
+
+    def _remove_stale_temporaries(self) -> None:
+        now = time.time()
+        for folder in (self.root, self.gaits_dir, self.records_dir):
+            for path in folder.glob(".*.tmp*"):
+                try:
+                    if now - path.stat().st_mtime > STALE_TEMP_AGE:
+                        path.unlink()
+                except FileNotFoundError:
+                    pass
+
+
+def _key(config: ProblemConfig | str) -> str:
+    key = config.key() if isinstance(config, ProblemConfig) else str(config)
+    if not _KEY.match(key):
+        raise StoreError(f"{key!r} is not a store key; allowed: a ProblemConfig or the 20 hex digits of its key()")
+    return key
+
+
+def _keys_in(folder: Path, suffix: str) -> set[str]:
+    """Keys of the final (not temporary) files of one kind in a folder."""
+    try:
+        names = os.listdir(folder)
+    except FileNotFoundError:
+        return set()
+    return {name[: -len(suffix)] for name in names if name.endswith(suffix) and _KEY.match(name[: -len(suffix)])}
+
+
+def _record(config: ProblemConfig, status: str, success: bool, has_gait: bool, attempts: list[dict], figures: dict,
+            timestamp: str | None = None) -> dict:
+    return {
+        "key": config.key(),
+        "config": config.to_dict(),
+        "status": str(status),
+        "success": bool(success),
+        "has_gait": bool(has_gait),
+        "timestamp": timestamp or datetime.now(timezone.utc).isoformat(),
+        "attempts": attempts,
+        "figures": figures,
+    }
+
+
+def _index_row(record: dict) -> dict:
+    """A record flattened to one row of strings."""
+    row = {
+        "key": record["key"], "status": record["status"], "success": record["success"],
+        "has_gait": record["has_gait"], "timestamp": record["timestamp"],
+        "n_attempts": len(record["attempts"]), "attempts": json.dumps(record["attempts"], default=_json_default),
+    }
+    for name, value in record["config"].items():
+        row[f"config.{name}"] = json.dumps(value) if isinstance(value, (list, tuple, dict)) else value
+    for name, value in record["figures"].items():
+        if name in ("success", "status"):
+            continue
+        if isinstance(value, dict):
+            row.update({f"{name}.{k}": v for k, v in value.items()})
+        else:
+            row[name] = value
+    return {k: _cell(v) for k, v in row.items()}
+
+
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, np.generic):
+        value = value.item()  # repr(np.float64(x)) is "np.float64(x)"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else repr(value))
+    return str(value)
+
+
+def _standard_columns() -> list[str]:
+    return [*BASE_COLUMNS, *(f"config.{f.name}" for f in dataclasses.fields(ProblemConfig)), *FIGURE_COLUMNS]
+
+
+def _rows_to_csv(rows: Iterable[dict]) -> str:
+    rows = list(rows)
+    columns = _standard_columns()
+    seen = set(columns)
+    for row in rows:
+        for name in row:
+            if name not in seen:
+                seen.add(name)
+                columns.append(name)
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=columns, restval="", lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def _json_default(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serializable: {type(x)}")

@@ -1,0 +1,189 @@
+"""Running studies: resume after a re-run or a SIGKILL, continuation seeds, failing chains, Dask."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from functools import partial
+from pathlib import Path
+
+import _fake_solve as fake
+import pytest
+
+from ernie_rws.errors import ConfigError
+from ernie_rws.result import load_gait
+from ernie_rws.studies import ChainError, ResultStore, run_chains
+
+TESTS_DIR = Path(__file__).resolve().parent
+
+
+def _all_keys(chains) -> set[str]:
+    return {config.key() for chain in chains for config in chain}
+
+
+def _n_stored(root: Path) -> int:
+    return len(ResultStore(root, repair=False).keys()) if root.is_dir() else 0
+
+
+def _assert_intact(store: ResultStore) -> None:
+    """Every gait file loads, every record parses, and the index has exactly one row per stored point."""
+    for path in store.gaits_dir.glob("*.npz"):
+        assert load_gait(path).config.key() == path.stem
+    for path in store.records_dir.glob("*.json"):
+        assert json.loads(path.read_text())["key"] == path.stem
+    keys = [row["key"] for row in store.index_rows()]
+    assert len(keys) == len(set(keys)) and set(keys) == set(store.keys())
+
+
+def test_rerunning_a_study_skips_what_is_done(tmp_path):
+    """A second run of a finished study on the process pool calls the optimiser zero times."""
+    chains = fake.study_chains(3, 4)
+    log = tmp_path / "calls.log"
+    solve = partial(fake.fake_solve, log=str(log), fail_above=0.22)  # the last point of each chain fails
+    first = run_chains(chains, tmp_path / "store", solve=solve, workers=2, progress=True)
+    calls = fake.solve_calls(log)
+    assert sorted(k for k, _ in calls) == sorted(_all_keys(chains))  # each point solved exactly once
+    assert (first.n_points, first.n_done_before, first.n_solved, first.n_infeasible) == (12, 0, 9, 3)
+    assert first.complete and first.errors == []
+    second = run_chains(chains, tmp_path / "store", solve=solve, workers=2, progress=True)
+    assert fake.solve_calls(log) == calls
+    assert (second.n_done_before, second.n_solved, second.n_infeasible, second.n_failed) == (12, 0, 0, 3)
+    assert second.chain_results == [None, None, None]  # nothing was even submitted
+
+
+def test_chain_seeds_each_point_from_its_converged_predecessor(tmp_path):
+    """Along a chain the first point gets the built-in seed, later ones the last converged point, past failures."""
+    (chain,) = fake.study_chains(1, 4)
+    log = tmp_path / "calls.log"
+    solve = partial(fake.fake_solve, log=str(log), fail_above=0.17)  # speeds 0.10, 0.15 converge; 0.20, 0.25 fail
+    with cf.ThreadPoolExecutor(1) as executor:
+        run_chains([chain], tmp_path / "store", solve=solve, executor=executor, progress=False)
+    keys = [c.key() for c in chain]
+    assert fake.solve_calls(log) == [(keys[0], "-"), (keys[1], keys[0]), (keys[2], keys[1]), (keys[3], keys[1])]
+    store = ResultStore(tmp_path / "store")
+    assert [json.loads(a)[0]["seed"] for a in store.table().set_index("key").loc[keys, "attempts"]] == [
+        "built-in", f"previous:{keys[0]}", f"previous:{keys[1]}", f"previous:{keys[1]}"]
+    # resuming half-way seeds the first missing point from the stored predecessor
+    for key in keys[2:]:
+        store.record_path(key).unlink()
+        store.gait_path(key).unlink()
+    ResultStore(tmp_path / "store").reindex()
+    log.unlink()
+    with cf.ThreadPoolExecutor(1) as executor:
+        run_chains([chain], tmp_path / "store", solve=solve, executor=executor, progress=False)
+    assert fake.solve_calls(log) == [(keys[2], keys[1]), (keys[3], keys[1])]
+
+
+def test_infeasible_points_of_a_study_are_stored_with_their_status_and_no_cost(tmp_path):
+    """Points the optimiser cannot solve end up in the index as infeasible, with the status and a NaN cost."""
+    chains = fake.study_chains(2, 3)
+    solve = partial(fake.fake_solve, fail_above=0.12)
+    with cf.ThreadPoolExecutor(2) as executor:
+        report = run_chains(chains, tmp_path / "store", solve=solve, executor=executor, progress=False)
+    assert (report.n_solved, report.n_infeasible, report.n_failed) == (2, 4, 4)
+    table = ResultStore(tmp_path / "store").table()
+    failed = table[~table["success"]]
+    assert len(failed) == 4 and (failed["config.speed"] > 0.12).all()
+    assert (failed["status"] == fake.INFEASIBLE_STATUS).all() and failed["cost_of_transport"].isna().all()
+    assert table[table["success"]]["cost_of_transport"].notna().all()
+
+
+def test_a_chain_that_raises_does_not_stop_the_others(tmp_path):
+    """A bug in one chain is reported with its traceback after the others have finished and been stored."""
+    chains = fake.study_chains(3, 2)  # added masses 2, 4, 6 kg
+    solve = partial(fake.exploding_solve, explode_mass=4.0)
+    with cf.ThreadPoolExecutor(2) as executor, pytest.raises(ChainError, match="1 of 3 chains failed") as info:
+        run_chains(chains, tmp_path / "store", solve=solve, executor=executor, progress=False)
+    report = info.value.report
+    assert [i for i, _ in report.errors] == [1] and "fake optimiser bug" in report.errors[0][1]
+    assert report.n_stored == 4 and not report.complete
+    assert set(ResultStore(tmp_path / "store").keys()) == _all_keys([chains[0], chains[2]])
+
+
+def test_a_worker_that_dies_loses_only_its_point_in_flight(tmp_path):
+    """A pool worker killed mid-point is replaced; its chain resumes from the store and the study completes."""
+    chains = fake.study_chains(2, 4)
+    die_at = chains[0][2]
+    log = tmp_path / "calls.log"
+    solve = partial(fake.dying_solve, log=str(log), die_at=die_at.key(), flag=str(tmp_path / "died"))
+    report = run_chains(chains, tmp_path / "store", solve=solve, workers=2, progress=False)
+    assert (tmp_path / "died").exists() and report.pool_restarts == 1
+    assert report.complete and report.errors == []
+    calls = [key for key, _ in fake.solve_calls(log)]
+    assert all(calls.count(c.key()) == 1 for c in chains[0])  # its predecessors were not solved again
+    assert set(calls) == _all_keys(chains)
+    assert dict(fake.solve_calls(log))[die_at.key()] == chains[0][1].key()  # and it was seeded from the store
+    _assert_intact(ResultStore(tmp_path / "store"))
+
+
+def test_run_chains_refuses_two_executors_at_once(tmp_path):
+    """Asking for a process pool and a Dask scheduler together is refused, naming both options."""
+    with pytest.raises(ConfigError, match="workers/scheduler"):
+        run_chains(fake.study_chains(1, 1), tmp_path / "store", workers=2, scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(ConfigError, match="workers"):
+        run_chains(fake.study_chains(1, 1), tmp_path / "store", workers=0)
+
+
+def test_a_study_killed_by_sigkill_resumes_with_nothing_lost_or_corrupted(tmp_path):
+    """SIGKILL of a running study (parent and workers) loses only points in flight; the re-run solves just those."""
+    root, log = tmp_path / "store", tmp_path / "killed.log"
+    n_chains, n_points = 2, 10
+    chains = fake.study_chains(n_chains, n_points)
+    code = ("import sys, _fake_solve\n"
+            "if __name__ == '__main__':\n"
+            f"    _fake_solve.run_study({str(root)!r}, {str(log)!r}, {n_chains}, {n_points}, delay=0.15)\n")
+    script = tmp_path / "study.py"
+    script.write_text(code)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, str(script)], env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 60
+        while _n_stored(root) < 5:
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the study stored nothing within 60 s"
+            time.sleep(0.01)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole process group: parent and pool workers
+        proc.wait(10)
+        proc.stderr.close()
+    time.sleep(0.2)  # let the kernel reap the workers too
+    stored_at_kill = set(ResultStore(root, repair=False).keys())
+    assert 5 <= len(stored_at_kill) < n_chains * n_points, "the kill did not happen mid-run"
+    solved_before = {key for key, _ in fake.solve_calls(log)}
+    assert stored_at_kill <= solved_before
+
+    store = ResultStore(root)  # repairs the index if the kill fell between two writes
+    _assert_intact(store)
+    assert set(store.keys()) == stored_at_kill
+    assert all(store.get(key) is not None for key in stored_at_kill)
+
+    rerun_log = tmp_path / "rerun.log"
+    with cf.ThreadPoolExecutor(2) as executor:
+        report = run_chains(chains, root, solve=partial(fake.fake_solve, log=str(rerun_log)), executor=executor,
+                            progress=False)
+    resolved = [key for key, _ in fake.solve_calls(rerun_log)]
+    assert sorted(resolved) == sorted(_all_keys(chains) - stored_at_kill)  # each missing point once, nothing else
+    assert report.complete and report.n_done_before == len(stored_at_kill)
+    _assert_intact(store)
+    assert set(store.keys()) == _all_keys(chains)
+
+
+def test_dask_cluster_stores_the_same_points_as_the_process_pool(tmp_path):
+    """run_chains on a Dask LocalCluster (two worker processes) stores the same keys and statuses as the pool."""
+    distributed = pytest.importorskip("distributed")
+    chains = fake.study_chains(3, 3)
+    solve = partial(fake.fake_solve, fail_above=0.12)
+    pool = run_chains(chains, tmp_path / "pool", solve=solve, workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask = run_chains(chains, tmp_path / "dask", solve=solve, scheduler=cluster.scheduler_address, progress=True)
+    assert dask.complete and dask.errors == [] and dask.n_stored == pool.n_stored == 9
+    pool_store, dask_store = ResultStore(tmp_path / "pool"), ResultStore(tmp_path / "dask")
+    assert pool_store.statuses() == dask_store.statuses()
+    assert set(dask_store.keys()) == _all_keys(chains)
+    _assert_intact(dask_store)
