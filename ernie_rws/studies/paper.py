@@ -1,0 +1,77 @@
+"""The studies of the paper (Section III, Figs. 4-8), at full resolution or in a quick mode for CI."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import ProblemConfig
+from ..robot import LEG_MASS
+from .sweep import Case, Study
+
+BASE_RATIO = 13.6 / LEG_MASS  # body-to-leg mass ratio of the base biped (2.72)
+FIG6_SPEED = 0.18
+WHEEL_MASSES = (1.0, 2.5, 5.0, 10.0)  # [kg] Fig. 8
+REGENS = (0.0, 0.5, 1.0)  # eta_neg of the wheel motor, Fig. 5 and 7
+
+
+def _grid(start: float, stop: float, num: int) -> tuple[float, ...]:
+    return tuple(float(round(x, 6)) for x in np.linspace(start, stop, num))
+
+
+def point_mass(mass: float = 10.0, **kw) -> ProblemConfig:
+    return ProblemConfig(robot="point-mass", added_mass=mass, **kw)
+
+
+def wheel(mass: float = 10.0, regen: float = 1.0, **kw) -> ProblemConfig:
+    return ProblemConfig(robot="wheel", added_mass=mass, eta_neg_wheel=regen, **kw)
+
+
+def fig4(quick: bool = False, **kw) -> Study:
+    """c_et at the optimal speed and step length over the body-to-leg mass ratio, 4 constraint sets."""
+    values = _grid(BASE_RATIO, 5.2, 2) if quick else _grid(BASE_RATIO, 6.0, 9)
+    sets = (("clearance, K_flex 15 deg", True, 15.0), ("clearance, K_flex 10 deg", True, 10.0),
+            ("clearance, K_flex 0 deg", True, 0.0), ("no clearance, K_flex 0 deg", False, 0.0))
+    cases = tuple(Case(label, point_mass(0.0, speed=None, clearance=clr, knee_flex=kf, **kw)) for label, clr, kf in sets)
+    return Study("fig4", "mass-ratio", values, cases, "Minimum walking cost of the base biped over the body-to-leg mass ratio")
+
+
+def fig5(quick: bool = False, **kw) -> Study:
+    """% reduction of c_et by a 10 kg wheel (eta_neg 0, 0.5, 1) against a 10 kg point mass, over speed."""
+    values = (0.14, FIG6_SPEED, 0.24) if quick else _grid(0.10, 0.30, 11)
+    baseline = "10 kg point mass"
+    cases = (Case(baseline, point_mass(10.0, **kw)),) + tuple(
+        Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, **kw), baseline) for r in REGENS)
+    return Study("fig5", "speed", values, cases, "c_et reduction by a 10 kg reaction wheel over normalized speed")
+
+
+def fig7(quick: bool = False, **kw) -> Study:
+    """c_et over normalized step length 0.1-1.3 (speed free): point mass and the three wheels."""
+    values = (0.4, 0.8, 1.25) if quick else _grid(0.1, 1.3, 25)
+    baseline = "10 kg point mass"
+    cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
+        Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), baseline) for r in REGENS)
+    return Study("fig7", "step-length", values, cases, "c_et over normalized step length")
+
+
+def fig8(quick: bool = False, **kw) -> Study:
+    """% reduction of c_et by wheels of 1, 2.5, 5 and 10 kg (eta_neg = 1) against equal point masses."""
+    values = (FIG6_SPEED, 0.24) if quick else _grid(0.10, 0.30, 11)
+    masses = (1.0, 10.0) if quick else WHEEL_MASSES
+    cases = []
+    for m in masses:
+        base = f"{m:g} kg point mass"
+        cases += [Case(base, point_mass(m, **kw)), Case(f"{m:g} kg RWS", wheel(m, 1.0, **kw), base)]
+    return Study("fig8", "speed", values, tuple(cases), "c_et reduction over normalized speed for four wheel masses")
+
+
+def optimal_speed(quick: bool = False, **kw) -> Study:
+    """The optimal gait (speed and step length free) of the point mass and the three 10 kg wheels."""
+    baseline = "10 kg point mass"
+    cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
+        Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), baseline) for r in REGENS)
+    return Study("optimal", "wheel-mass", (10.0,), cases, "Optimal gaits, speed and step length free")
+
+
+def paper_studies(quick: bool = False, **kw) -> list[Study]:
+    """Every study of the reproduction; ``kw`` overrides configuration fields (sensitivity)."""
+    return [optimal_speed(quick, **kw), fig4(quick, **kw), fig5(quick, **kw), fig7(quick, **kw), fig8(quick, **kw)]

@@ -1,0 +1,212 @@
+"""Sweeps with continuation: a study is a set of cases, each swept along one axis.
+
+Along the axis each optimisation is seeded from its converged neighbour. A point whose c_et
+jumps away from its neighbours' trend is re-solved from several nearby seeds (the neighbours on
+both sides, the built-in seed, and - for a wheel - seeds in which the wheel is actually used) and
+the lowest-cost converged result is kept; every attempt is recorded in the store. A point that
+does not converge is stored as infeasible with the solver's status.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..config import ProblemConfig, mass_for_ratio
+from ..errors import ConfigError
+from ..result import GaitResult
+from .search import wheel_seeds
+from .store import ResultStore, attempt_record
+
+AXES = ("speed", "step-length", "mass-ratio", "wheel-mass")
+JUMP_TOLERANCE = 0.03  # a point more than 3 % off its neighbours' trend is re-solved from other seeds
+
+Solve = Callable[..., GaitResult]
+
+
+def apply_axis(config: ProblemConfig, axis: str, value: float) -> ProblemConfig:
+    """The configuration at ``value`` along ``axis``.
+
+    speed: fixed normalized speed (step length free); step-length: fixed normalized step length
+    (speed free); mass-ratio: body-to-leg mass ratio (a point mass at the hip on the base biped,
+    Fig. 4); wheel-mass: the added mass of the wheel or point mass [kg].
+    """
+    if axis == "speed":
+        return replace(config, speed=float(value), step_length=None)
+    if axis == "step-length":
+        return replace(config, step_length=float(value), speed=None)
+    if axis == "mass-ratio":
+        mass = mass_for_ratio(float(value))
+        if mass < -1e-9:
+            raise ConfigError("mass-ratio", value, f">= {mass_for_ratio(0) * 0 + (13.6 / 5.0):.2f} (the base biped's ratio)")
+        return replace(config, robot="point-mass", added_mass=max(mass, 0.0))
+    if axis == "wheel-mass":
+        return replace(config, added_mass=float(value))
+    raise ConfigError("axis", axis, f"one of {list(AXES)}")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One curve of a figure: a label, a configuration template and, for a reduction, its baseline."""
+
+    label: str
+    config: ProblemConfig
+    baseline: str | None = None
+
+
+@dataclass(frozen=True)
+class Study:
+    """Cases swept along one axis; each case is one continuation chain."""
+
+    name: str
+    axis: str
+    values: tuple[float, ...]
+    cases: tuple[Case, ...]
+    title: str = ""
+
+    def __post_init__(self):
+        if self.axis not in AXES:
+            raise ConfigError("axis", self.axis, f"one of {list(AXES)}")
+        if len(self.values) == 0:
+            raise ConfigError("values", self.values, "at least one value along the axis")
+
+    def config(self, case: Case, value: float) -> ProblemConfig:
+        return apply_axis(case.config, self.axis, value)
+
+    def chains(self) -> list[list[ProblemConfig]]:
+        """One chain per case, ordered along the axis from the start value."""
+        return [[self.config(case, v) for v in self.values] for case in self.cases]
+
+    def case(self, label: str) -> Case:
+        for c in self.cases:
+            if c.label == label:
+                return c
+        raise ConfigError("case", label, f"one of {[c.label for c in self.cases]}")
+
+
+# ----------------------------------------------------------------------------- continuation
+
+
+def _cost(result: GaitResult | None) -> float:
+    return result.cost_of_transport if (result is not None and result.success) else math.inf
+
+
+def _solve_best(config: ProblemConfig, seeds: Sequence[tuple[str, GaitResult | object | None]], solve: Solve,
+                attempts: list[dict]) -> GaitResult | None:
+    """Solve from each seed, record every attempt, return the converged result of lowest c_et."""
+    best, last = None, None
+    for label, seed in seeds:
+        result = solve(config, seed=seed)
+        attempts.append(attempt_record(result, seed=label))
+        last = result
+        if result.success and _cost(result) < _cost(best):
+            best = result
+    return best if best is not None else last
+
+
+def _trend(costs: list[tuple[float, float]], x: float) -> float | None:
+    """Linear extrapolation of the last two converged (axis value, c_et) pairs to ``x``."""
+    if len(costs) < 2:
+        return None
+    (x0, c0), (x1, c1) = costs[-2], costs[-1]
+    return c1 + (c1 - c0) * (x - x1) / (x1 - x0) if x1 != x0 else c1
+
+
+def _axis_value(config: ProblemConfig) -> float:
+    # position along whichever axis the chain varies; only used for the trend, so any monotone one does
+    if config.speed is not None:
+        return config.speed
+    if config.step_length is not None:
+        return config.step_length
+    return config.added_mass
+
+
+def continuation_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve: Solve,
+                       extra_wheel_seeds: bool = True) -> list[dict]:
+    """Solve a chain with continuation, jump detection and retries (the study's ``solve_chain``).
+
+    Forward pass: each point from its converged predecessor (built-in seed for the first, and also
+    for any point whose predecessor failed); a wheel point also from wheel-torque seeds when it is
+    the first of its chain; a point off its predecessors' trend by more than JUMP_TOLERANCE is
+    re-solved from the built-in seed (and wheel seeds). Backward pass: each point is re-solved from
+    its successor when that is cheaper to reach. The lowest-cost converged result is kept, every
+    attempt is recorded; a point with no converged attempt is stored as infeasible.
+    """
+    outcomes: list[dict] = []
+    results: list[GaitResult | None] = []
+    costs: list[tuple[float, float]] = []
+    for n, config in enumerate(chain):
+        if store.has(config):
+            stored = store.get(config)
+            results.append(stored)
+            if stored is not None:
+                costs.append((_axis_value(config), stored.cost_of_transport))
+            outcomes.append({"key": config.key(), "outcome": "skipped", "status": store.status(config)})
+            continue
+        prev = next((r for r in reversed(results) if r is not None), None)
+        attempts: list[dict] = []
+        seeds: list[tuple[str, object]] = [("neighbour-before" if prev is not None else "built-in", prev)]
+        if prev is None and config.has_wheel and extra_wheel_seeds:
+            seeds += wheel_seeds(config)
+        best = _solve_best(config, seeds, solve, attempts)
+        predicted = _trend(costs, _axis_value(config))
+        off_trend = best is not None and best.success and predicted is not None and \
+            abs(best.cost_of_transport - predicted) > JUMP_TOLERANCE * abs(predicted)
+        if (best is None or not best.success or off_trend) and prev is not None:
+            retry = [("built-in", None)] + (wheel_seeds(config, from_result=prev) if config.has_wheel and extra_wheel_seeds else [])
+            candidate = _solve_best(config, retry, solve, attempts)
+            if candidate is not None and candidate.success and _cost(candidate) < _cost(best):
+                best = candidate
+        if best is not None and best.success:
+            store.put(best, attempts=attempts)
+            results.append(best)
+            costs.append((_axis_value(config), best.cost_of_transport))
+            outcomes.append({"key": config.key(), "outcome": "solved", "status": best.status, "seed": best.seed})
+        else:
+            status = best.status if best is not None else "no attempt"
+            store.put_infeasible(config, status, last_iterate=best, attempts=attempts)
+            results.append(None)
+            outcomes.append({"key": config.key(), "outcome": "infeasible", "status": status})
+
+    # backward pass: a point off its neighbours' trend, or infeasible beside a converged successor,
+    # is re-solved from that successor (the neighbour on the other side)
+    for n in range(len(chain) - 2, -1, -1):
+        after = results[n + 1]
+        if after is None or not after.success or not _suspicious(results, chain, n):
+            continue
+        record = store.record(chain[n]) or {}
+        attempts = list(record.get("attempts", []))
+        if any(a.get("seed") == "neighbour-after" for a in attempts):
+            continue  # tried in an earlier run
+        current = results[n]
+        candidate = solve(chain[n], seed=after)
+        attempts.append(attempt_record(candidate, seed="neighbour-after"))
+        if candidate.success and _cost(candidate) < _cost(current):
+            store.put(candidate, attempts=attempts)
+            results[n] = candidate
+            outcomes[n] = {"key": chain[n].key(), "outcome": "improved", "status": candidate.status, "seed": "neighbour-after"}
+        elif current is not None:
+            store.put(current, attempts=attempts)
+        else:
+            last = store.get(chain[n], infeasible=True)
+            store.put_infeasible(chain[n], record.get("status", candidate.status), last_iterate=last, attempts=attempts)
+    return outcomes
+
+
+def _suspicious(results: list[GaitResult | None], chain: Sequence[ProblemConfig], n: int) -> bool:
+    """Whether point n is infeasible, or costs more than its neighbours' interpolation by JUMP_TOLERANCE."""
+    current = results[n]
+    if current is None or not current.success:
+        return True
+    after = results[n + 1]
+    before = results[n - 1] if n > 0 else (results[n + 2] if n + 2 < len(results) else None)
+    if before is None or not before.success:
+        return False
+    x, xa, xb = _axis_value(chain[n]), _axis_value(after.config), _axis_value(before.config)
+    if xa == xb:
+        return False
+    interp = before.cost_of_transport + (after.cost_of_transport - before.cost_of_transport) * (x - xb) / (xa - xb)
+    return current.cost_of_transport > interp * (1 + JUMP_TOLERANCE)
