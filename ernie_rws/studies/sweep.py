@@ -22,7 +22,7 @@ from .search import wheel_seeds
 from .store import ResultStore, attempt_record
 
 AXES = ("speed", "step-length", "mass-ratio", "wheel-mass")
-JUMP_TOLERANCE = 0.03  # a point more than 3 % off its neighbours' trend is re-solved from other seeds
+JUMP_TOLERANCE = 0.05  # a point more than 5 % off its neighbours' trend is re-solved from other seeds
 
 Solve = Callable[..., GaitResult]
 
