@@ -1,0 +1,93 @@
+"""Writes the notebooks from the cells below (no outputs are committed). Run: python notebooks/make_notebooks.py"""
+
+from pathlib import Path
+
+import nbformat as nbf
+
+HERE = Path(__file__).parent
+QUICK = """import os
+# ERNIE_RWS_QUICK=1 (set by the test suite) shrinks the problems so that the notebook runs in CI
+QUICK = os.environ.get("ERNIE_RWS_QUICK") == "1"
+N = 25 if QUICK else 60  # waypoints of the half step"""
+
+NOTEBOOKS = {
+    "01_model.ipynb": [
+        ("md", "# 01 - The model: URDF, variants, Pinocchio, CasADi dynamics\n\nERNIE is described in URDF "
+               "(`robots/ernie.urdf`, Table I of the paper); the reaction-wheel and point-mass variants are generated "
+               "from it. Pinocchio builds the model with a planar floating base at the hip; the dynamics layer gives "
+               "CasADi functions of M(q), the bias C(q, v) v + G(q) and the foot kinematics."),
+        ("code", "from ernie_rws import build_model, robot_urdf\nfrom ernie_rws.dynamics import build_dynamics, available_backends\n"
+                 "import numpy as np, pinocchio as pin\nprint(robot_urdf('wheel', 10.0)[:600])"),
+        ("md", "## The variants\nThe base biped, a 10 kg point mass at the hip, and a 10 kg reaction wheel (all mass at r = 0.1 m)."),
+        ("code", "for kind in ('base', 'point-mass', 'wheel'):\n    m = build_model(kind=kind, mass=10.0)\n"
+                 "    print(f'{kind:11s} mass {m.total_mass:5.1f} kg  nv {m.nv}  coordinates {m.coordinate_names}')\n"
+                 "    print(f'{\"\":11s} actuators {m.actuator_names}, gear ratios {m.reductions}')"),
+        ("md", "## q = 0: torso upright, legs straight down, feet 0.72 m below the hip"),
+        ("code", "robot = build_model(kind='wheel')\nprint(robot.foot_positions(robot.neutral()))"),
+        ("md", "## CasADi dynamics against Pinocchio's C++ algorithms\nBackends here: the pure-CasADi RNEA over the "
+               "Pinocchio model, or `pinocchio.casadi` where it is installed (conda)."),
+        ("code", "print(available_backends())\ndyn = build_dynamics(robot)\nrng = np.random.default_rng(0)\n"
+                 "q, v = rng.uniform(-1, 1, robot.nv), rng.uniform(-2, 2, robot.nv)\n"
+                 "qp, data = robot.to_pinocchio_q(q), robot.model.createData()\n"
+                 "M_pin = pin.crba(robot.model, data, qp); M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T\n"
+                 "print('max |M - crba|           =', np.abs(np.array(dyn.mass_matrix(q)) - M_pin).max())\n"
+                 "print('max |b - nonLinearEffects| =', np.abs(np.array(dyn.bias(q, v)).ravel() - pin.nonLinearEffects(robot.model, data, qp, v)).max())\n"
+                 "assert np.allclose(np.array(dyn.mass_matrix(q)), M_pin, atol=1e-10)"),
+        ("md", "The wheel adds m r^2 = 0.1 kg m^2 on the pitch and wheel entries of M:"),
+        ("code", "print(np.array(dyn.mass_matrix(np.zeros(robot.nv)))[[2, 7]][:, [2, 7]])"),
+    ],
+    "02_one_gait.ipynb": [
+        ("md", "# 02 - One energy-optimal gait\n\nThe 10 kg reaction-wheel biped with 100 % regeneration at normalized "
+               "speed 0.18 (Fig. 6 of the paper): optimise, check, plot, play."),
+        ("code", QUICK),
+        ("code", "from ernie_rws import ProblemConfig\nfrom ernie_rws.solve import solve_gait\n"
+                 "config = ProblemConfig(robot='wheel', added_mass=10.0, eta_neg_wheel=1.0, speed=0.18, N=N)\n"
+                 "result = solve_gait(config, progress=print)\nprint(result.summary())\nassert result.is_optimal(), result.status"),
+        ("md", "## An independent check\nEvery constraint recomputed with numeric Pinocchio (largest violation of each):"),
+        ("code", "from ernie_rws.verify import check_gait\nreport = check_gait(result)\n"
+                 "for name, value in report.items():\n    print(f'{name:28s} {value:.2e}')\nassert max(report.values()) < 1e-5"),
+        ("md", "## Plots: positions, velocities and torques (Fig. 6 style), contact forces, motor power"),
+        ("code", "%matplotlib inline\nfrom ernie_rws.plots import plot_gait, plot_contact_forces, plot_power\n"
+                 "plot_gait(result);\nplot_contact_forces(result);\nplot_power(result);"),
+        ("md", "## Playback\nA self-contained HTML scene (meshcat); `ernie_rws.playback.play_gaits` serves it live instead."),
+        ("code", "from ernie_rws.playback import show_gaits\nshow_gaits([result], steps=4)"),
+    ],
+    "03_studies.ipynb": [
+        ("md", "# 03 - A small study: what does the wheel do to the cost of transport?\n\nA speed sweep with "
+               "continuation for a 10 kg point mass and a 10 kg wheel (100 % regeneration), solved into a "
+               "resumable results store."),
+        ("code", QUICK),
+        ("code", "import tempfile\nfrom ernie_rws import ProblemConfig\nfrom ernie_rws.studies import ResultStore, run_chains\n"
+                 "from ernie_rws.studies.sweep import Case, Study, continuation_chain\n"
+                 "speeds = (0.16, 0.2) if QUICK else (0.12, 0.15, 0.18, 0.21, 0.24, 0.27)\n"
+                 "study = Study('wheel-vs-mass', 'speed', speeds, (\n"
+                 "    Case('10 kg point mass', ProblemConfig(robot='point-mass', N=N)),\n"
+                 "    Case('10 kg RWS', ProblemConfig(robot='wheel', eta_neg_wheel=1.0, N=N), baseline='10 kg point mass')))\n"
+                 "store = ResultStore(tempfile.mkdtemp())\n"
+                 "report = run_chains(study.chains(), store, solve_chain=continuation_chain, workers=1, progress=False)\nprint(report)"),
+        ("md", "## The results table (one row per configuration, infeasible points with their status and no cost)"),
+        ("code", "table = store.table()\ntable[['config.robot', 'config.speed', 'status', 'cost_of_transport', 'step_length', 'n_attempts']]"),
+        ("md", "## The wheel's effect: % reduction of c_et against the point mass at the same speed"),
+        ("code", "%matplotlib inline\nimport matplotlib.pyplot as plt\n"
+                 "pm = [store.get(study.config(study.case('10 kg point mass'), s)) for s in speeds]\n"
+                 "rw = [store.get(study.config(study.case('10 kg RWS'), s)) for s in speeds]\n"
+                 "reduction = [100 * (1 - w.cost_of_transport / p.cost_of_transport) if (w and p) else float('nan') for p, w in zip(pm, rw)]\n"
+                 "fig, ax = plt.subplots()\nax.plot(speeds, reduction, 'o-')\n"
+                 "ax.set_xlabel('normalized speed $v / \\\\sqrt{g l}$'); ax.set_ylabel('c_et reduction [%]')\nprint(reduction)"),
+        ("md", "Re-running the study resumes from the store: nothing is solved twice."),
+        ("code", "again = run_chains(study.chains(), store, solve_chain=continuation_chain, workers=1, progress=False)\n"
+                 "print(again.n_solved, 'points solved on the second run')\nassert again.n_solved == 0"),
+    ],
+}
+
+
+def main() -> None:
+    for name, cells in NOTEBOOKS.items():
+        nb = nbf.v4.new_notebook()
+        nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+        nb.cells = [nbf.v4.new_markdown_cell(src) if kind == "md" else nbf.v4.new_code_cell(src) for kind, src in cells]
+        nbf.write(nb, HERE / name)
+
+
+if __name__ == "__main__":
+    main()
