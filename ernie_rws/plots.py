@@ -1,13 +1,14 @@
 """Figures of one gait: Fig. 6 (positions, velocities, torques), contact forces, power per motor.
 
 Each ``plot_`` function draws into the axes it is given, or into a new
-:class:`matplotlib.figure.Figure` (no pyplot, so no GUI backend: files are written by Agg), and
-returns the figure. Units: time [s], angles [rad], rates [rad/s], torques [N m], forces [N], power [W].
+:class:`matplotlib.figure.Figure` (no pyplot, so no GUI backend: files are written by Agg; in a
+notebook with the inline backend a pyplot figure, which the cell shows), and returns the figure. Units: time [s], angles [rad], rates [rad/s], torques [N m], forces [N], power [W].
 Leg 1 is the left leg, in stance during the half step (transfer of support at its start).
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -52,9 +53,16 @@ def _title(result: GaitResult) -> str:
     return f"{robot}: v* {result.speed:.3f}, d_s/l {result.step_length_normalized:.3f}, c_et {result.cost_of_transport:.4f}{state}"
 
 
+def _new_figure(size: tuple[float, float]) -> Figure:
+    """A plain Figure; in a notebook with the inline backend a pyplot one, so the cell shows it."""
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    if pyplot is not None and "inline" in pyplot.get_backend():
+        return pyplot.figure(figsize=size, dpi=DPI, layout="constrained")
+    return Figure(figsize=size, dpi=DPI, layout="constrained")
+
+
 def _new_axes(rows: int, cols: int, size: tuple[float, float]) -> np.ndarray:
-    fig = Figure(figsize=size, dpi=DPI, layout="constrained")
-    return np.asarray(fig.subplots(rows, cols, sharex=True, squeeze=False))
+    return np.asarray(_new_figure(size).subplots(rows, cols, sharex=True, squeeze=False))
 
 
 def plot_gait(result: GaitResult, axes: np.ndarray | None = None) -> Figure:
