@@ -198,3 +198,10 @@ def test_point_mass_torso_is_the_parallel_axis_combination(robots):
         expected = np.zeros((7, 7))
         expected[0, 0] = expected[1, 1] = 10.0  # a particle at the hip adds only translational inertia
         np.testing.assert_allclose(dM, expected, rtol=0, atol=1e-12)
+
+
+def test_has_wheel_flags_exactly_the_wheel_variant():
+    """Only the wheel variant has a wheel coordinate, and ErnieModel.has_wheel says so."""
+    assert build_model(kind="wheel").has_wheel
+    assert not build_model(kind="point-mass").has_wheel
+    assert not build_model(kind="base").has_wheel
