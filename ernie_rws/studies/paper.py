@@ -46,7 +46,7 @@ def fig5(quick: bool = False, **kw) -> Study:
 
 def fig7(quick: bool = False, **kw) -> Study:
     """c_et over normalized step length 0.1-1.3 (speed free): point mass and the three wheels."""
-    values = (0.4, 0.8, 1.25) if quick else _grid(0.1, 1.3, 25)
+    values = (0.4, 1.0, 1.25) if quick else _grid(0.1, 1.3, 25)  # quick: 1.0 for the long-step claim
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
         Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), baseline) for r in REGENS)

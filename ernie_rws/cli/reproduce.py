@@ -1,0 +1,26 @@
+"""``ernie-rws reproduce``: every study of the paper into DIR/store, the figures and DIR/report.md."""
+
+from __future__ import annotations
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="run every study of the paper, draw Figs. 4-8, write the report (resumes)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder: DIR/store, DIR/fig*.png|svg, DIR/report.md")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per CPU)")
+    where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--quick", action="store_true", help="coarse grids (minutes, for CI) instead of the paper's resolution")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..studies.reproduce import reproduce
+
+    path = reproduce(args.out, workers=args.workers, scheduler=args.scheduler, quick=args.quick,
+                     progress=not args.no_progress)
+    text = path.read_text(encoding="utf-8")
+    start = text.index("## Claims")
+    print(text[start:text.index("\n## ", start + 1)].strip())
+    print(f"\nreport: {path}")
+    return 0

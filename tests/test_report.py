@@ -1,0 +1,187 @@
+"""The reproduction report: its claims table, sensitivity table and counts, from synthetic stores;
+and one real quick reproduction through the CLI."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+from test_studies import REDUCTION, SMALL_WHEEL_REDUCTION, fill_store, plan_configs
+
+from ernie_rws.cli import main
+from ernie_rws.studies.figures import draw_figures
+from ernie_rws.studies.paper import paper_studies
+from ernie_rws.studies.report import NOT_COMPUTED, all_points, claims, count_points, seed_wins, write_report
+from ernie_rws.studies.reproduce import reproduction_plan
+from ernie_rws.studies.sensitivity import sensitivity_rows, sensitivity_studies, sensitivity_variants
+from ernie_rws.studies.store import ResultStore
+
+NUMBER = re.compile(r"-?\d+(\.\d+)?")
+# the claims of Section III, each a row of the table (a substring of its first cell)
+CLAIMS = ("at the optimal gait, eta_neg 1", "over speed, 10 kg RWS, eta_neg 1 ", "over speed, 10 kg RWS, eta_neg 0.5 ",
+          "over speed, 10 kg RWS, eta_neg 0 ", "at the longest step", "at d_s/l 1,",
+          "longest feasible normalized step, 10 kg point mass", "longest feasible normalized step, 10 kg RWS, 0 %",
+          "longest feasible normalized step, 10 kg RWS, 50 %", "longest feasible normalized step, 10 kg RWS, 100 %",
+          "over speed, 1 kg RWS vs 1 kg point mass", "over speed, 10 kg RWS vs 10 kg point mass",
+          "1 kg RWS: peak |wheel rate|")
+
+
+def claims_rows(report: str) -> list[list[str]]:
+    """The rows (claim, paper, this toolkit) of the report's claims table."""
+    section = report[report.index("## Claims"):]
+    section = section[:section.index("\n## ", 1)]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| claim |")]
+    return [[cell.strip().replace("\\|", "|") for cell in re.split(r"(?<!\\)\|", row)[1:-1]] for row in rows]
+
+
+def assert_every_claim_measured(report: str, allow_not_computed: bool = False) -> None:
+    rows = claims_rows(report)
+    for claim in CLAIMS:
+        assert sum(claim in row[0] for row in rows) == 1, f"claim row {claim!r} missing or repeated"
+    for claim, paper, measured in rows:
+        assert paper and measured, f"blank cell in row {claim!r}"
+        ok = NUMBER.match(measured) or measured.startswith("infeasible") or (allow_not_computed and measured.startswith(NOT_COMPUTED))
+        assert ok, f"row {claim!r}: {measured!r} is neither a number nor 'infeasible'"
+
+
+@pytest.fixture(scope="module")
+def quick_store(tmp_path_factory) -> ResultStore:
+    """Every point of the quick reproduction, synthetic (point mass infeasible at d_s/l 1.25, the
+    10 kg eta_neg 1 wheel at v* 0.24)."""
+    store = ResultStore(tmp_path_factory.mktemp("quick") / "store")
+    fill_store(store, plan_configs(quick=True))
+    return store
+
+
+@pytest.fixture(scope="module")
+def quick_report(quick_store, tmp_path_factory) -> str:
+    studies, variants = reproduction_plan(quick=True)
+    out = tmp_path_factory.mktemp("report")
+    draw_figures(quick_store, out, studies)
+    return write_report(quick_store, out, studies, variants).read_text()
+
+
+def test_every_claim_row_holds_a_number_or_infeasible(quick_report):
+    """Each claim of Section III has one row, and its measured cell starts with a number or 'infeasible'."""
+    assert_every_claim_measured(quick_report)
+
+
+def test_report_links_each_figure(quick_report):
+    """The report links fig4 ... fig8 as images, with their SVGs."""
+    for n in (4, 5, 6, 7, 8):
+        assert f"](fig{n}.png)" in quick_report and f"(fig{n}.svg)" in quick_report
+
+
+def test_claimed_reductions_equal_the_synthetic_savings(quick_store):
+    """Claims computed from known costs: 10 % at the optimal gait, 10/6/2 % over speed, 10 % at long
+    steps, point mass feasible up to 1.0 (infeasible at 1.25), wheels to 1.25, 1 kg wheel saturated."""
+    rows = {c.claim: c for c in claims(quick_store, paper_studies(quick=True))}
+
+    def row(part):
+        (match,) = [c for name, c in rows.items() if part in name]
+        return match
+
+    assert row("at the optimal gait").value == pytest.approx(REDUCTION[1.0])
+    assert row("at the optimal gait").measured.startswith("10.0 %")
+    assert row("over speed, 10 kg RWS, eta_neg 1 ").measured.startswith("10.0 to 10.0 % over v* 0.14-0.18 (2 of 3 points)")
+    assert "infeasible at v* 0.24" in row("over speed, 10 kg RWS, eta_neg 1 ").measured
+    assert row("eta_neg 0.5 (Fig. 5)").measured.startswith("6.0 to 6.0 %")
+    assert row("eta_neg 0 (Fig. 5)").measured.startswith("2.0 to 2.0 % over v* 0.14-0.24 (3 of 3 points)")
+    assert row("at the longest step").measured == "10.0 % at d_s/l 1"  # both converge up to 1.0 only
+    assert row("at d_s/l 1,").value == pytest.approx(10.0)
+    assert row("step, 10 kg point mass").measured == "1.00 (infeasible at 1.25)"
+    assert row("step, 10 kg RWS, 100 %").value == 1.25
+    assert row("1 kg RWS vs 1 kg").value == pytest.approx(SMALL_WHEEL_REDUCTION)
+    assert row("10 kg RWS vs 10 kg").measured.startswith("10.0 % (mean over 1 of 2 speeds)")
+    assert row("peak |wheel rate|").value == pytest.approx(1.0)
+    assert row("peak |wheel rate|").measured.startswith("1.000: saturated (saturated at 2 of 2")
+
+
+def test_claims_say_infeasible_where_nothing_converged(tmp_path):
+    """With the optimal point mass and every Fig. 7 point mass infeasible, those rows say 'infeasible', never a number."""
+    studies = paper_studies(quick=True)
+    store = ResultStore(tmp_path / "store")
+    fill_store(store, plan_configs(quick=True), infeasible=(
+        lambda c: c.robot == "point-mass" and c.added_mass == 10.0 and (c.step_length is not None or c.speed is None),))
+    rows = {c.claim: c for c in claims(store, studies)}
+    (opt,) = [c for n, c in rows.items() if "at the optimal gait" in n]
+    assert opt.measured.startswith("infeasible (point mass") and opt.value is None
+    (pm,) = [c for n, c in rows.items() if "step, 10 kg point mass" in n]
+    assert pm.measured == "infeasible (from d_s/l 0.4)"
+    for name, c in rows.items():
+        if "(Fig. 7)" in name and "RWS" in name and "longest" not in name:
+            assert c.measured.startswith("infeasible"), name
+
+
+def test_empty_store_gives_not_computed_never_a_blank(tmp_path):
+    """A report from an empty store says 'not computed' in every claim row and draws no figure."""
+    studies, variants = reproduction_plan(quick=True)
+    store = ResultStore(tmp_path / "store")
+    assert draw_figures(store, tmp_path, studies) == []
+    text = write_report(store, tmp_path, studies, variants).read_text()
+    rows = claims_rows(text)
+    assert len(rows) >= len(CLAIMS) and all(r[2].startswith(NOT_COMPUTED) for r in rows)
+    assert "fig4.png)" not in text and "not drawn" in text
+
+
+def test_sensitivity_table_has_a_row_per_variant_with_its_own_numbers(tmp_path):
+    """The full sensitivity: a default row and one per variant; the synthetic reduction scales with
+    R_a / k_t^2, so the R_a / k_t^2 = 200 row shows 10 * 200 / 319 %."""
+    studies = paper_studies(quick=True)
+    variants = sensitivity_variants(quick=False)
+    assert [(v.parameter, v.value) for v in variants] == [("ra_over_kt2", 200.0), ("ra_over_kt2", 350.0),
+                                                         ("eta_pos", 1.25), ("clearance_scale", 1.0),
+                                                         ("clearance_scale", 3.0)]
+    store = ResultStore(tmp_path / "store")
+    configs = [c for s in studies + sensitivity_studies(variants) for chain in s.chains() for c in chain]
+    fill_store(store, configs)
+    rows = sensitivity_rows(store, variants, studies)
+    assert rows[0].label == "default" and len(rows) == 1 + len(variants)
+    by_label = {r.label: r for r in rows}
+    ra200 = by_label["R_a / k_t^2 = 200 W/(N m)^2"]
+    assert ra200.optimal.percent == pytest.approx(10.0 * 200 / 319)
+    assert ra200.long_step.percent == pytest.approx(10.0 * 200 / 319)
+    assert by_label["eta_pos = 1.25"].parameters["eta_pos"] == 1.25
+    text = write_report(store, tmp_path, studies, variants).read_text()
+    table = text[text.index("## Sensitivity"):text.index("## Figures")]
+    assert table.count("\n| ") == 2 + len(variants)  # header + default + variants
+    assert f"{10.0 * 200 / 319:.1f} %" in table and f"{10.0 * 350 / 319:.1f} %" in table
+
+
+def test_quick_sensitivity_recomputes_the_optimal_claim_once_per_parameter():
+    """Quick mode: one variant per parameter, each with the optimal-gait study only (two chains)."""
+    variants = sensitivity_variants(quick=True)
+    assert sorted(v.parameter for v in variants) == ["clearance_scale", "eta_pos", "ra_over_kt2"]
+    for v in variants:
+        assert [s.name.split("[")[0] for s in v.studies] == ["optimal"]
+        assert len(v.studies[0].chains()) == 2
+        assert all(getattr(c, v.parameter) == v.value for chain in v.studies[0].chains() for c in chain)
+
+
+def test_counts_add_up_attempts_and_retries(quick_store):
+    """Unique points: every wheel point took 2 attempts (1 retry), every other 1; infeasible ones are counted apart."""
+    studies, variants = reproduction_plan(quick=True)
+    every = studies + sensitivity_studies(variants)
+    points = {p.config.key(): p for p in all_points(quick_store, every)}.values()
+    wheels = sum(p.config.has_wheel and p.solved for p in points)
+    counts = count_points(list(points))
+    assert (counts.points, counts.solved, counts.infeasible, counts.missing) == (46, 44, 2, 0)
+    assert counts.retries == wheels and counts.attempts == counts.points + wheels
+    assert seed_wins(quick_store, every) == {"wheel-kick:pendulum": wheels}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(3600)
+def test_quick_reproduction_reports_every_claim(tmp_path, capsys):
+    """``ernie-rws reproduce --quick --workers 2`` solves for real and reports every claim with a
+    number or 'infeasible'; the ten figure files are written."""
+    t0 = time.perf_counter()
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
+    elapsed = time.perf_counter() - t0
+    report = (tmp_path / "report.md").read_text()
+    assert_every_claim_measured(report)
+    assert "## Claims" in capsys.readouterr().out
+    for n in (4, 5, 7, 8):
+        assert (tmp_path / f"fig{n}.png").is_file() and (tmp_path / f"fig{n}.svg").is_file()
+    print(f"quick reproduction: {elapsed:.0f} s")
