@@ -159,12 +159,19 @@ def save_gait(result: GaitResult, path: str | Path) -> Path:
             np.savez(fh, t=result.t, q=result.q, v=result.v, u=result.u, lam=result.lam, metadata=np.array(meta))
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; a gait file is an ordinary file
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _json_default(x):
