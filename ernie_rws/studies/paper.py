@@ -14,6 +14,14 @@ WHEEL_MASSES = (1.0, 2.5, 5.0, 10.0)  # [kg] Fig. 8
 REGENS = (0.0, 0.5, 1.0)  # eta_neg of the wheel motor, Fig. 5 and 7
 
 
+QUICK_N = 30  # waypoints in quick mode (CI): the claims are then approximate; the full runs use N = 60
+
+
+def _quick(quick: bool, kw: dict) -> dict:
+    """Configuration overrides of a study: quick mode also halves the waypoints."""
+    return {"N": QUICK_N, **kw} if quick else kw
+
+
 def _grid(start: float, stop: float, num: int) -> tuple[float, ...]:
     return tuple(float(round(x, 6)) for x in np.linspace(start, stop, num))
 
@@ -28,7 +36,8 @@ def wheel(mass: float = 10.0, regen: float = 1.0, **kw) -> ProblemConfig:
 
 def fig4(quick: bool = False, **kw) -> Study:
     """c_et at the optimal speed and step length over the body-to-leg mass ratio, 4 constraint sets."""
-    values = _grid(BASE_RATIO, 5.2, 2) if quick else _grid(BASE_RATIO, 6.0, 9)
+    values = _grid(BASE_RATIO, 5.2, 2) if quick else _grid(BASE_RATIO, 6.0, 5)
+    kw = _quick(quick, kw)
     sets = (("clearance, K_flex 15 deg", True, 15.0), ("clearance, K_flex 10 deg", True, 10.0),
             ("clearance, K_flex 0 deg", True, 0.0), ("no clearance, K_flex 0 deg", False, 0.0))
     cases = tuple(Case(label, point_mass(0.0, speed=None, clearance=clr, knee_flex=kf, **kw)) for label, clr, kf in sets)
@@ -37,7 +46,8 @@ def fig4(quick: bool = False, **kw) -> Study:
 
 def fig5(quick: bool = False, **kw) -> Study:
     """% reduction of c_et by a 10 kg wheel (eta_neg 0, 0.5, 1) against a 10 kg point mass, over speed."""
-    values = (0.14, FIG6_SPEED, 0.24) if quick else _grid(0.10, 0.30, 11)
+    values = (0.14, FIG6_SPEED, 0.24) if quick else _grid(0.10, 0.30, 6)  # includes Fig. 6's 0.18
+    kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, **kw)),) + tuple(
         Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, **kw), baseline) for r in REGENS)
@@ -46,7 +56,9 @@ def fig5(quick: bool = False, **kw) -> Study:
 
 def fig7(quick: bool = False, **kw) -> Study:
     """c_et over normalized step length 0.1-1.3 (speed free): point mass and the three wheels."""
-    values = (0.4, 1.0, 1.25) if quick else _grid(0.1, 1.3, 25)  # quick: 1.0 for the long-step claim
+    # quick: 1.0 for the long-step claim; full: every 0.1 and the paper's limit 1.25
+    values = (0.4, 1.0, 1.25) if quick else (0.2, 0.4, 0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.25, 1.3)
+    kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
         Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), baseline) for r in REGENS)
@@ -55,7 +67,8 @@ def fig7(quick: bool = False, **kw) -> Study:
 
 def fig8(quick: bool = False, **kw) -> Study:
     """% reduction of c_et by wheels of 1, 2.5, 5 and 10 kg (eta_neg = 1) against equal point masses."""
-    values = (FIG6_SPEED, 0.24) if quick else _grid(0.10, 0.30, 11)
+    values = (FIG6_SPEED, 0.24) if quick else (0.14, FIG6_SPEED, 0.22, 0.26)
+    kw = _quick(quick, kw)
     masses = (1.0, 10.0) if quick else WHEEL_MASSES
     cases = []
     for m in masses:
@@ -66,6 +79,7 @@ def fig8(quick: bool = False, **kw) -> Study:
 
 def optimal_speed(quick: bool = False, **kw) -> Study:
     """The optimal gait (speed and step length free) of the point mass and the three 10 kg wheels."""
+    kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
         Case(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), baseline) for r in REGENS)

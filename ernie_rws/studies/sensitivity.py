@@ -26,7 +26,7 @@ DEFAULTS = {"ra_over_kt2": 319.0, "eta_pos": 1.0, "clearance_scale": 2.0}
 NAMES = {"ra_over_kt2": "R_a / k_t^2", "eta_pos": "eta_pos", "clearance_scale": "clearance scale k"}
 UNITS = {"ra_over_kt2": " W/(N m)^2", "eta_pos": "", "clearance_scale": ""}
 LONG_STEP = 1.0  # normalized step length of claim (b)
-LONG_STEP_CHAIN = (0.4, 0.7, LONG_STEP)  # continuation towards it (points of the Fig. 7 grid)
+LONG_STEP_CHAIN = (0.6, LONG_STEP)  # continuation towards it (points of the Fig. 7 grid)
 
 
 @dataclass(frozen=True)
