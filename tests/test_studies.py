@@ -216,12 +216,10 @@ def test_unique_chains_cover_every_point_once_without_contained_chains():
                                                               unique_chains(reproduction_plan(True)[0])))
 
 
-def test_redraw_studies_hold_the_full_and_the_quick_grids():
-    """The studies of ``figures`` cover the values of both grids, so either kind of store redraws."""
-    for redraw, full, quick in zip(redraw_studies(), paper_studies(False), paper_studies(True)):
-        assert redraw.name == full.name
-        assert set(full.values) | set(quick.values) == set(redraw.values)
-        assert {c.label for c in quick.cases} <= {c.label for c in redraw.cases}
+def test_redraw_studies_follow_the_store(quick_store, tmp_path):
+    """``figures`` redraws a quick store with the quick grid and an empty or full store with the full one."""
+    assert [s.values for s in redraw_studies(quick_store)] == [s.values for s in paper_studies(True)]
+    assert [s.values for s in redraw_studies(ResultStore(tmp_path / "empty"))] == [s.values for s in paper_studies(False)]
 
 
 # ----------------------------------------------------------------------------- CLI

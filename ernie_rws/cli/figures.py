@@ -25,12 +25,15 @@ def run(args) -> int:
     if not Path(args.store).is_dir():
         raise StoreError(f"{args.store}: no such results store (a folder holding index.csv, gaits/ and records/)")
     store = ResultStore(args.store)
-    studies = redraw_studies()
+    studies = redraw_studies(store)
     paths = draw_figures(store, args.out, studies)
     for path in paths:
         print(path)
     if not paths:
         print(f"no point of the paper's studies in {store.root}: nothing drawn")
     if args.report:
-        print(write_report(store, args.out, studies, sensitivity_variants(False)))
+        from ..studies.paper import QUICK_N
+
+        quick = studies[0].cases[0].config.N == QUICK_N  # a store of a quick run
+        print(write_report(store, args.out, studies, sensitivity_variants(quick)))
     return 0

@@ -39,15 +39,20 @@ def reproduction_plan(quick: bool = False) -> tuple[list[Study], list[Variant]]:
     return paper_studies(quick), sensitivity_variants(quick)
 
 
-def redraw_studies() -> list[Study]:
-    """The paper's studies on the union of the full and the quick grids: what a store of either
-    kind of run may hold (for redrawing it without solving; missing points are left out)."""
-    out = []
-    for full, quick in zip(paper_studies(False), paper_studies(True)):
-        labels = {c.label for c in full.cases}
-        out.append(replace(full, values=tuple(sorted(set(full.values) | set(quick.values))),
-                           cases=full.cases + tuple(c for c in quick.cases if c.label not in labels)))
-    return out
+def redraw_studies(store: ResultStore | None = None) -> list[Study]:
+    """The paper's studies of the grid (full or quick) of which ``store`` holds more points.
+
+    The two grids differ in their configurations (quick mode also uses fewer waypoints), so a store
+    from either kind of run is redrawn with its own; missing points are left out.
+    """
+    full, quick = paper_studies(False), paper_studies(True)
+    if store is None:
+        return full
+
+    def held(studies: list[Study]) -> int:
+        return sum(store.has(c) for s in studies for chain in s.chains() for c in chain)
+
+    return quick if held(quick) > held(full) else full
 
 
 def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
