@@ -120,3 +120,16 @@ def test_unconverged_solve_is_reported_as_such():
     with pytest.raises(SolveError) as info:
         solve_gait(cfg, raise_on_failure=True)
     assert info.value.result is not None and not info.value.result.success
+
+
+def test_wheel_can_always_match_its_point_mass(point_mass_gait):
+    """Seeded with the point-mass optimum and an idle wheel, the wheel biped costs no more than the point mass."""
+    from ernie_rws.solve import solve_gait
+    from ernie_rws.studies.search import idle_wheel_seed
+
+    cfg = CASES["wheel"]
+    seed = idle_wheel_seed(point_mass_gait, cfg)
+    assert np.all(seed.u[:, -1] == 0.0)
+    r = solve_gait(cfg, seed=seed)
+    assert r.is_optimal(), r.status
+    assert r.cost_of_transport <= point_mass_gait.cost_of_transport * (1 + 1e-4)

@@ -99,3 +99,26 @@ def test_axes_map_to_configuration_fields():
         apply_axis(cfg, "mass-ratio", 1.0)
     study = Study("s", "speed", (0.1, 0.2), (Case("a", cfg), Case("b", cfg.replace(eta_neg_wheel=0.0))))
     assert [len(c) for c in study.chains()] == [2, 2]
+
+
+def test_wheel_point_above_its_point_mass_is_resolved_from_the_idle_wheel(tmp_path):
+    """baseline_chain re-solves a wheel point costing more than its point-mass equivalent from that gait."""
+    from ernie_rws.studies.sweep import baseline_chain, point_mass_equivalent
+
+    store = ResultStore(tmp_path)
+    wheel = make_config(speed=0.2)
+    pm = point_mass_equivalent(wheel)
+    store.put(make_result(pm))
+    store.put(dataclasses.replace(make_result(wheel), cost_of_transport=make_result(pm).cost_of_transport * 1.2))
+    calls = []
+
+    def solve(config, seed=None):
+        calls.append(seed.label)
+        return dataclasses.replace(make_result(config), cost_of_transport=make_result(pm).cost_of_transport * 0.99, seed=seed.label)
+
+    baseline_chain([wheel], store, solve)
+    assert calls and calls[0].startswith("idle-wheel:")
+    assert store.get(wheel).cost_of_transport == pytest.approx(make_result(pm).cost_of_transport * 0.99)
+    assert any(a["seed"].startswith("idle-wheel") for a in store.record(wheel)["attempts"])
+    baseline_chain([wheel], store, solve)  # a re-run does not try again
+    assert len(calls) == 1

@@ -123,7 +123,8 @@ def _run_chain(solve_chain: SolveChain, chain: list[ProblemConfig], root: str, s
 def run_chains(chains: Sequence[Sequence[ProblemConfig]], store: ResultStore | str | Path, *,
                solve: Solve | None = None, solve_chain: SolveChain = solve_chain, workers: int | None = None,
                scheduler: str | None = None, executor: cf.Executor | None = None, progress: bool = True,
-               poll_interval: float = POLL_INTERVAL, pool_restarts: int = 2, raise_on_error: bool = True) -> RunReport:
+               poll_interval: float = POLL_INTERVAL, pool_restarts: int = 2, raise_on_error: bool = True,
+               skip_stored: bool = True) -> RunReport:
     """Run a study's chains in parallel into ``store``; re-running resumes point by point.
 
     chains: independent chains, each an ordered list of configurations (see :func:`solve_chain`).
@@ -139,6 +140,8 @@ def run_chains(chains: Sequence[Sequence[ProblemConfig]], store: ResultStore | s
     pool_restarts: how many times a local pool broken by a dying worker is replaced, its unfinished
         chains resubmitted (they resume from the store). A Dask cluster retries on its own.
     raise_on_error: raise :class:`ChainError` after the run if a chain raised; else only report it.
+    skip_stored: do not submit a chain whose points are all stored (False for a pass that revisits
+        stored points, such as :func:`ernie_rws.studies.sweep.baseline_chain`).
 
     Chains whose points are all stored are not submitted. A chain that raises does not stop the
     others; what it stored before is kept. A worker that dies loses only its point in flight.
@@ -160,7 +163,7 @@ def run_chains(chains: Sequence[Sequence[ProblemConfig]], store: ResultStore | s
 
     before = store.statuses()
     report = RunReport(n_chains=len(chains), n_points=len(keys), n_done_before=len(keys & before.keys()))
-    todo = [i for i, chain in enumerate(chains) if not all(store.has(config) for config in chain)]
+    todo = [i for i, chain in enumerate(chains) if not (skip_stored and all(store.has(config) for config in chain))]
     report.chain_results = [None] * len(chains)
 
     bar = _progress_bar(report, progress)

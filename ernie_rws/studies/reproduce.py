@@ -16,7 +16,7 @@ from .paper import paper_studies
 from .report import write_report
 from .sensitivity import Variant, sensitivity_studies, sensitivity_variants
 from .store import ResultStore
-from .sweep import Study, continuation_chain
+from .sweep import Study, baseline_chain, continuation_chain
 
 STORE_DIR = "store"
 
@@ -71,6 +71,12 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     chains = unique_chains(studies + sensitivity_studies(variants))
     run = run_chains(chains, store, solve=solve, solve_chain=continuation_chain, workers=workers, scheduler=scheduler,
                      progress=progress, raise_on_error=False)
+    # second pass: a wheel point above its point-mass equivalent is re-solved from it (wheel idling)
+    wheel_chains = [chain for chain in chains if chain[0].has_wheel]
+    second = run_chains(wheel_chains, store, solve=solve, solve_chain=baseline_chain, workers=workers, scheduler=scheduler,
+                        progress=progress, raise_on_error=False, skip_stored=False)
+    run.errors += second.errors
+    run.elapsed += second.elapsed
     draw_figures(store, out_dir, studies)
     path = write_report(store, out_dir, studies, variants, run=run)
     if run.errors:

@@ -57,3 +57,21 @@ def wheel_seeds(config: ProblemConfig, from_result: GaitResult | None = None) ->
         full = f"{label}:{'result' if from_result is not None else 'pendulum'}"
         seeds.append((full, Seed(q, v, u, base.lam.copy(), base.h, full)))
     return seeds
+
+
+def idle_wheel_seed(baseline: GaitResult, config: ProblemConfig) -> Seed:
+    """The point-mass gait ``baseline`` as a wheel gait whose wheel idles (u_w = 0, no absolute spin).
+
+    With no torque the wheel keeps its absolute angular velocity (zero here), so it exerts nothing on
+    the torso and costs nothing: the point-mass optimum is a feasible wheel gait of equal cost (the
+    wheel's relative rate is minus the torso's pitch rate). A wheel optimum above its point-mass
+    baseline is therefore a local optimum, and this seed leads out of it.
+    """
+    robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
+    seed = seed_from_result(baseline, config, robot)
+    iw, ip, ku = robot.index("wheel"), robot.index("pitch"), robot.actuator_names.index("wheel")
+    seed.q[:, iw] = -(seed.q[:, ip] - seed.q[0, ip])
+    seed.v[:, iw] = -seed.v[:, ip]
+    seed.u[:, ku] = 0.0
+    seed.label = f"idle-wheel:{baseline.config.key()}"
+    return seed

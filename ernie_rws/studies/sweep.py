@@ -18,7 +18,7 @@ import numpy as np
 from ..config import ProblemConfig, mass_for_ratio
 from ..errors import ConfigError
 from ..result import GaitResult
-from .search import wheel_seeds
+from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
 
 AXES = ("speed", "step-length", "mass-ratio", "wheel-mass")
@@ -210,3 +210,45 @@ def _suspicious(results: list[GaitResult | None], chain: Sequence[ProblemConfig]
         return False
     interp = before.cost_of_transport + (after.cost_of_transport - before.cost_of_transport) * (x - xb) / (xa - xb)
     return current.cost_of_transport > interp * (1 + JUMP_TOLERANCE)
+
+
+def point_mass_equivalent(config: ProblemConfig) -> ProblemConfig:
+    """The point-mass problem of a wheel problem: same mass at the hip, no rotational inertia, no motor."""
+    default = ProblemConfig()
+    return replace(config, robot="point-mass", eta_neg_wheel=default.eta_neg_wheel, wheel_radius=default.wheel_radius)
+
+
+def baseline_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
+    """Second pass over a wheel chain: a point that costs more than its point-mass equivalent (or failed
+    where it converged) is re-solved from that gait with the wheel idling (:func:`idle_wheel_seed`).
+
+    The idle-wheel gait is feasible and costs exactly the point mass's, so a wheel optimum must not be
+    above it; a point above it sat in a worse local optimum. Every attempt is recorded; the cheapest
+    converged result is kept.
+    """
+    outcomes = []
+    for config in chain:
+        if not config.has_wheel:
+            continue
+        base = store.get(point_mass_equivalent(config))
+        if base is None:
+            continue
+        current = store.get(config)
+        record = store.record(config) or {}
+        attempts = list(record.get("attempts", []))
+        if any(str(a.get("seed", "")).startswith("idle-wheel") for a in attempts):
+            continue  # tried in an earlier run
+        if current is not None and current.cost_of_transport <= base.cost_of_transport:
+            continue
+        seed = idle_wheel_seed(base, config)
+        candidate = solve(config, seed=seed)
+        attempts.append(attempt_record(candidate, seed=seed.label))
+        if candidate.success and _cost(candidate) < _cost(current):
+            store.put(candidate, attempts=attempts)
+            outcomes.append({"key": config.key(), "outcome": "improved", "status": candidate.status, "seed": seed.label})
+        elif current is not None:
+            store.put(current, attempts=attempts)
+        else:
+            last = store.get(config, infeasible=True)
+            store.put_infeasible(config, record.get("status", candidate.status), last_iterate=last, attempts=attempts)
+    return outcomes
