@@ -20,7 +20,7 @@ from ernie_rws.studies.store import ResultStore
 NUMBER = re.compile(r"-?\d+(\.\d+)?")
 # the claims of Section III, each a row of the table (a substring of its first cell)
 CLAIMS = ("at the optimal gait, eta_neg 1", "over speed, 10 kg RWS, eta_neg 1 ", "over speed, 10 kg RWS, eta_neg 0.5 ",
-          "over speed, 10 kg RWS, eta_neg 0 ", "at the longest step", "at d_s/l 1,",
+          "over speed, 10 kg RWS, eta_neg 0 ", "at the longest step", "at d_s/l 1.0,",
           "longest feasible normalized step, 10 kg point mass", "longest feasible normalized step, 10 kg RWS, 0 %",
           "longest feasible normalized step, 10 kg RWS, 50 %", "longest feasible normalized step, 10 kg RWS, 100 %",
           "over speed, 1 kg RWS vs 1 kg point mass", "over speed, 10 kg RWS vs 10 kg point mass",
@@ -88,8 +88,8 @@ def test_claimed_reductions_equal_the_synthetic_savings(quick_store):
     assert "infeasible at v* 0.24" in row("over speed, 10 kg RWS, eta_neg 1 ").measured
     assert row("eta_neg 0.5 (Fig. 5)").measured.startswith("6.0 to 6.0 %")
     assert row("eta_neg 0 (Fig. 5)").measured.startswith("2.0 to 2.0 % over v* 0.14-0.24 (3 of 3 points)")
-    assert row("at the longest step").measured == "10.0 % at d_s/l 1"  # both converge up to 1.0 only
-    assert row("at d_s/l 1,").value == pytest.approx(10.0)
+    assert row("at the longest step").measured == "10.0 % at d_s/l 1.00"  # both converge up to 1.0 only
+    assert row("at d_s/l 1.0,").value == pytest.approx(10.0)
     assert row("step, 10 kg point mass").measured == "1.00 (infeasible at 1.25)"
     assert row("step, 10 kg RWS, 100 %").value == 1.25
     assert row("1 kg RWS vs 1 kg").value == pytest.approx(SMALL_WHEEL_REDUCTION)
@@ -108,7 +108,7 @@ def test_claims_say_infeasible_where_nothing_converged(tmp_path):
     (opt,) = [c for n, c in rows.items() if "at the optimal gait" in n]
     assert opt.measured.startswith("infeasible (point mass") and opt.value is None
     (pm,) = [c for n, c in rows.items() if "step, 10 kg point mass" in n]
-    assert pm.measured == "infeasible (from d_s/l 0.4)"
+    assert pm.measured == "infeasible (from d_s/l 0.40)"
     for name, c in rows.items():
         if "(Fig. 7)" in name and "RWS" in name and "longest" not in name:
             assert c.measured.startswith("infeasible"), name

@@ -103,7 +103,7 @@ def _longest_claim(label: str, paper: str, points: list[Point]) -> Claim:
     claim = f"longest feasible normalized step, {label} (Fig. 7)"
     best, fail = longest_feasible(points)
     if best is None:
-        return Claim(claim, paper, f"infeasible (from d_s/l {fail:g})" if fail is not None else NOT_COMPUTED)
+        return Claim(claim, paper, f"infeasible (from d_s/l {fail:.2f})" if fail is not None else NOT_COMPUTED)
     text = f"{best:.2f}" + (f" (infeasible at {fail:g})" if fail is not None
                             else f" (every computed step up to {max(p.value for p in points if p.solved):g} converged)")
     return Claim(claim, paper, text, best)
@@ -149,13 +149,13 @@ def claims(store: ResultStore, studies: list[Study]) -> list[Claim]:
         ok = [r for r in reds7 if r.state == SOLVED]
         if ok:
             r = max(ok, key=lambda r: r.value)
-            rows.append(Claim(claim, "more than 20 % at long steps", f"{_pct(r.percent)} at d_s/l {r.value:g}", r.percent))
+            rows.append(Claim(claim, "more than 20 % at long steps", f"{_pct(r.percent)} at d_s/l {r.value:.2f}", r.percent))
         else:
             rows.append(Claim(claim, "more than 20 % at long steps", _unsolved([r.state for r in reds7])))
     text, value = _reduction_text(step_reduction(store, fig7, LONG_STEP), detail=False)
     if fig7 is not None and value is None and text == NOT_COMPUTED and not any(math.isclose(v, LONG_STEP) for v in fig7.values):
-        text = f"{NOT_COMPUTED} (d_s/l {LONG_STEP:g} is not on the grid)"
-    rows.append(Claim(f"c_et reduction at d_s/l {LONG_STEP:g}, RWS eta_neg 1 (Fig. 7)", "more than 20 % at long steps",
+        text = f"{NOT_COMPUTED} (d_s/l {LONG_STEP:.1f} is not on the grid)"
+    rows.append(Claim(f"c_et reduction at d_s/l {LONG_STEP:.1f}, RWS eta_neg 1 (Fig. 7)", "more than 20 % at long steps",
                       text, value))
 
     if fig7 is not None:
@@ -311,10 +311,10 @@ def sensitivity_table(store: ResultStore, variants: list[Variant], studies: list
         step, _ = _reduction_text(r.long_step, detail=False)
         table.append([r.label] + [f"{r.parameters[p]:g}" for p in NAMES] + [opt, step])
     text = markdown_table(["variant"] + [f"{n}" for n in NAMES.values()] +
-                          ["reduction at the optimal gait (eta_neg 1)", f"reduction at d_s/l {LONG_STEP:g} (eta_neg 1)"],
+                          ["reduction at the optimal gait (eta_neg 1)", f"reduction at d_s/l {LONG_STEP:.1f} (eta_neg 1)"],
                           table)
     notes = []
-    for name, get in (("at the optimal gait", lambda r: r.optimal), (f"at d_s/l {LONG_STEP:g}", lambda r: r.long_step)):
+    for name, get in (("at the optimal gait", lambda r: r.optimal), (f"at d_s/l {LONG_STEP:.1f}", lambda r: r.long_step)):
         values = [get(r).percent for r in rows if get(r) is not None and get(r).state == SOLVED]
         if len(values) > 1:
             notes.append(f"- reduction {name}: {min(values):.1f} to {max(values):.1f} % over {len(values)} parameter sets")
