@@ -129,7 +129,7 @@ def test_sensitivity_table_has_a_row_per_variant_with_its_own_numbers(tmp_path):
     """The full sensitivity: a default row and one per variant; the synthetic reduction scales with
     R_a / k_t^2, so the R_a / k_t^2 = 200 row shows 10 * 200 / 319 %."""
     studies = paper_studies(quick=True)
-    variants = sensitivity_variants(quick=False)
+    variants = sensitivity_variants(quick=False, long_step=True)
     assert [(v.parameter, v.value) for v in variants] == [("ra_over_kt2", 200.0), ("ra_over_kt2", 350.0),
                                                          ("eta_pos", 1.25), ("clearance_scale", 1.0),
                                                          ("clearance_scale", 3.0)]

@@ -36,7 +36,7 @@ def wheel(mass: float = 10.0, regen: float = 1.0, **kw) -> ProblemConfig:
 
 def fig4(quick: bool = False, **kw) -> Study:
     """c_et at the optimal speed and step length over the body-to-leg mass ratio, 4 constraint sets."""
-    values = _grid(BASE_RATIO, 5.2, 2) if quick else _grid(BASE_RATIO, 6.0, 5)
+    values = _grid(BASE_RATIO, 5.2, 2) if quick else (BASE_RATIO, 23.6 / LEG_MASS, 6.0)  # 4.72: a 10 kg hip mass
     kw = _quick(quick, kw)
     sets = (("clearance, K_flex 15 deg", True, 15.0), ("clearance, K_flex 10 deg", True, 10.0),
             ("clearance, K_flex 0 deg", True, 0.0), ("no clearance, K_flex 0 deg", False, 0.0))
@@ -46,7 +46,7 @@ def fig4(quick: bool = False, **kw) -> Study:
 
 def fig5(quick: bool = False, **kw) -> Study:
     """% reduction of c_et by a 10 kg wheel (eta_neg 0, 0.5, 1) against a 10 kg point mass, over speed."""
-    values = (0.14, FIG6_SPEED, 0.24) if quick else _grid(0.10, 0.30, 6)  # includes Fig. 6's 0.18
+    values = (0.14, FIG6_SPEED, 0.24) if quick else (0.14, FIG6_SPEED, 0.22, 0.26)
     kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, **kw)),) + tuple(
@@ -57,7 +57,7 @@ def fig5(quick: bool = False, **kw) -> Study:
 def fig7(quick: bool = False, **kw) -> Study:
     """c_et over normalized step length 0.1-1.3 (speed free): point mass and the three wheels."""
     # quick: 1.0 for the long-step claim; full: every 0.1 and the paper's limit 1.25
-    values = (0.4, 1.0, 1.25) if quick else (0.2, 0.4, 0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.25, 1.3)
+    values = (0.4, 1.0, 1.25) if quick else (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.25, 1.3)
     kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
@@ -67,7 +67,7 @@ def fig7(quick: bool = False, **kw) -> Study:
 
 def fig8(quick: bool = False, **kw) -> Study:
     """% reduction of c_et by wheels of 1, 2.5, 5 and 10 kg (eta_neg = 1) against equal point masses."""
-    values = (FIG6_SPEED, 0.24) if quick else (0.14, FIG6_SPEED, 0.22, 0.26)
+    values = (FIG6_SPEED, 0.24) if quick else (0.14, FIG6_SPEED, 0.22)
     kw = _quick(quick, kw)
     masses = (1.0, 10.0) if quick else WHEEL_MASSES
     cases = []

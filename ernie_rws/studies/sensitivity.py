@@ -73,14 +73,15 @@ def variant_studies(parameter: str, value: float, quick: bool = False, long_step
     return tuple(studies)
 
 
-def sensitivity_variants(quick: bool = False) -> list[Variant]:
+def sensitivity_variants(quick: bool = False, long_step: bool = False) -> list[Variant]:
     """The variants of the sensitivity table.
 
-    Full: R_a / k_t^2 in {200, 350}, eta_pos in {1.25}, k in {1, 3}, both claims. Quick (CI): one
-    value per field and the optimal-gait claim only.
+    Full: R_a / k_t^2 in {200, 350}, eta_pos in {1.25}, k in {1, 3}; quick (CI): one value per
+    field. Both recompute the optimal-gait claim only unless ``long_step`` (the claim at d_s/l = 1,
+    two chains more per variant; too long for this project's 2-core reproduction).
     """
     params = QUICK_PARAMETERS if quick else PARAMETERS
-    return [Variant(p, v, variant_studies(p, v, quick, long_step=not quick)) for p, values in params.items() for v in values]
+    return [Variant(p, v, variant_studies(p, v, quick, long_step=long_step)) for p, values in params.items() for v in values]
 
 
 def sensitivity_studies(variants: list[Variant]) -> list[Study]:
