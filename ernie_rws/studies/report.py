@@ -349,7 +349,7 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
               "## Optimal gaits (speed and step length free)", "", optimal_table(store, by_name.get("optimal")), ""]
     if sensitivity is not None:
         note = ("Each variant changes one number the paper leaves open (PROBLEM.md); the default row is the paper's "
-                "studies above. A quick run recomputes the optimal-gait claim only.")
+                "studies above. 'not computed' at d_s/l 1.0: that run recomputed the optimal-gait claim only.")
         lines += ["## Sensitivity of the headline claims", "", note, "", sensitivity_table(store, sensitivity, studies), ""]
     lines += ["## Figures", ""]
     for name, caption in CAPTIONS.items():
