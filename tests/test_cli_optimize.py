@@ -33,8 +33,10 @@ def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gai
 def test_failed_solve_exits_nonzero_and_marks_the_file(tmp_path, capsys, monkeypatch):
     """A solve that does not converge exits 1, writes the last iterate marked unsuccessful, prints no optimum."""
     import ernie_rws.config as config
+    import ernie_rws.solve as solve
 
     monkeypatch.setattr(config, "DEFAULT_IPOPT", config.DEFAULT_IPOPT + (("max_iter", 2),))
+    monkeypatch.setattr(solve, "_SOLVERS", {})  # the crippled solver must not outlive this test in the cache
     out = tmp_path / "fail.npz"
     code = main(["optimize", "--robot", "base", "--speed", "0.18", "--out", str(out), "--json"])
     text = capsys.readouterr().out
