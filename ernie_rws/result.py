@@ -152,7 +152,7 @@ def save_gait(result: GaitResult, path: str | Path) -> Path:
     """Write a gait file atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    meta = json.dumps(result.metadata(), default=_json_default)
+    meta = json.dumps(result.metadata(), default=json_default)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp.npz")
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -174,7 +174,8 @@ def _umask() -> int:
     return mask
 
 
-def _json_default(x):
+def json_default(x):
+    """JSON encoder fallback for numpy scalars and arrays."""
     if isinstance(x, np.generic):
         return x.item()
     if isinstance(x, np.ndarray):

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..config import ProblemConfig
 from ..errors import GaitFileError, StoreError
-from ..result import ARRAYS, GaitResult, load_gait, save_gait
+from ..result import ARRAYS, GaitResult, json_default as _json_default, load_gait, save_gait
 
 INDEX_NAME = "index.csv"
 LOCK_NAME = ".lock"
@@ -443,10 +443,3 @@ def _rows_to_csv(rows: Iterable[dict]) -> str:
     writer.writerows(rows)
     return buffer.getvalue()
 
-
-def _json_default(x):
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(f"not JSON serializable: {type(x)}")
