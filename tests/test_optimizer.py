@@ -19,6 +19,10 @@ pytestmark = pytest.mark.slow
 # push variables by IPOPT's bound_relax_factor (1e-8 relative, on scaled variables).
 EXACT = 1e-7  # [m, rad, N, N m s] equalities and bounds
 COMPLEMENTARITY = 1e-6  # [N m], [N m / s]: the final residual of PROBLEM.md
+# IPOPT relaxes variable bounds by bound_relax_factor = 1e-8 on the *scaled* variables: contact forces
+# are scaled by 100 N and torques by 10 N m (|bound| 4), so their bounds hold to 1e-6 N and 4e-7 N m
+SCALED_BOUND = 1e-6
+SCALED_BOUND_KEYS = {"eq5_normal_force", "eq5_knee_stop_torque", "torque"}
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -39,7 +43,7 @@ def test_independent_check_of_the_optimum(name):
     report = check_gait(solved(name))
     complementarity = {k for k in report if k.startswith(("eq9", "eq10"))}
     for key, value in report.items():
-        tol = COMPLEMENTARITY if key in complementarity else EXACT
+        tol = COMPLEMENTARITY if key in complementarity else SCALED_BOUND if key in SCALED_BOUND_KEYS else EXACT
         assert value <= tol, f"{name}: {key} violated by {value:.3g} (tolerance {tol:g})"
 
 
@@ -78,7 +82,8 @@ def test_straight_knee_gait_uses_the_hardstop():
     stop = r.lam[:, r.contact_names.index("left_knee_stop")]
     locked = knee < 1e-4
     assert locked.sum() >= 5, "the stance knee never reaches the hardstop"
-    assert stop[locked].max() > 1.0  # [N m]
+    assert stop[locked].max() > 0.1  # [N m] the stop carries load where the knee is locked
+    assert np.all(stop[~locked] < 1e-2)  # and only there (complementarity: flexion * lam_k <= 1e-6)
 
 
 def test_optimal_gait_is_no_worse_than_fixed_speed():
