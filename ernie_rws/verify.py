@@ -81,8 +81,10 @@ def check_gait(result: GaitResult) -> dict[str, float]:
         worst("eq6_friction_cone", np.abs(lx) - cfg.mu * lz)
         worst("eq8_foot_height", -phi)
         worst("eq8_knee_flexion", -knee)
-        worst("eq9_height_complementarity", np.abs(phi * lz))
-        worst("eq9_knee_complementarity", np.abs(knee * lk))
+        # eq. (9) as relaxed in the NLP: phi lam_z <= eps. A negative product comes only from a
+        # penetration that IPOPT's constraint tolerance allows (about 1e-8 m), bounded by eq8 above.
+        worst("eq9_height_complementarity", phi * lz)
+        worst("eq9_knee_complementarity", knee * lk)
         # eq. (10): discrete displacement; waypoint 1's predecessor is waypoint N-1 with legs swapped, shifted by -d_s
         other = 1 - f
         prev = np.vstack([pos[N - 2, other] - np.array([d_s, 0.0]), pos[:-1, f]])
