@@ -1,8 +1,12 @@
 """Initial guesses: a built-in inverted-pendulum walk, and warm starts from earlier results.
 
-The built-in seed (PROBLEM.md, "known to matter"): the hip moves at constant height over the
-stance foot; both legs follow by two-link inverse kinematics, the swing foot along the clearance
-curve plus a margin; torques and contact forces are fitted to eq. (4) by least squares.
+The built-in seed (PROBLEM.md, "known to matter"): the hip vaults over the stance foot on the arc of
+the stance leg held at the minimum knee flexion, timed like an inverted pendulum (slow at the top,
+fast at the ends) so that gravity rather than the motors does most of the work; the swing foot
+follows the clearance curve plus a margin; both legs by two-link inverse kinematics. Torques and
+the stance foot's force are fitted to eq. (4) by least squares at waypoints 2..N; waypoint 1 takes
+them from waypoint N through the leg swap (periodicity), so that at waypoint 1 the trailing foot
+carries the load and the leading foot has just touched down (the transfer of support).
 """
 
 from __future__ import annotations
@@ -18,10 +22,13 @@ from .model import GRAVITY, LEG_LENGTH, ErnieModel
 from .result import GaitResult
 from .transcription.constraints import CONTACT_NAMES, clearance
 
+SWAP_CONTACTS = (2, 3, 0, 1, 5, 4)  # contact variables with the legs swapped (left <-> right foot and knee)
+
 THIGH, SHANK = 0.36, 0.36  # [m]
 DEFAULT_STEP = 0.45  # [m] step length of the seed when the problem leaves it free
 DEFAULT_SPEED = 0.2  # [-] normalized speed of the seed when the problem leaves it free
 SWING_MARGIN = 0.02  # [m] above the clearance curve
+STANCE_MARGIN = 2.0  # [deg] stance knee flexion above K_flex (the optimum holds it at K_flex)
 
 
 @dataclass
@@ -53,31 +60,54 @@ def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float) -> tuple[np.ndarray
 
 
 def _fit_controls(robot: ErnieModel, q, v, h, config: ProblemConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares u and stance-foot force from eq. (4) at each waypoint."""
+    """Least-squares u and stance-foot force from eq. (4) at waypoints 2..N; waypoint 1 by periodicity."""
     model, data = robot.model, robot.model.createData()
-    N, nv, nu = q.shape[0], robot.nv, robot.nu
+    N, nu = q.shape[0], robot.nu
     u = np.zeros((N, nu))
     lam = np.zeros((N, len(CONTACT_NAMES)))
     fid = robot.foot_frame_id(robot.foot_frames[0])
-    for i in range(N):
+    for i in range(1, N):
         qp = robot.to_pinocchio_q(q[i])
         M = pin.crba(model, data, qp)
         M = np.triu(M) + np.triu(M, 1).T
         b = pin.nonLinearEffects(model, data, qp, v[i])
-        dv = (v[i] - v[i - 1]) if i > 0 else np.zeros(nv)
         pin.computeJointJacobians(model, data, qp)
         pin.framesForwardKinematics(model, data, qp)
         J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[[0, 2], :]
-        # M dv / h + b = B u + J^T lam
+        # M (v_i - v_{i-1}) / h + b = B u + J^T lam
         A = np.hstack([robot.B, J.T])
-        sol, *_ = np.linalg.lstsq(A, M @ dv / h + b, rcond=None)
+        sol, *_ = np.linalg.lstsq(A, M @ (v[i] - v[i - 1]) / h + b, rcond=None)
         u[i] = sol[:nu]
         lam[i, 0:2] = sol[nu:]
     umax = np.array([config.wheel_torque_max if n == "wheel" else config.joint_torque_max for n in robot.actuator_names])
     u = np.clip(u, -0.9 * umax, 0.9 * umax)
     lam[:, 1] = np.maximum(lam[:, 1], config.lambda_min + 5.0)
     lam[:, 0] = np.clip(lam[:, 0], -0.8 * config.mu * lam[:, 1], 0.8 * config.mu * lam[:, 1])
+    # waypoint 1 is waypoint N with the legs swapped: the trailing (right) foot still carries the
+    # load, the leading foot has just touched down without force; eq. (4) does not involve it
+    u[0] = robot.B.T @ robot.swap_legs() @ robot.B @ u[-1]
+    lam[0] = lam[-1, list(SWAP_CONTACTS)]
     return u, lam
+
+
+def _pendulum_angles(theta0: float, radius: float, duration: float, N: int) -> np.ndarray:
+    """Leg angle theta(t) at N even times of an inverted pendulum theta'' = (g / r) sin(theta)
+    that vaults from -theta0 to +theta0 in ``duration``, symmetric about the top [rad]."""
+    theta = np.linspace(-theta0, theta0, 2001)
+    k = 2.0 * GRAVITY / radius
+
+    def times(rate_top):
+        dt = 1.0 / np.sqrt(rate_top**2 + k * (1.0 - np.cos(theta)))
+        return np.concatenate([[0.0], np.cumsum(0.5 * (dt[1:] + dt[:-1]) * np.diff(theta))])
+
+    lo, hi = 1e-6, 1e3  # [rad/s] angular rate at the top: bisection for the step's duration
+    if times(hi)[-1] > duration or theta0 <= 0.0:
+        return np.linspace(-theta0, theta0, N)
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if times(mid)[-1] > duration else (lo, mid)
+    t = times(math.sqrt(lo * hi))
+    return np.interp(np.linspace(0.0, t[-1], N), t, theta)
 
 
 def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None = None, speed: float | None = None) -> Seed:
@@ -90,28 +120,28 @@ def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None =
         d_s = DEFAULT_STEP if step is None else step
     vstar = config.speed if config.speed is not None else (DEFAULT_SPEED if speed is None else speed)
     h = float(np.clip(d_s / (vstar * vel_scale) / (N - 1), config.h_min, config.h_max))
-    flex_min = math.radians(config.knee_flex) + math.radians(8.0)
-    reach = (THIGH + SHANK) * math.cos(flex_min / 2)
-    z_h = float(np.clip(math.sqrt(max(reach**2 - (d_s / 2) ** 2, 0.0)), config.hip_height_min + 0.01, config.hip_height_max - 0.01))
+    k_stance = math.radians(config.knee_flex + STANCE_MARGIN)
+    reach = (THIGH + SHANK) * math.cos(k_stance / 2)  # hip to foot with the knee at k_stance
 
     s = np.linspace(0.0, 1.0, N)
-    x_h = s * d_s  # hip from x = 0 ...
-    stance_x = d_s / 2  # ... over the stance foot at d_s / 2 ...
+    stance_x = d_s / 2  # the hip goes from x = 0 to d_s over the stance foot at d_s / 2 ...
+    theta = _pendulum_angles(math.asin(min(stance_x / reach, 0.99)), reach, (N - 1) * h, N)
+    x_h = stance_x + reach * np.sin(theta)
+    z_h = np.clip(reach * np.cos(theta), config.hip_height_min + 0.005, config.hip_height_max - 0.005)
     smooth = s * s * (3 - 2 * s)
     swing_x = -d_s / 2 + smooth * 2 * d_s  # ... while the swing foot goes from -d_s/2 to 3 d_s/2
     lift = clearance(s, config.clearance_max, config.clearance_scale) if config.clearance else 0.05 * 4 * s * (1 - s)
     swing_z = lift + SWING_MARGIN * 4 * s * (1 - s)
 
-    th1, k1 = _leg_ik(stance_x - x_h, -z_h * np.ones(N), flex_min)
-    th2, k2 = _leg_ik(swing_x - x_h, swing_z - z_h, flex_min)
-    k2 = np.maximum(k2, flex_min)
+    th1, k1 = _leg_ik(stance_x - x_h, -z_h, 0.999 * k_stance)
+    th2, k2 = _leg_ik(swing_x - x_h, swing_z - z_h, 0.999 * k_stance)
     q = np.zeros((N, robot.nv))
     q[:, robot.index("x_h")] = x_h
     q[:, robot.index("z_h")] = z_h
     q[:, robot.index("left_hip")] = th1
-    q[:, robot.index("left_knee")] = np.maximum(k1, flex_min)
+    q[:, robot.index("left_knee")] = np.maximum(k1, k_stance)
     q[:, robot.index("right_hip")] = th2
-    q[:, robot.index("right_knee")] = k2
+    q[:, robot.index("right_knee")] = np.maximum(k2, k_stance)
     q = _make_periodic(robot, q)
     v = np.zeros_like(q)
     v[1:] = (q[1:] - q[:-1]) / h

@@ -3,13 +3,22 @@ on the complementarity constraints, warm-started stage to stage with primal and 
 
 ``solve_gait(config)`` is the entry point; ``build_solver(config)`` returns the reusable
 :class:`GaitSolver` for inspection or for many solves of one problem structure (a sweep).
+
+The homotopy (measured, see ``benchmarks/solve.py``): the cost is hard for IPOPT not because of the
+complementarity relaxation eps but because of the eta blend of eq. (13). The energy-optimal gait
+holds many motors at zero power (torque or rate zero), where the blend p eta(p) of a narrow band
+is a smoothed kink whose negative curvature (about 1.5 / delta) forces large inertia corrections
+in IPOPT. So a cold start solves its first stage with a wide band (``FIRST_BAND``) and then narrows
+it to ``config.eta_band`` in one jump together with the first large step in eps; the remaining eps
+stages are cheap. Every stage after the first is warm-started with the previous primal and dual
+solution and a small barrier parameter.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -22,14 +31,31 @@ from .result import GaitResult
 from .robot import FOOT_FRAMES, robot_description
 from .seed import Seed, pendulum_seed, seed_from_result
 from .transcription import CONTACT_NAMES, Transcription, build_transcription, gait_energy
+from .transcription import problem as _problem
 from .transcription.problem import mode_of
 
-COLD_STAGES = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6)  # eps of the homotopy from the built-in seed
-WARM_STAGES = (1e-3, 1e-4, 1e-5, 1e-6)  # from a neighbouring result
-SUCCESS = ("Solve_Succeeded",)
-DELTA_PER_EPS = 50.0  # [W / (N m)] eta-blend width follows eps early in the homotopy (a C1 kink of
-#                       width 0.05 W makes the Hessian stiff; it is narrowed to config.eta_band)
+FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (then config.eta_band)
+COLD_STAGES = (1e-1, 1e-3)  # eps of the homotopy from the built-in seed, before the final stage
+NEIGHBOUR_BAND = 5.0  # [W] eta-blend half-width of the first stage from a neighbouring result
+WARM_STAGES = ((1e-3, NEIGHBOUR_BAND),)  # from a neighbouring result (primal only), before the final stage
 FINAL_EPS_MARGIN = 0.9  # last stage at 0.9 tol so that IPOPT's own tolerance keeps the residual <= tol
+SUCCESS = ("Solve_Succeeded",)
+RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
+PROJECT = True
+IPOPT_UNITS: dict = {"u": 0.3, "v": None}  # IPOPT's unit of torque [N m] and of velocity [rad/s, m/s] (None: the transcription's)
+MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
+
+# IPOPT options of the three kinds of stage (on top of config.ipopt_options())
+COLD_OPTIONS: dict = {}
+WARM_OPTIONS = {  # later homotopy stages: primal and dual warm start, small barrier parameter
+    "warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9,
+    "perturb_dec_fact": 0.1,  # inertia correction: try a 10x smaller regularization first (fewer iterations)
+}
+FINAL_OPTIONS = {  # the last stage (warm) in addition
+    "constr_viol_tol": 1e-10,  # [m, N, ...] a foot 1e-8 m below ground under 300 N would read as a product of 3e-6
+}
+NEIGHBOUR_OPTIONS = {"mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6}  # first stage from a neighbouring result
 
 
 @dataclass
@@ -39,29 +65,81 @@ class Stage:
     iterations: int
     seconds: float
     cost_of_transport: float
+    delta: float = math.nan  # [W] eta-blend half-width of the stage
 
 
 @dataclass
 class GaitSolver:
-    """A built NLP and its IPOPT solvers, reusable across homotopy stages and sweep points."""
+    """A built NLP and its IPOPT solvers, reusable across homotopy stages and sweep points.
+
+    The NLP and its derivatives are built once; the IPOPT instances (cold, warm and neighbour
+    options) are created on first use and share those derivative functions.
+    """
 
     config: ProblemConfig
     robot: ErnieModel
     dyn: Dynamics
     transcription: Transcription
-    cold: ca.Function
-    warm: ca.Function
-    neighbour: ca.Function
     build_seconds: float = 0.0
     _cache_key: tuple = field(default=(), repr=False)
+    _solvers: dict = field(default_factory=dict, repr=False)
+    _derivatives: dict = field(default_factory=dict, repr=False)
+    _derivatives_nlp: dict = field(default_factory=dict, repr=False)
+    scaling: np.ndarray = field(default=None, repr=False)  # d: transcription variables x = d * (IPOPT's y)
 
+    # -- IPOPT instances -------------------------------------------------------------------
+    def nlpsol(self, kind: str) -> ca.Function:
+        """The IPOPT instance of ``kind`` ("cold", "warm", "final" or "neighbour"), created on first use."""
+        if kind not in self._solvers:
+            extra = {"cold": COLD_OPTIONS, "warm": WARM_OPTIONS, "final": {**WARM_OPTIONS, **FINAL_OPTIONS},
+                     "neighbour": NEIGHBOUR_OPTIONS}[kind]
+            opts = _ipopt_options(self.config, **extra)
+            opts.update(self._derivatives)
+            solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self._ipopt_nlp(), opts)
+            if not self._derivatives:  # share the first instance's derivative functions with the others
+                self._derivatives.update({opt: solver.get_function(name) for opt, name in (
+                    ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
+            self._solvers[kind] = solver
+        return self._solvers[kind]
+
+    def _ipopt_nlp(self) -> dict:
+        """The transcription's NLP in IPOPT's variables y = x / d (see :func:`solver_scaling`)."""
+        if "nlp" not in self._derivatives_nlp:
+            nlp = self.transcription.nlp
+            d = self.scaling
+            if np.all(d == 1.0):
+                self._derivatives_nlp["nlp"] = nlp
+            else:
+                F = ca.Function("nlp_x", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]])
+                y = ca.SX.sym("y", nlp["x"].shape[0])
+                f, g = F(y * ca.DM(d), nlp["p"])
+                self._derivatives_nlp["nlp"] = {"x": y, "p": nlp["p"], "f": f, "g": g}
+        return self._derivatives_nlp["nlp"]
+
+    @property
+    def cold(self) -> ca.Function:
+        return self.nlpsol("cold")
+
+    @property
+    def warm(self) -> ca.Function:
+        return self.nlpsol("warm")
+
+    @property
+    def neighbour(self) -> ca.Function:
+        return self.nlpsol("neighbour")
+
+    # -- solving ---------------------------------------------------------------------------
     def solve(self, config: ProblemConfig | None = None, seed: GaitResult | Seed | None = None,
-              stages: tuple[float, ...] | None = None, raise_on_failure: bool = False,
+              stages: tuple | None = None, raise_on_failure: bool = False,
               progress=None) -> GaitResult:
         """Solve ``config`` (default: the solver's own; it must share its structure).
 
         ``seed``: None for the built-in seed, a :class:`GaitResult` (warm start from an earlier
-        result) or a :class:`Seed`. ``progress``: an optional callable receiving each stage.
+        result) or a :class:`Seed`. ``stages``: the homotopy's eps values before the final one
+        (which is always 0.9 ``config.complementarity_tol``), each optionally as a pair
+        ``(eps, delta)`` with the eta-blend half-width delta [W]; by default delta is
+        ``FIRST_BAND`` in the first stage of a cold start and ``config.eta_band`` after it.
+        ``progress``: an optional callable receiving each :class:`Stage`.
         """
         cfg = self.config if config is None else config
         if structure_key(cfg) != self._cache_key:
@@ -76,47 +154,126 @@ class GaitSolver:
         from_result = not guess.label.startswith("pendulum") and not guess.label.startswith("wheel-")
         if stages is None:
             stages = WARM_STAGES if from_result else COLD_STAGES
-        stages = tuple(e for e in stages if e > cfg.complementarity_tol) + (FINAL_EPS_MARGIN * cfg.complementarity_tol,)
+        plan = self._plan(cfg, stages, from_result)
         x = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
         lam_x = lam_g = None
+        first = "neighbour" if from_result else "cold"
         records: list[Stage] = []
         t0 = time.perf_counter()
         status, iterations = "not started", 0
-        for k, eps in enumerate(stages):
-            p = tr.parameters(eps, cfg, max(cfg.eta_band, DELTA_PER_EPS * eps))
-            args = dict(x0=x, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg, p=p)
-            if lam_x is None:
-                solver = self.neighbour if from_result else self.cold
-            else:
-                solver = self.warm
-                args.update(lam_x0=lam_x, lam_g0=lam_g)
-            ts = time.perf_counter()
-            sol = solver(**args)
-            stats = solver.stats()
-            status = stats.get("return_status", "unknown")
-            n_it = int(stats.get("iter_count", 0))
-            iterations += n_it
-            x_new = np.asarray(sol["x"]).ravel()
-            rec = Stage(eps, status, n_it, time.perf_counter() - ts, float(tr.functions["cost_of_transport"](x_new, p)))
+        retries = 0 if _user_capped(cfg) else MAX_RETRIES
+        queue = list(plan)
+        done = 0  # stages of the plan completed
+        narrowed = False  # whether the first stage was repeated with a narrower band
+        while queue:
+            eps, delta = queue.pop(0)
+            kind = first if lam_x is None else "final" if not queue else "warm"
+            rec, x_new, lam_x_new, lam_g_new = self._stage(kind, cfg, x, lam_x, lam_g, eps, delta)
             records.append(rec)
+            iterations += rec.iterations
+            status = rec.status
             if progress is not None:
                 progress(rec)
-            if not np.all(np.isfinite(x_new)):
+            finite = bool(np.all(np.isfinite(x_new)))
+            first_stage = done == 0 and lam_x is None and not from_result and delta == plan[0][1] > cfg.eta_band
+            if first_stage and not narrowed and retries > 0 and not (status in SUCCESS and rec.cost_of_transport > 0.0):
+                # the first stage failed, or its optimum lives off the wide eta blend (a negative smoothed
+                # cost: the gait's powers are far below the band, as with straight knees): repeat it from
+                # the seed with a 10x narrower band
+                retries -= 1
+                narrowed = True
+                plan[0] = (eps, max(delta / 10.0, cfg.eta_band))
+                queue.insert(0, plan[0])
+                continue
+            if status in SUCCESS and finite:
+                x, lam_x, lam_g = x_new, lam_x_new, lam_g_new
+                if (eps, delta) == plan[done]:
+                    done += 1
+                continue
+            if retries > 0 and finite and status in RESUMABLE:
+                # IPOPT stalled near a solution: resume the same stage from its last iterate and duals
+                retries -= 1
+                x, lam_x, lam_g = x_new, lam_x_new, lam_g_new
+                queue.insert(0, (eps, delta))
+                continue
+            if retries > 0 and lam_x is not None and done > 0:
+                # a warm stage failed: go back to the last converged point and take a half step in log eps
+                retries -= 1
+                eps_prev = plan[done - 1][0]
+                queue[:0] = [(math.sqrt(eps_prev * eps), delta), (eps, delta)]
+                continue
+            if not finite:
                 status = f"{status} (non-finite iterate)"
-                break
-            x = x_new
-            if status not in SUCCESS:
-                break
-            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            else:
+                x = x_new
+            break
         seconds = time.perf_counter() - t0
-        success = status in SUCCESS and len(records) == len(stages)
-        result = self._result(cfg, x, tr.parameters(stages[-1], cfg), success, status, iterations, seconds, records, guess.label)
+        success = status in SUCCESS and done == len(plan)
+        result = self._result(cfg, x, tr.parameters(plan[-1][0], cfg, plan[-1][1]), success, status, iterations, seconds, records, guess.label)
         if raise_on_failure and not result.is_optimal():
-            raise SolveError(f"IPOPT did not converge: {status} (after {len(records)} of {len(stages)} homotopy stages)", result)
+            raise SolveError(f"IPOPT did not converge: {status} (after {len(records)} of {len(plan)} homotopy stages)", result)
         return result
+
+    def _stage(self, kind: str, cfg: ProblemConfig, x, lam_x, lam_g, eps: float, delta: float):
+        """One IPOPT solve at (eps, delta) from x (and, for the warm kind, IPOPT's duals lam_x, lam_g).
+
+        Returns the stage record, the new x (transcription variables), IPOPT's new duals.
+        """
+        tr, d = self.transcription, self.scaling
+        p = tr.parameters(eps, cfg, delta)
+        args = {"x0": x / d, "lbx": tr.lbx / d, "ubx": tr.ubx / d, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
+        if kind in ("warm", "final"):
+            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        solver = self.nlpsol(kind)
+        ts = time.perf_counter()
+        sol = solver(**args)
+        stats = solver.stats()
+        x_new = np.asarray(sol["x"]).ravel() * d
+        cet = float(tr.functions["cost_of_transport"](x_new, p)) if np.all(np.isfinite(x_new)) else math.nan
+        rec = Stage(eps, stats.get("return_status", "unknown"), int(stats.get("iter_count", 0)), time.perf_counter() - ts, cet, delta)
+        return rec, x_new, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+
+    def _plan(self, cfg: ProblemConfig, stages, from_result: bool) -> list[tuple[float, float]]:
+        """(eps, delta) of every stage, the final one included."""
+        plan = []
+        for k, st in enumerate(stages):
+            eps, delta = (st if isinstance(st, (tuple, list)) else (st, None))
+            if eps <= cfg.complementarity_tol:
+                continue
+            if delta is None:
+                delta = FIRST_BAND if (k == 0 and not from_result) else cfg.eta_band
+            plan.append((float(eps), float(max(delta, cfg.eta_band))))
+        plan.append((FINAL_EPS_MARGIN * cfg.complementarity_tol, cfg.eta_band))
+        return plan
+
+    def _project(self, x: np.ndarray) -> np.ndarray:
+        """x with its rates, torques and contact variables projected onto their bounds.
+
+        IPOPT relaxes every bound by 1e-8 in scaled units (``bound_relax_factor``; keeping it at 0
+        makes the last stage stall), so a knee-stop torque pinned at its bound can end at -1e-6 N m.
+        These variables do not enter the foot positions, so projecting them only moves the
+        complementarity products towards zero. A knee-stop torque acts on its knee like the knee
+        motor: its deficit is moved into the motor torque, which leaves eq. (4) unchanged. The
+        positions and h are left alone (1e-8 rad moves a slip product by ~1e-4).
+        """
+        tr, robot = self.transcription, self.robot
+        nv, nu = robot.nv, robot.nu
+        lb, ub = tr.lbx[:-1].reshape(tr.N, tr.block), tr.ubx[:-1].reshape(tr.N, tr.block)
+        blocks = x[:-1].reshape(tr.N, tr.block).copy()
+        iu, il = slice(2 * nv, 2 * nv + nu), slice(2 * nv + nu, tr.block)
+        for j, (stop, knee) in enumerate((("left_knee_stop", "left_knee"), ("right_knee_stop", "right_knee"))):
+            if knee in robot.actuator_names:
+                col, act = 2 * nv + nu + CONTACT_NAMES.index(stop), 2 * nv + robot.actuator_names.index(knee)
+                deficit = np.minimum(blocks[:, col] - lb[:, col], 0.0) * _problem.LAM_SCALE  # [N m] <= 0
+                blocks[:, act] += deficit / _problem.U_SCALE
+        for sl in (slice(nv, 2 * nv), iu, il):
+            blocks[:, sl] = np.clip(blocks[:, sl], lb[:, sl], ub[:, sl])
+        return np.concatenate([blocks.ravel(), x[-1:]])
 
     def _result(self, cfg, x, p, success, status, iterations, seconds, stages, seed_label) -> GaitResult:
         tr, robot = self.transcription, self.robot
+        if PROJECT:
+            x = self._project(x)
         z = tr.unpack(x)
         N = cfg.N
         t = np.arange(N) * z["h"]
@@ -141,6 +298,22 @@ class GaitSolver:
         )
 
 
+def solver_scaling(tr: Transcription) -> np.ndarray:
+    """d with x = d * y: IPOPT's variables y in the units of ``IPOPT_UNITS`` (transcription x otherwise)."""
+    nv, nu = tr.robot.nv, tr.robot.nu
+    block = np.ones(tr.block)
+    if IPOPT_UNITS.get("v") is not None:
+        block[nv : 2 * nv] = IPOPT_UNITS["v"]
+    if IPOPT_UNITS.get("u") is not None:
+        block[2 * nv : 2 * nv + nu] = IPOPT_UNITS["u"] / _problem.U_SCALE
+    return np.concatenate([np.tile(block, tr.N), [1.0]])
+
+
+def _user_capped(config: ProblemConfig) -> bool:
+    """Whether the configuration caps IPOPT's iterations itself (then a failure is reported, not retried)."""
+    return "max_iter" in dict(config.ipopt) or "max_wall_time" in dict(config.ipopt) or "max_cpu_time" in dict(config.ipopt)
+
+
 def structure_key(config: ProblemConfig) -> tuple:
     """What fixes the NLP's structure: everything but eps and the fixed speed / step length value."""
     d = config.to_dict()
@@ -155,8 +328,9 @@ _MAX_CACHED = 6
 
 
 def _ipopt_options(config: ProblemConfig, **extra) -> dict:
-    opts = {f"ipopt.{k}": v for k, v in config.ipopt_options().items()}
-    opts.update({f"ipopt.{k}": v for k, v in extra.items()})
+    """IPOPT options: the defaults, then the stage's ``extra``, then the configuration's own (which win)."""
+    merged = {**config.ipopt_options(), **extra, **dict(config.ipopt)}
+    opts = {f"ipopt.{k}": v for k, v in merged.items()}
     opts["print_time"] = False
     return opts
 
@@ -170,15 +344,9 @@ def build_solver(config: ProblemConfig, backend: str | None = None) -> GaitSolve
     robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
     dyn = build_dynamics(robot, backend)
     tr = build_transcription(config, robot, dyn)
-    cold = ca.nlpsol("ernie_cold", "ipopt", tr.nlp, _ipopt_options(config))
-    # later homotopy stages: primal and dual warm start, small barrier parameter (PROBLEM.md)
-    warm_opts = dict(warm_start_init_point="yes", mu_init=1e-5, warm_start_bound_push=1e-9,
-                     warm_start_bound_frac=1e-9, warm_start_slack_bound_push=1e-9,
-                     warm_start_slack_bound_frac=1e-9, warm_start_mult_bound_push=1e-9)
-    warm = ca.nlpsol("ernie_warm", "ipopt", tr.nlp, _ipopt_options(config, **warm_opts))
-    # first stage from a neighbouring result: primal only, moderate barrier parameter
-    neighbour = ca.nlpsol("ernie_neighbour", "ipopt", tr.nlp, _ipopt_options(config, mu_init=1e-3, bound_push=1e-6, bound_frac=1e-6))
-    solver = GaitSolver(config, robot, dyn, tr, cold, warm, neighbour, time.perf_counter() - t0, key)
+    solver = GaitSolver(config, robot, dyn, tr, 0.0, key, scaling=solver_scaling(tr))
+    solver.nlpsol("cold")  # builds the derivatives (the expensive part); the other instances reuse them
+    solver.build_seconds = time.perf_counter() - t0
     if len(_SOLVERS) >= _MAX_CACHED:
         _SOLVERS.pop(next(iter(_SOLVERS)))
     _SOLVERS[key] = solver
