@@ -6,8 +6,8 @@ For the base biped, the 10 kg point mass and the 10 kg wheel (eta_neg = 1) at v*
   problem structure and process - a sweep pays it once);
 - a cold solve from the built-in pendulum seed;
 - a warm solve seeded from the optimum at v* = 0.20 (itself solved cold, not timed here), as in a
-  continuation along speed: the neighbour's result in memory, and the same gait read back from a
-  gait file (what ``ernie-rws optimize --seed FILE`` does).
+  continuation along speed, the neighbour read back from its gait file (what
+  ``ernie-rws optimize --seed FILE`` does; a result in memory gives the same solve).
 
 Every row reports the c_et of its optimum and whether it converged (IPOPT ``Solve_Succeeded`` in
 every stage, complementarity residual <= 1e-6). The printed table is markdown.
@@ -47,11 +47,10 @@ def run(name: str, cfg: ProblemConfig, workdir: str) -> dict:
 
     cold, cold_s = timed(cfg)
     neighbour, _ = timed(cfg.replace(speed=NEIGHBOUR_SPEED))
-    warm, warm_s = timed(cfg, neighbour)
     path = save_gait(neighbour, os.path.join(workdir, "neighbour.npz"))
-    warm_file, warm_file_s = timed(cfg, load_gait(path))
+    warm, warm_s = timed(cfg, load_gait(path))
     return {"name": name, "build": build, "neighbour_ok": neighbour.is_optimal(),
-                "runs": [("cold", cold, cold_s), ("warm (in memory)", warm, warm_s), ("warm (from file)", warm_file, warm_file_s)]}
+            "runs": [("cold (built-in seed)", cold, cold_s), (f"warm (from v* = {NEIGHBOUR_SPEED})", warm, warm_s)]}
 
 
 def table(rows: list[dict]) -> str:

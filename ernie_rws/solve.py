@@ -4,14 +4,27 @@ on the complementarity constraints, warm-started stage to stage with primal and 
 ``solve_gait(config)`` is the entry point; ``build_solver(config)`` returns the reusable
 :class:`GaitSolver` for inspection or for many solves of one problem structure (a sweep).
 
-The homotopy (measured, see ``benchmarks/solve.py``): the cost is hard for IPOPT not because of the
-complementarity relaxation eps but because of the eta blend of eq. (13). The energy-optimal gait
-holds many motors at zero power (torque or rate zero), where the blend p eta(p) of a narrow band
-is a smoothed kink whose negative curvature (about 1.5 / delta) forces large inertia corrections
-in IPOPT. So a cold start solves its first stage with a wide band (``FIRST_BAND``) and then narrows
-it to ``config.eta_band`` in one jump together with the first large step in eps; the remaining eps
-stages are cheap. Every stage after the first is warm-started with the previous primal and dual
-solution and a small barrier parameter.
+What costs the iterations (measured; ``benchmarks/solve.py``) is not the complementarity relaxation
+eps but the eta blend of eq. (13). The energy-optimal gait holds many motors at zero power (torque
+or rate zero), where p eta(p) with a narrow band delta is a smoothed kink: its curvature swings
+between about +-1.5 / delta and forces IPOPT into large inertia corrections and short steps.
+With delta fixed, the whole eps homotopy costs ~50-100 iterations; narrowing delta from a few W to
+0.05 W costs 150-300 whatever the schedule. So:
+
+- a cold start solves its first stage (eps = 0.1) with a wide band (``FIRST_BAND``), then narrows it
+  to ``config.eta_band`` in one jump together with eps -> 1e-3, then the final stage at 0.9 tol
+  (three stages; more, smaller steps cost more in total);
+- a warm start from a neighbouring result starts at eps = 1e-3 with the narrow band;
+- every stage after the first is warm-started with the previous primal and dual solution;
+- IPOPT runs with the adaptive barrier strategy, and sees torques in units of 0.3 N m
+  (``IPOPT_UNITS``): both cut the iterations by about a fifth, the latter by shrinking the
+  blend's curvature in the torque directions;
+- the NLP's derivatives are built once and shared by the IPOPT instances (cold, warm, final,
+  neighbour options);
+- a stage that fails is retried (``MAX_RETRIES``): a stalled one resumed, a failed warm one
+  repeated from the last converged point in two half steps of log eps, a first stage that failed
+  or whose optimum has a negative smoothed cost (the band is wider than the gait's powers, as
+  with straight knees) repeated with a 10x narrower band.
 """
 
 from __future__ import annotations
@@ -36,8 +49,7 @@ from .transcription.problem import mode_of
 
 FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (then config.eta_band)
 COLD_STAGES = (1e-1, 1e-3)  # eps of the homotopy from the built-in seed, before the final stage
-NEIGHBOUR_BAND = 5.0  # [W] eta-blend half-width of the first stage from a neighbouring result
-WARM_STAGES = ((1e-3, NEIGHBOUR_BAND),)  # from a neighbouring result (primal only), before the final stage
+WARM_STAGES = (1e-3,)  # from a neighbouring result (primal only; narrow band), before the final stage
 FINAL_EPS_MARGIN = 0.9  # last stage at 0.9 tol so that IPOPT's own tolerance keeps the residual <= tol
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
@@ -46,8 +58,10 @@ IPOPT_UNITS: dict = {"u": 0.3, "v": None}  # IPOPT's unit of torque [N m] and of
 MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
 
 # IPOPT options of the three kinds of stage (on top of config.ipopt_options())
-COLD_OPTIONS: dict = {}
+ADAPTIVE = {"mu_strategy": "adaptive"}  # measured: ~20 % fewer iterations than the monotone default, in every stage
+COLD_OPTIONS: dict = {**ADAPTIVE}
 WARM_OPTIONS = {  # later homotopy stages: primal and dual warm start, small barrier parameter
+    **ADAPTIVE,
     "warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
     "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9,
     "perturb_dec_fact": 0.1,  # inertia correction: try a 10x smaller regularization first (fewer iterations)
@@ -55,7 +69,7 @@ WARM_OPTIONS = {  # later homotopy stages: primal and dual warm start, small bar
 FINAL_OPTIONS = {  # the last stage (warm) in addition
     "constr_viol_tol": 1e-10,  # [m, N, ...] a foot 1e-8 m below ground under 300 N would read as a product of 3e-6
 }
-NEIGHBOUR_OPTIONS = {"mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6}  # first stage from a neighbouring result
+NEIGHBOUR_OPTIONS = {**ADAPTIVE, "mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6}  # first stage from a neighbouring result
 
 
 @dataclass
@@ -345,7 +359,8 @@ def build_solver(config: ProblemConfig, backend: str | None = None) -> GaitSolve
     dyn = build_dynamics(robot, backend)
     tr = build_transcription(config, robot, dyn)
     solver = GaitSolver(config, robot, dyn, tr, 0.0, key, scaling=solver_scaling(tr))
-    solver.nlpsol("cold")  # builds the derivatives (the expensive part); the other instances reuse them
+    for kind in ("cold", "warm", "final"):  # the first builds the derivatives (the expensive part), the others reuse them
+        solver.nlpsol(kind)
     solver.build_seconds = time.perf_counter() - t0
     if len(_SOLVERS) >= _MAX_CACHED:
         _SOLVERS.pop(next(iter(_SOLVERS)))

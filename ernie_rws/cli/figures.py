@@ -18,8 +18,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..studies.figures import draw_figures
     from ..studies.report import write_report
-    from ..studies.reproduce import redraw_studies
-    from ..studies.sensitivity import sensitivity_variants
+    from ..studies.reproduce import redraw_studies, reproduction_plan
     from ..studies.store import ResultStore
 
     if not Path(args.store).is_dir():
@@ -35,5 +34,5 @@ def run(args) -> int:
         from ..studies.paper import QUICK_N
 
         quick = studies[0].cases[0].config.N == QUICK_N  # a store of a quick run
-        print(write_report(store, args.out, studies, sensitivity_variants(quick)))
+        print(write_report(store, args.out, studies, reproduction_plan(quick)[1]))
     return 0

@@ -12,6 +12,10 @@ BASE_RATIO = 13.6 / LEG_MASS  # body-to-leg mass ratio of the base biped (2.72)
 FIG6_SPEED = 0.18
 WHEEL_MASSES = (1.0, 2.5, 5.0, 10.0)  # [kg] Fig. 8
 REGENS = (0.0, 0.5, 1.0)  # eta_neg of the wheel motor, Fig. 5 and 7
+SPEEDS = (0.10, 0.14, 0.18, 0.22, 0.26, 0.30)  # normalized speeds of the full Figs. 5 (all) and 8 (to 0.26)
+# normalized step lengths of the full Fig. 7: every 0.1 from 0.2 (0.1 l = 0.072 m is below Table I's
+# 0.1 m minimum step) to 1.3, and the paper's limit 1.25
+STEPS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.25, 1.3)
 
 
 QUICK_N = 30  # waypoints in quick mode (CI): the claims are then approximate; the full runs use N = 60
@@ -36,7 +40,8 @@ def wheel(mass: float = 10.0, regen: float = 1.0, **kw) -> ProblemConfig:
 
 def fig4(quick: bool = False, **kw) -> Study:
     """c_et at the optimal speed and step length over the body-to-leg mass ratio, 4 constraint sets."""
-    values = _grid(BASE_RATIO, 5.2, 2) if quick else (BASE_RATIO, 23.6 / LEG_MASS, 6.0)  # 4.72: a 10 kg hip mass
+    # full: the base biped, +5 kg, +10 kg (4.72), +16.4 kg (6.0)
+    values = _grid(BASE_RATIO, 5.2, 2) if quick else (BASE_RATIO, 18.6 / LEG_MASS, 23.6 / LEG_MASS, 6.0)
     kw = _quick(quick, kw)
     sets = (("clearance, K_flex 15 deg", True, 15.0), ("clearance, K_flex 10 deg", True, 10.0),
             ("clearance, K_flex 0 deg", True, 0.0), ("no clearance, K_flex 0 deg", False, 0.0))
@@ -46,7 +51,7 @@ def fig4(quick: bool = False, **kw) -> Study:
 
 def fig5(quick: bool = False, **kw) -> Study:
     """% reduction of c_et by a 10 kg wheel (eta_neg 0, 0.5, 1) against a 10 kg point mass, over speed."""
-    values = (0.14, FIG6_SPEED, 0.24) if quick else (0.14, FIG6_SPEED, 0.22, 0.26)
+    values = (0.14, FIG6_SPEED, 0.24) if quick else SPEEDS
     kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, **kw)),) + tuple(
@@ -56,8 +61,7 @@ def fig5(quick: bool = False, **kw) -> Study:
 
 def fig7(quick: bool = False, **kw) -> Study:
     """c_et over normalized step length 0.1-1.3 (speed free): point mass and the three wheels."""
-    # quick: 1.0 for the long-step claim; full: every 0.1 and the paper's limit 1.25
-    values = (0.4, 1.0, 1.25) if quick else (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.25, 1.3)
+    values = (0.4, 1.0, 1.25) if quick else STEPS  # quick: 1.0 for the long-step claim, 1.25 the paper's limit
     kw = _quick(quick, kw)
     baseline = "10 kg point mass"
     cases = (Case(baseline, point_mass(10.0, speed=None, **kw)),) + tuple(
@@ -67,7 +71,7 @@ def fig7(quick: bool = False, **kw) -> Study:
 
 def fig8(quick: bool = False, **kw) -> Study:
     """% reduction of c_et by wheels of 1, 2.5, 5 and 10 kg (eta_neg = 1) against equal point masses."""
-    values = (FIG6_SPEED, 0.24) if quick else (0.14, FIG6_SPEED, 0.22)
+    values = (FIG6_SPEED, 0.24) if quick else SPEEDS[:-1]
     kw = _quick(quick, kw)
     masses = (1.0, 10.0) if quick else WHEEL_MASSES
     cases = []

@@ -36,7 +36,7 @@ def unique_chains(studies: list[Study]) -> list[list[ProblemConfig]]:
 
 def reproduction_plan(quick: bool = False) -> tuple[list[Study], list[Variant]]:
     """The paper's studies and the sensitivity variants of a (quick) reproduction."""
-    return paper_studies(quick), sensitivity_variants(quick)
+    return paper_studies(quick), sensitivity_variants(quick, long_step=not quick)
 
 
 def redraw_studies(store: ResultStore | None = None) -> list[Study]:

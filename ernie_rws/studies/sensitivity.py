@@ -77,8 +77,8 @@ def sensitivity_variants(quick: bool = False, long_step: bool = False) -> list[V
     """The variants of the sensitivity table.
 
     Full: R_a / k_t^2 in {200, 350}, eta_pos in {1.25}, k in {1, 3}; quick (CI): one value per
-    field. Both recompute the optimal-gait claim only unless ``long_step`` (the claim at d_s/l = 1,
-    two chains more per variant; too long for this project's 2-core reproduction).
+    field. Both recompute the optimal-gait claim, and with ``long_step`` the claim at d_s/l = 1 (two
+    chains more per variant; the full reproduction does, the quick one does not).
     """
     params = QUICK_PARAMETERS if quick else PARAMETERS
     return [Variant(p, v, variant_studies(p, v, quick, long_step=long_step)) for p, values in params.items() for v in values]
