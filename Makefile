@@ -24,3 +24,4 @@ test: $(VENV)/.installed-test
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/dynamics.py
+	$(PY) benchmarks/solve.py
