@@ -56,6 +56,12 @@ RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")
 PROJECT = True
 IPOPT_UNITS: dict = {"u": 0.3, "v": None}  # IPOPT's unit of torque [N m] and of velocity [rad/s, m/s] (None: the transcription's)
 MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
+# [s] IPOPT's max_wall_time for each stage unless config.ipopt sets its own. A normal stage takes
+# 1-60 s here (N = 60); measured: a neighbour start of the Fig. 4 point-mass chain (K_flex 0, no
+# clearance, 0 -> 5 kg) ran one first stage for over 35 min (barrier parameter driven up to 1e4.5,
+# regularization 1e7.6, ~2 s per iteration). A capped stage ends as Maximum_WallTime_Exceeded: the
+# solve is reported as not converged and a sweep goes on to its next seed.
+STAGE_WALL_TIME = 300.0
 
 # IPOPT options of the three kinds of stage (on top of config.ipopt_options())
 ADAPTIVE = {"mu_strategy": "adaptive"}  # measured: ~20 % fewer iterations than the monotone default, in every stage
@@ -342,8 +348,9 @@ _MAX_CACHED = 6
 
 
 def _ipopt_options(config: ProblemConfig, **extra) -> dict:
-    """IPOPT options: the defaults, then the stage's ``extra``, then the configuration's own (which win)."""
-    merged = {**config.ipopt_options(), **extra, **dict(config.ipopt)}
+    """IPOPT options: the stage wall-time cap, the defaults, then the stage's ``extra``, then the
+    configuration's own (which win)."""
+    merged = {"max_wall_time": STAGE_WALL_TIME, **config.ipopt_options(), **extra, **dict(config.ipopt)}
     opts = {f"ipopt.{k}": v for k, v in merged.items()}
     opts["print_time"] = False
     return opts
