@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
@@ -92,6 +93,10 @@ def test_axes_map_to_configuration_fields():
     assert apply_axis(cfg, "step-length", 0.8).step_length == 0.8 and apply_axis(cfg, "step-length", 0.8).speed is None
     assert apply_axis(cfg, "mass-ratio", 13.6 / 5.0 + 1.0).added_mass == pytest.approx(5.0)
     assert apply_axis(cfg, "mass-ratio", 13.6 / 5.0).robot == "point-mass"
+    # the base biped's own ratio is exactly 0 kg added, the same configuration (key) as a 0 kg point mass
+    at_base = apply_axis(cfg, "mass-ratio", 13.6 / 5.0)
+    assert math.copysign(1.0, at_base.added_mass) == 1.0
+    assert at_base.key() == dataclasses.replace(cfg, robot="point-mass", added_mass=0.0).key()
     assert apply_axis(cfg, "wheel-mass", 2.5).added_mass == 2.5
     with pytest.raises(ConfigError, match="axis"):
         apply_axis(cfg, "colour", 1.0)

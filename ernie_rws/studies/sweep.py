@@ -43,7 +43,7 @@ def apply_axis(config: ProblemConfig, axis: str, value: float) -> ProblemConfig:
         mass = round(mass_for_ratio(float(value)), 9)  # [kg]; 23.6 / 5 gives 10 kg, not 10.000000000000002
         if mass < -1e-9:
             raise ConfigError("mass-ratio", value, f">= {13.6 / LEG_MASS:.2f} (the base biped's ratio)")
-        return replace(config, robot="point-mass", added_mass=max(mass, 0.0))
+        return replace(config, robot="point-mass", added_mass=max(mass, 0.0) + 0.0)  # + 0.0: never -0.0 (another key)
     if axis == "wheel-mass":
         return replace(config, added_mass=float(value))
     raise ConfigError("axis", axis, f"one of {list(AXES)}")
