@@ -15,7 +15,10 @@ from .errors import ConfigError
 from .robot import LEG_MASS, ROBOT_KINDS, WHEEL_RADIUS
 
 RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
+RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
 
+FINAL_EPS_MARGIN = 0.9  # the last homotopy stage at 0.9 complementarity_tol, so that IPOPT's own tolerance keeps the residual <= tol
 DEFAULT_IPOPT: tuple[tuple[str, object], ...] = (
     ("linear_solver", "mumps"),
     ("hessian_approximation", "exact"),
@@ -53,7 +56,11 @@ class ProblemConfig:
     Energy (eqs. 12-14)
         ra_over_kt2: R_a / k_t^2 of the motor [W/(N m)^2] (Maxon RE 40 148877 stand-in: 319).
         eta_pos: efficiency of positive work [-]; eta_neg_limbs: regeneration of limb motors [-].
-        eta_band: half-width delta of the C1 blend of eta around zero power [W].
+        energy: how eq. (13)'s switch enters the NLP: ``"split"`` (default; exact: a slack s >= max(u w, 0)
+            per motor and waypoint, PROBLEM.md "Energy") or ``"blend"`` (the paper's C1 blend of eta).
+        eta_band: half-width delta of the C1 blend of eta around zero power [W] (``energy="blend"`` only).
+        rate_rule: the motor rate w_i of eq. (14): ``"trapezoid"`` (the paper's, (v_{i-1} + v_i) / 2) or
+            ``"backward-euler"`` (w_i = v_i, the rate at which backward Euler moves the joints).
     Solver
         complementarity_tol: final relaxation eps of the homotopy, the largest allowed
             complementarity product [N m] / [N m/s]; ipopt: extra IPOPT options as (name, value) pairs.
@@ -90,7 +97,9 @@ class ProblemConfig:
     ra_over_kt2: float = 319.0
     eta_pos: float = 1.0
     eta_neg_limbs: float = 0.0
+    energy: str = "split"
     eta_band: float = 0.05
+    rate_rule: str = "trapezoid"
 
     complementarity_tol: float = 1e-6
     ipopt: tuple[tuple[str, object], ...] = field(default=())
@@ -129,8 +138,10 @@ class ProblemConfig:
         return cls(**data)
 
     def key(self) -> str:
-        """A stable hash of every field: the problem's name in a results store."""
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """A stable hash of every field and of the solver settings that change results (IPOPT's
+        default options, the final relaxation): the problem's name in a results store."""
+        solver = {"ipopt_defaults": [list(p) for p in DEFAULT_IPOPT], "final_eps_margin": FINAL_EPS_MARGIN}
+        text = json.dumps({**self.to_dict(), "solver": solver}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     def replace(self, **changes) -> "ProblemConfig":
@@ -174,6 +185,15 @@ def validate(cfg: ProblemConfig) -> None:
         value = getattr(cfg, name)
         if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
             raise ConfigError(name, value, "a regenerative efficiency in [0, 1]")
+    if cfg.energy not in ENERGY_MODELS:
+        raise ConfigError("energy", cfg.energy, f"one of {list(ENERGY_MODELS)}")
+    if cfg.rate_rule not in RATE_RULES:
+        raise ConfigError("rate_rule", cfg.rate_rule, f"one of {list(RATE_RULES)}")
+    if cfg.energy == "split":
+        for name in ("eta_neg_wheel", "eta_neg_limbs"):
+            if getattr(cfg, name) > cfg.eta_pos:
+                raise ConfigError(name, getattr(cfg, name), f"<= eta_pos = {cfg.eta_pos:g}: the exact split "
+                                  "s >= max(u w, 0) equals eq. (13) only for eta_pos >= eta_neg (use energy='blend')")
     if not (isinstance(cfg.knee_flex, (int, float)) and 0.0 <= cfg.knee_flex <= 90.0):
         raise ConfigError("knee_flex", cfg.knee_flex, "a minimum knee flexion in [0, 90] deg")
     for lo, hi in (("h_min", "h_max"), ("hip_height_min", "hip_height_max"), ("step_min", "step_max")):

@@ -30,8 +30,11 @@ class GaitResult:
     """An optimised (or, with ``success=False``, the last unconverged) half-step gait.
 
     Units: t [s], q [m, rad], v [m/s, rad/s], u [N m], lam [N, N m], h [s], energy [J],
-    solve_time [s]; cost_of_transport c_et = E / (m g d_s) [-] with the sharp eta switch,
-    ``cost_of_transport_smooth`` the value with the smoothed eta the optimiser saw.
+    solve_time [s]; cost_of_transport c_et = E / (m g d_s) [-] with the sharp eta switch of eq. (13)
+    and the configuration's rate rule (with ``energy="split"`` this is the NLP's own objective);
+    ``cost_of_transport_smooth`` the value with the C1 eta blend of width ``config.eta_band``.
+    ``energy_by_rule``: E [J] under each rate rule of eq. (14) ("trapezoid", "backward-euler").
+    ``duals``: IPOPT's multipliers (bounds, constraints) at the last iterate, for warm starts.
     """
 
     config: ProblemConfig
@@ -58,6 +61,8 @@ class GaitResult:
     cost_of_transport_smooth: float
     stages: list[dict] = field(default_factory=list)
     seed: str = ""
+    energy_by_rule: dict[str, float] = field(default_factory=dict)
+    duals: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     # -- derived figures -------------------------------------------------------------------
     @property
@@ -98,28 +103,61 @@ class GaitResult:
         """IPOPT converged and the complementarity residual is within the configured tolerance."""
         return bool(self.success) and self.complementarity_residual <= self.config.complementarity_tol * (1 + 1e-6)
 
+    def cost_of_transport_by_rule(self) -> dict[str, float]:
+        """c_et = E / (m g d_s) [-] under each rate rule of ``energy_by_rule``."""
+        weight = self.total_mass * GRAVITY * self.step_length
+        return {rule: (e / weight if self.step_length > 0 else math.nan) for rule, e in self.energy_by_rule.items()}
+
     def summary(self) -> dict:
-        """Scalar figures, JSON-ready."""
+        """Scalar figures as plain Python values, JSON-ready."""
+        by_rule = {}
+        for rule, e in self.energy_by_rule.items():
+            key = rule.replace("-", "_")
+            by_rule[f"energy_{key}"] = float(e)
+            by_rule[f"cost_of_transport_{key}"] = float(self.cost_of_transport_by_rule()[rule])
         return {
             "success": bool(self.success),
             "status": self.status,
             "robot": self.config.robot,
-            "added_mass": self.config.robot_mass,
-            "cost_of_transport": self.cost_of_transport,
-            "cost_of_transport_smooth": self.cost_of_transport_smooth,
-            "energy": self.energy,
+            "added_mass": float(self.config.robot_mass),
+            "energy_model": self.config.energy,
+            "rate_rule": self.config.rate_rule,
+            "cost_of_transport": float(self.cost_of_transport),
+            "cost_of_transport_smooth": float(self.cost_of_transport_smooth),
+            "energy": float(self.energy),
+            **by_rule,
             "energy_per_motor": dict(zip(self.actuator_names, map(float, self.energy_per_motor))),
-            "speed": self.speed,
-            "step_length": self.step_length_normalized,
-            "step_length_m": self.step_length,
-            "h": self.h,
-            "total_mass": self.total_mass,
+            "speed": float(self.speed),
+            "step_length": float(self.step_length_normalized),
+            "step_length_m": float(self.step_length),
+            "h": float(self.h),
+            "total_mass": float(self.total_mass),
             "iterations": int(self.iterations),
             "solve_time_s": float(self.solve_time),
             "complementarity_residual": float(self.complementarity_residual),
             "max_constraint_violation": float(self.max_constraint_violation),
             "seed": self.seed,
         }
+
+    def __str__(self) -> str:
+        """The summary lines the CLI prints."""
+        s = self.summary()
+        verdict = "OPTIMAL" if self.is_optimal() else "NOT CONVERGED (not an optimum)"
+        rules = self.cost_of_transport_by_rule()
+        other = "".join(f", {rule} {c:.5f}" for rule, c in rules.items() if rule != self.config.rate_rule)
+        lines = [
+            f"{verdict}: {s['status']} after {s['iterations']} IPOPT iterations in {s['solve_time_s']:.1f} s",
+            f"  robot {s['robot']} (+{s['added_mass']:g} kg), total mass {s['total_mass']:.1f} kg, seed {s['seed'] or 'built-in'}",
+            f"  cost of transport c_et  {s['cost_of_transport']:.5f}   ({self.config.rate_rule} rates, {self.config.energy} energy"
+            f"{other}; smoothed eta {s['cost_of_transport_smooth']:.5f})",
+            f"  normalized speed        {s['speed']:.4f}",
+            f"  normalized step length  {s['step_length']:.4f}   ({s['step_length_m']:.3f} m, h = {1000 * s['h']:.2f} ms)",
+            f"  energy per half step    {s['energy']:.3f} J   ("
+            + ", ".join(f"{k} {v:.2f}" for k, v in s["energy_per_motor"].items()) + ")",
+            f"  complementarity residual {s['complementarity_residual']:.2e}, "
+            f"largest constraint violation {s['max_constraint_violation']:.2e}",
+        ]
+        return "\n".join(lines)
 
     def metadata(self) -> dict:
         return {
@@ -144,6 +182,7 @@ class GaitResult:
             "figures": self.summary(),
             "total_mass": self.total_mass,
             "energy_per_motor": [float(e) for e in self.energy_per_motor],
+            "energy_by_rule": {k: float(v) for k, v in self.energy_by_rule.items()},
             "urdf": self.urdf,
         }
 
@@ -156,7 +195,8 @@ def save_gait(result: GaitResult, path: str | Path) -> Path:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp.npz")
     try:
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, t=result.t, q=result.q, v=result.v, u=result.u, lam=result.lam, metadata=np.array(meta))
+            duals = {} if result.duals is None else {"dual_x": result.duals[0], "dual_g": result.duals[1]}
+            np.savez(fh, t=result.t, q=result.q, v=result.v, u=result.u, lam=result.lam, metadata=np.array(meta), **duals)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; a gait file is an ordinary file
@@ -195,6 +235,8 @@ def load_gait(path: str | Path) -> GaitResult:
             if missing:
                 raise GaitFileError(path, f"missing arrays {missing}; a gait file holds {list(ARRAYS) + ['metadata']}")
             meta = json.loads(str(data["metadata"]))
+            duals = (np.asarray(data["dual_x"], dtype=float), np.asarray(data["dual_g"], dtype=float)) \
+                if "dual_x" in data.files and "dual_g" in data.files else None
     except GaitFileError:
         raise
     except Exception as exc:  # zipfile, pickle refusal, JSON
@@ -224,6 +266,7 @@ def load_gait(path: str | Path) -> GaitResult:
             cost_of_transport=float(figures["cost_of_transport"]),
             cost_of_transport_smooth=float(figures["cost_of_transport_smooth"]),
             stages=list(solver.get("stages", [])), seed=str(solver.get("seed", "")),
+            energy_by_rule={str(k): float(v) for k, v in meta.get("energy_by_rule", {}).items()}, duals=duals,
         )
     except GaitFileError:
         raise

@@ -21,8 +21,8 @@ from .config import ProblemConfig
 from .model import GRAVITY, LEG_LENGTH, ErnieModel
 from .result import GaitResult
 from .transcription.constraints import CONTACT_NAMES, clearance
-
-SWAP_CONTACTS = (2, 3, 0, 1, 5, 4)  # contact variables with the legs swapped (left <-> right foot and knee)
+from .transcription.energy import motor_constants
+from .transcription.problem import SWAP_CONTACTS
 
 THIGH, SHANK = 0.36, 0.36  # [m]
 DEFAULT_STEP = 0.45  # [m] step length of the seed when the problem leaves it free
@@ -31,9 +31,19 @@ SWING_MARGIN = 0.02  # [m] above the clearance curve
 STANCE_MARGIN = 2.0  # [deg] stance knee flexion above K_flex (the optimum holds it at K_flex)
 
 
+COLD, NEIGHBOUR = "cold", "neighbour"  # Seed.start: a constructed guess, or a neighbouring optimum
+
+
 @dataclass
 class Seed:
-    """A primal initial guess; ``label`` says where it came from (recorded in the result)."""
+    """An initial guess; ``label`` says where it came from (recorded in the result).
+
+    ``start`` picks the solver's plan: ``"cold"`` for a constructed guess (the full homotopy from a
+    wide relaxation) or ``"neighbour"`` for a neighbouring optimum (another speed, step length, mass
+    or variant), which starts near the end of the homotopy. ``duals``, when the neighbour shares
+    the problem's layout, are IPOPT's multipliers at its optimum (bounds, constraints) for a
+    primal-dual warm start.
+    """
 
     q: np.ndarray
     v: np.ndarray
@@ -41,6 +51,8 @@ class Seed:
     lam: np.ndarray
     h: float
     label: str
+    start: str = COLD
+    duals: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,7 +91,7 @@ def _fit_controls(robot: ErnieModel, q, v, h, config: ProblemConfig) -> tuple[np
         sol, *_ = np.linalg.lstsq(A, M @ (v[i] - v[i - 1]) / h + b, rcond=None)
         u[i] = sol[:nu]
         lam[i, 0:2] = sol[nu:]
-    umax = np.array([config.wheel_torque_max if n == "wheel" else config.joint_torque_max for n in robot.actuator_names])
+    umax = motor_constants(config, robot).torque_max
     u = np.clip(u, -0.9 * umax, 0.9 * umax)
     lam[:, 1] = np.maximum(lam[:, 1], config.lambda_min + 5.0)
     lam[:, 0] = np.clip(lam[:, 0], -0.8 * config.mu * lam[:, 1], 0.8 * config.mu * lam[:, 1])
@@ -196,4 +208,7 @@ def seed_from_result(result: GaitResult, config: ProblemConfig, robot: ErnieMode
         v *= h / h_new
         h = h_new
     h = float(np.clip(h, config.h_min, config.h_max))
-    return Seed(q, v, u, lam, h, f"result:{result.config.key()}")
+    duals = None
+    if result.duals is not None and result.N == N and tuple(result.actuator_names) == tuple(robot.actuator_names):
+        duals = result.duals
+    return Seed(q, v, u, lam, h, f"result:{result.config.key()}", NEIGHBOUR, duals)

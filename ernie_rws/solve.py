@@ -4,27 +4,20 @@ on the complementarity constraints, warm-started stage to stage with primal and 
 ``solve_gait(config)`` is the entry point; ``build_solver(config)`` returns the reusable
 :class:`GaitSolver` for inspection or for many solves of one problem structure (a sweep).
 
-What costs the iterations (measured; ``benchmarks/solve.py``) is not the complementarity relaxation
-eps but the eta blend of eq. (13). The energy-optimal gait holds many motors at zero power (torque
-or rate zero), where p eta(p) with a narrow band delta is a smoothed kink: its curvature swings
-between about +-1.5 / delta and forces IPOPT into large inertia corrections and short steps.
-With delta fixed, the whole eps homotopy costs ~50-100 iterations; narrowing delta from a few W to
-0.05 W costs 150-300 whatever the schedule. So:
+The plans (measured; ``benchmarks/solve.py``):
 
-- a cold start solves its first stage (eps = 0.1) with a wide band (``FIRST_BAND``), then narrows it
-  to ``config.eta_band`` in one jump together with eps -> 1e-3, then the final stage at 0.9 tol
-  (three stages; more, smaller steps cost more in total);
-- a warm start from a neighbouring result starts at eps = 1e-3 with the narrow band;
-- every stage after the first is warm-started with the previous primal and dual solution;
-- IPOPT runs with the adaptive barrier strategy, and sees torques in units of 0.3 N m
-  (``IPOPT_UNITS``): both cut the iterations by about a fifth, the latter by shrinking the
-  blend's curvature in the torque directions;
-- the NLP's derivatives are built once and shared by the IPOPT instances (cold, warm, final,
-  neighbour options);
-- a stage that fails is retried (``MAX_RETRIES``): a stalled one resumed, a failed warm one
-  repeated from the last converged point in two half steps of log eps, a first stage that failed
-  or whose optimum has a negative smoothed cost (the band is wider than the gait's powers, as
-  with straight knees) repeated with a 10x narrower band.
+- from a constructed seed (``Seed.start == "cold"``, the built-in pendulum seed or a wheel-kick
+  seed): eps = 0.1, then 1e-3, then the final stage at 0.9 tol, each stage after the first warm
+  started with the previous primal and dual solution;
+- from a neighbouring optimum with its IPOPT multipliers (same layout): straight to the final eps
+  as a primal-dual warm start with a small barrier parameter; if that fails, the primal plan;
+- from a neighbouring optimum without multipliers: eps = 1e-3, then the final stage.
+
+With ``energy="blend"`` (the paper's smoothed eta) a cold start solves its first stage with a wide
+band (``FIRST_BAND``) and narrows it with eps; the exact split (the default) has no band.
+IPOPT runs with the adaptive barrier strategy. A stage that fails is retried (``MAX_RETRIES``): a
+stalled one resumed, a failed warm one repeated from the last converged point in two half steps of
+log eps.
 """
 
 from __future__ import annotations
@@ -36,25 +29,26 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .config import ProblemConfig
+from . import codegen
+from .config import FINAL_EPS_MARGIN, RATE_RULES, ProblemConfig
 from .dynamics import Dynamics, build_dynamics
-from .errors import SolveError
+from .errors import ConfigError, SolveError
 from .model import GRAVITY, ErnieModel, build_model
 from .result import GaitResult
 from .robot import FOOT_FRAMES, robot_description
-from .seed import Seed, pendulum_seed, seed_from_result
+from .seed import COLD, NEIGHBOUR, Seed, pendulum_seed, seed_from_result
 from .transcription import CONTACT_NAMES, Transcription, build_transcription, gait_energy
-from .transcription import problem as _problem
+from .transcription.energy import motor_constants
 from .transcription.problem import mode_of
 
-FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (then config.eta_band)
-COLD_STAGES = (1e-1, 1e-3)  # eps of the homotopy from the built-in seed, before the final stage
-WARM_STAGES = (1e-3,)  # from a neighbouring result (primal only; narrow band), before the final stage
-FINAL_EPS_MARGIN = 0.9  # last stage at 0.9 tol so that IPOPT's own tolerance keeps the residual <= tol
+FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (energy="blend" only)
+PLANS = {  # eps of the homotopy stages before the final one, by start
+    COLD: (1e-1, 1e-4),  # measured (N = 60, three variants): 157-203 iterations against 177-219 with (1e-1, 1e-3)
+    NEIGHBOUR: (1e-3,),
+    "dual": (1e-5,),  # measured: 49 iterations against 89 straight to the final stage (its constr_viol_tol 1e-10 from afar)
+}
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
-PROJECT = True
-IPOPT_UNITS: dict = {"u": 0.3, "v": None}  # IPOPT's unit of torque [N m] and of velocity [rad/s, m/s] (None: the transcription's)
 MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
 # [s] IPOPT's max_wall_time for each stage unless config.ipopt sets its own. A normal stage takes
 # 1-60 s here (N = 60); measured: a neighbour start of the Fig. 4 point-mass chain (K_flex 0, no
@@ -63,19 +57,20 @@ MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one fro
 # solve is reported as not converged and a sweep goes on to its next seed.
 STAGE_WALL_TIME = 300.0
 
-# IPOPT options of the three kinds of stage (on top of config.ipopt_options())
+# IPOPT options of the kinds of stage (on top of config.ipopt_options())
 ADAPTIVE = {"mu_strategy": "adaptive"}  # measured: ~20 % fewer iterations than the monotone default, in every stage
-COLD_OPTIONS: dict = {**ADAPTIVE}
-WARM_OPTIONS = {  # later homotopy stages: primal and dual warm start, small barrier parameter
+WARM = {  # later homotopy stages: primal and dual warm start, small barrier parameter
     **ADAPTIVE,
     "warm_start_init_point": "yes", "mu_init": 1e-5, "warm_start_bound_push": 1e-9, "warm_start_bound_frac": 1e-9,
     "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9,
     "perturb_dec_fact": 0.1,  # inertia correction: try a 10x smaller regularization first (fewer iterations)
 }
-FINAL_OPTIONS = {  # the last stage (warm) in addition
-    "constr_viol_tol": 1e-10,  # [m, N, ...] a foot 1e-8 m below ground under 300 N would read as a product of 3e-6
+STAGE_OPTIONS = {
+    "cold": {**ADAPTIVE},
+    "warm": WARM,
+    "final": {**WARM, "constr_viol_tol": 1e-10},  # [m, N, ...] a foot 1e-8 m below ground under 300 N reads as 3e-6
+    "neighbour": {**ADAPTIVE, "mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6},  # primal start from a neighbour
 }
-NEIGHBOUR_OPTIONS = {**ADAPTIVE, "mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6}  # first stage from a neighbouring result
 
 
 @dataclass
@@ -86,14 +81,17 @@ class Stage:
     seconds: float
     cost_of_transport: float
     delta: float = math.nan  # [W] eta-blend half-width of the stage
+    function_seconds: float = 0.0  # [s] of ``seconds`` spent evaluating the NLP's functions (the rest is IPOPT's)
 
 
 @dataclass
 class GaitSolver:
     """A built NLP and its IPOPT solvers, reusable across homotopy stages and sweep points.
 
-    The NLP and its derivatives are built once; the IPOPT instances (cold, warm and neighbour
-    options) are created on first use and share those derivative functions.
+    The NLP is built once; its functions and derivatives come from a compiled library
+    (:mod:`ernie_rws.codegen`, cached on disk) or, without a C compiler, from CasADi's virtual
+    machine evaluating the same graph (the same iterates, about 5x slower). The IPOPT instances (one
+    per kind of stage) are created on first use.
     """
 
     config: ProblemConfig
@@ -101,52 +99,27 @@ class GaitSolver:
     dyn: Dynamics
     transcription: Transcription
     build_seconds: float = 0.0
+    library: str | None = None  # the compiled NLP library, None on the SX virtual machine
     _cache_key: tuple = field(default=(), repr=False)
     _solvers: dict = field(default_factory=dict, repr=False)
-    _derivatives: dict = field(default_factory=dict, repr=False)
-    _derivatives_nlp: dict = field(default_factory=dict, repr=False)
-    scaling: np.ndarray = field(default=None, repr=False)  # d: transcription variables x = d * (IPOPT's y)
+    _shared: dict = field(default_factory=dict, repr=False)  # derivative functions shared by the VM instances
+    _last_duals: tuple = field(default=(None, None), repr=False)  # IPOPT's multipliers at the last converged point
 
     # -- IPOPT instances -------------------------------------------------------------------
     def nlpsol(self, kind: str) -> ca.Function:
-        """The IPOPT instance of ``kind`` ("cold", "warm", "final" or "neighbour"), created on first use."""
+        """The IPOPT instance of ``kind`` (a key of :data:`STAGE_OPTIONS`), created on first use."""
         if kind not in self._solvers:
-            extra = {"cold": COLD_OPTIONS, "warm": WARM_OPTIONS, "final": {**WARM_OPTIONS, **FINAL_OPTIONS},
-                     "neighbour": NEIGHBOUR_OPTIONS}[kind]
-            opts = _ipopt_options(self.config, **extra)
-            opts.update(self._derivatives)
-            solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self._ipopt_nlp(), opts)
-            if not self._derivatives:  # share the first instance's derivative functions with the others
-                self._derivatives.update({opt: solver.get_function(name) for opt, name in (
-                    ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
+            opts = _ipopt_options(self.config, **STAGE_OPTIONS[kind])
+            if self.library is not None:
+                solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self.library, opts)
+            else:
+                opts.update(self._shared)  # the MX graph itself (not expanded): the compiled library's iterates
+                solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self.transcription.nlp, opts)
+                if not self._shared:  # share the first instance's derivative functions with the others
+                    self._shared.update({opt: solver.get_function(name) for opt, name in (
+                        ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
             self._solvers[kind] = solver
         return self._solvers[kind]
-
-    def _ipopt_nlp(self) -> dict:
-        """The transcription's NLP in IPOPT's variables y = x / d (see :func:`solver_scaling`)."""
-        if "nlp" not in self._derivatives_nlp:
-            nlp = self.transcription.nlp
-            d = self.scaling
-            if np.all(d == 1.0):
-                self._derivatives_nlp["nlp"] = nlp
-            else:
-                F = ca.Function("nlp_x", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]])
-                y = ca.SX.sym("y", nlp["x"].shape[0])
-                f, g = F(y * ca.DM(d), nlp["p"])
-                self._derivatives_nlp["nlp"] = {"x": y, "p": nlp["p"], "f": f, "g": g}
-        return self._derivatives_nlp["nlp"]
-
-    @property
-    def cold(self) -> ca.Function:
-        return self.nlpsol("cold")
-
-    @property
-    def warm(self) -> ca.Function:
-        return self.nlpsol("warm")
-
-    @property
-    def neighbour(self) -> ca.Function:
-        return self.nlpsol("neighbour")
 
     # -- solving ---------------------------------------------------------------------------
     def solve(self, config: ProblemConfig | None = None, seed: GaitResult | Seed | None = None,
@@ -157,13 +130,15 @@ class GaitSolver:
         ``seed``: None for the built-in seed, a :class:`GaitResult` (warm start from an earlier
         result) or a :class:`Seed`. ``stages``: the homotopy's eps values before the final one
         (which is always 0.9 ``config.complementarity_tol``), each optionally as a pair
-        ``(eps, delta)`` with the eta-blend half-width delta [W]; by default delta is
-        ``FIRST_BAND`` in the first stage of a cold start and ``config.eta_band`` after it.
+        ``(eps, delta)`` with the eta-blend half-width delta [W] (``energy="blend"`` only); by
+        default the plan of the seed's ``start`` (:data:`PLANS`).
         ``progress``: an optional callable receiving each :class:`Stage`.
         """
         cfg = self.config if config is None else config
         if structure_key(cfg) != self._cache_key:
-            raise ValueError("config does not share this solver's problem structure; use solve_gait")
+            raise ConfigError("config", f"{cfg.robot} (key {cfg.key()})",
+                              "a configuration of this solver's problem structure (differing only in speed, "
+                              "step length or complementarity_tol); use solve_gait for another")
         tr = self.transcription
         if seed is None:
             guess = pendulum_seed(cfg, self.robot)
@@ -171,32 +146,52 @@ class GaitSolver:
             guess = seed_from_result(seed, cfg, self.robot)
         else:
             guess = seed
-        from_result = not guess.label.startswith("pendulum") and not guess.label.startswith("wheel-")
-        if stages is None:
-            stages = WARM_STAGES if from_result else COLD_STAGES
-        plan = self._plan(cfg, stages, from_result)
-        x = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
-        lam_x = lam_g = None
-        first = "neighbour" if from_result else "cold"
-        records: list[Stage] = []
+        x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
+        duals = guess.duals if guess.start == NEIGHBOUR and self._fits(guess.duals) else None
+        start = "dual" if duals is not None else guess.start
         t0 = time.perf_counter()
-        status, iterations = "not started", 0
+        records: list[Stage] = []
+        x, status, done, plan = self._run(cfg, start, stages, x0, duals, records, progress)
+        if start == "dual" and not (status in SUCCESS and done == len(plan)) and stages is None:
+            # the neighbour's duals did not carry over (another active set): the primal neighbour plan
+            x, status, done, plan = self._run(cfg, NEIGHBOUR, None, x0, None, records, progress)
+        seconds = time.perf_counter() - t0
+        success = status in SUCCESS and done == len(plan)
+        result = self._result(cfg, x, tr.parameters(plan[-1][0], cfg, plan[-1][1]), success, status,
+                              sum(r.iterations for r in records), seconds, records, guess.label)
+        if raise_on_failure and not result.is_optimal():
+            raise SolveError(f"IPOPT did not converge: {status} (after {len(records)} of {len(plan)} homotopy stages)", result)
+        return result
+
+    def _fits(self, duals) -> bool:
+        tr = self.transcription
+        return duals is not None and len(duals[0]) == len(tr.lbx) and len(duals[1]) == len(tr.lbg)
+
+    def _run(self, cfg: ProblemConfig, start: str, stages, x, duals, records: list, progress):
+        """The stages of one plan from x (and, for the "dual" start, the neighbour's duals).
+
+        Returns the last point, the last status, the number of the plan's stages completed, the plan.
+        """
+        plan = self._plan(cfg, PLANS[start] if stages is None else stages, start)
+        lam_x, lam_g = (None, None) if duals is None else duals
+        first = {COLD: "cold", NEIGHBOUR: "neighbour", "dual": "final"}[start]
+        status = "not started"
         retries = 0 if _user_capped(cfg) else MAX_RETRIES
         queue = list(plan)
         done = 0  # stages of the plan completed
         narrowed = False  # whether the first stage was repeated with a narrower band
+        converged = duals is not None  # whether (x, lam_x, lam_g) is a converged point to continue from
         while queue:
             eps, delta = queue.pop(0)
-            kind = first if lam_x is None else "final" if not queue else "warm"
+            kind = first if not converged and done == 0 else "final" if not queue else "warm"
             rec, x_new, lam_x_new, lam_g_new = self._stage(kind, cfg, x, lam_x, lam_g, eps, delta)
             records.append(rec)
-            iterations += rec.iterations
             status = rec.status
             if progress is not None:
                 progress(rec)
             finite = bool(np.all(np.isfinite(x_new)))
-            first_stage = done == 0 and lam_x is None and not from_result and delta == plan[0][1] > cfg.eta_band
-            if first_stage and not narrowed and retries > 0 and not (status in SUCCESS and rec.cost_of_transport > 0.0):
+            blend_first = cfg.energy == "blend" and done == 0 and start == COLD and delta == plan[0][1] > cfg.eta_band
+            if blend_first and not narrowed and retries > 0 and not (status in SUCCESS and rec.cost_of_transport > 0.0):
                 # the first stage failed, or its optimum lives off the wide eta blend (a negative smoothed
                 # cost: the gait's powers are far below the band, as with straight knees): repeat it from
                 # the seed with a 10x narrower band
@@ -206,17 +201,19 @@ class GaitSolver:
                 queue.insert(0, plan[0])
                 continue
             if status in SUCCESS and finite:
-                x, lam_x, lam_g = x_new, lam_x_new, lam_g_new
+                x, lam_x, lam_g, converged = x_new, lam_x_new, lam_g_new, True
                 if (eps, delta) == plan[done]:
                     done += 1
                 continue
+            if start == "dual":
+                break  # the caller falls back to the primal plan
             if retries > 0 and finite and status in RESUMABLE:
                 # IPOPT stalled near a solution: resume the same stage from its last iterate and duals
                 retries -= 1
-                x, lam_x, lam_g = x_new, lam_x_new, lam_g_new
+                x, lam_x, lam_g, converged = x_new, lam_x_new, lam_g_new, True
                 queue.insert(0, (eps, delta))
                 continue
-            if retries > 0 and lam_x is not None and done > 0:
+            if retries > 0 and converged and done > 0:
                 # a warm stage failed: go back to the last converged point and take a half step in log eps
                 retries -= 1
                 eps_prev = plan[done - 1][0]
@@ -227,33 +224,31 @@ class GaitSolver:
             else:
                 x = x_new
             break
-        seconds = time.perf_counter() - t0
-        success = status in SUCCESS and done == len(plan)
-        result = self._result(cfg, x, tr.parameters(plan[-1][0], cfg, plan[-1][1]), success, status, iterations, seconds, records, guess.label)
-        if raise_on_failure and not result.is_optimal():
-            raise SolveError(f"IPOPT did not converge: {status} (after {len(records)} of {len(plan)} homotopy stages)", result)
-        return result
+        self._last_duals = (lam_x, lam_g)
+        return x, status, done, plan
 
     def _stage(self, kind: str, cfg: ProblemConfig, x, lam_x, lam_g, eps: float, delta: float):
-        """One IPOPT solve at (eps, delta) from x (and, for the warm kind, IPOPT's duals lam_x, lam_g).
+        """One IPOPT solve at (eps, delta) from x (and, for the warm kinds, IPOPT's duals lam_x, lam_g).
 
-        Returns the stage record, the new x (transcription variables), IPOPT's new duals.
+        Returns the stage record, the new x, IPOPT's new duals.
         """
-        tr, d = self.transcription, self.scaling
+        tr = self.transcription
         p = tr.parameters(eps, cfg, delta)
-        args = {"x0": x / d, "lbx": tr.lbx / d, "ubx": tr.ubx / d, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
+        args = {"x0": x, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
         if kind in ("warm", "final"):
             args.update(lam_x0=lam_x, lam_g0=lam_g)
         solver = self.nlpsol(kind)
         ts = time.perf_counter()
         sol = solver(**args)
         stats = solver.stats()
-        x_new = np.asarray(sol["x"]).ravel() * d
+        x_new = np.asarray(sol["x"]).ravel()
         cet = float(tr.functions["cost_of_transport"](x_new, p)) if np.all(np.isfinite(x_new)) else math.nan
-        rec = Stage(eps, stats.get("return_status", "unknown"), int(stats.get("iter_count", 0)), time.perf_counter() - ts, cet, delta)
+        functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+        rec = Stage(eps, stats.get("return_status", "unknown"), int(stats.get("iter_count", 0)), time.perf_counter() - ts, cet,
+                    delta if cfg.energy == "blend" else math.nan, functions)
         return rec, x_new, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
 
-    def _plan(self, cfg: ProblemConfig, stages, from_result: bool) -> list[tuple[float, float]]:
+    def _plan(self, cfg: ProblemConfig, stages, start: str) -> list[tuple[float, float]]:
         """(eps, delta) of every stage, the final one included."""
         plan = []
         for k, st in enumerate(stages):
@@ -261,52 +256,29 @@ class GaitSolver:
             if eps <= cfg.complementarity_tol:
                 continue
             if delta is None:
-                delta = FIRST_BAND if (k == 0 and not from_result) else cfg.eta_band
+                delta = FIRST_BAND if (k == 0 and start == COLD and cfg.energy == "blend") else cfg.eta_band
             plan.append((float(eps), float(max(delta, cfg.eta_band))))
         plan.append((FINAL_EPS_MARGIN * cfg.complementarity_tol, cfg.eta_band))
         return plan
 
-    def _project(self, x: np.ndarray) -> np.ndarray:
-        """x with its rates, torques and contact variables projected onto their bounds.
-
-        IPOPT relaxes every bound by 1e-8 in scaled units (``bound_relax_factor``; keeping it at 0
-        makes the last stage stall), so a knee-stop torque pinned at its bound can end at -1e-6 N m.
-        These variables do not enter the foot positions, so projecting them only moves the
-        complementarity products towards zero. A knee-stop torque acts on its knee like the knee
-        motor: its deficit is moved into the motor torque, which leaves eq. (4) unchanged. The
-        positions and h are left alone (1e-8 rad moves a slip product by ~1e-4).
-        """
-        tr, robot = self.transcription, self.robot
-        nv, nu = robot.nv, robot.nu
-        lb, ub = tr.lbx[:-1].reshape(tr.N, tr.block), tr.ubx[:-1].reshape(tr.N, tr.block)
-        blocks = x[:-1].reshape(tr.N, tr.block).copy()
-        iu, il = slice(2 * nv, 2 * nv + nu), slice(2 * nv + nu, tr.block)
-        for j, (stop, knee) in enumerate((("left_knee_stop", "left_knee"), ("right_knee_stop", "right_knee"))):
-            if knee in robot.actuator_names:
-                col, act = 2 * nv + nu + CONTACT_NAMES.index(stop), 2 * nv + robot.actuator_names.index(knee)
-                deficit = np.minimum(blocks[:, col] - lb[:, col], 0.0) * _problem.LAM_SCALE  # [N m] <= 0
-                blocks[:, act] += deficit / _problem.U_SCALE
-        for sl in (slice(nv, 2 * nv), iu, il):
-            blocks[:, sl] = np.clip(blocks[:, sl], lb[:, sl], ub[:, sl])
-        return np.concatenate([blocks.ravel(), x[-1:]])
-
     def _result(self, cfg, x, p, success, status, iterations, seconds, stages, seed_label) -> GaitResult:
         tr, robot = self.transcription, self.robot
-        if PROJECT:
-            x = self._project(x)
+        x = tr.project(x)
         z = tr.unpack(x)
-        N = cfg.N
-        t = np.arange(N) * z["h"]
-        resistive = cfg.ra_over_kt2 / robot.reductions**2
-        eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in robot.actuator_names])
-        energy, per_motor = gait_energy(z["u"], z["v"], z["h"], robot.B, resistive, cfg.eta_pos, eta_neg, None)
-        energy_smooth, _ = gait_energy(z["u"], z["v"], z["h"], robot.B, resistive, cfg.eta_pos, eta_neg, cfg.eta_band)
+        t = np.arange(cfg.N) * z["h"]
+        m = motor_constants(cfg, robot)
+        by_rule = {rule: gait_energy(z["u"], z["v"], z["h"], robot.B, m.resistive, m.eta_pos, m.eta_neg, None, rule)
+                   for rule in RATE_RULES}
+        energy, per_motor = by_rule[cfg.rate_rule]
+        energy_smooth, _ = gait_energy(z["u"], z["v"], z["h"], robot.B, m.resistive, m.eta_pos, m.eta_neg, cfg.eta_band,
+                                       cfg.rate_rule)
         d_s = z["q"][-1, robot.index("x_h")] - z["q"][0, robot.index("x_h")]
         weight = robot.total_mass * GRAVITY
         cet = energy / (weight * d_s) if d_s > 0 else math.nan
         cet_smooth = energy_smooth / (weight * d_s) if d_s > 0 else math.nan
         violations = tr.violations(x, p)
-        residual = float(tr.functions["complementarity"](x))
+        residual = float(tr.functions["complementarity"](x, p))
+        duals = self._last_duals
         return GaitResult(
             config=cfg, t=t, q=z["q"], v=z["v"], u=z["u"], lam=z["lam"],
             coordinate_names=robot.coordinate_names, actuator_names=robot.actuator_names,
@@ -315,18 +287,9 @@ class GaitSolver:
             solve_time=seconds, complementarity_residual=residual, violations=violations,
             energy=energy, energy_per_motor=per_motor, cost_of_transport=cet, cost_of_transport_smooth=cet_smooth,
             stages=[vars(s) for s in stages], seed=seed_label,
+            energy_by_rule={rule: e for rule, (e, _) in by_rule.items()},
+            duals=None if duals[0] is None else (np.asarray(duals[0]), np.asarray(duals[1])),
         )
-
-
-def solver_scaling(tr: Transcription) -> np.ndarray:
-    """d with x = d * y: IPOPT's variables y in the units of ``IPOPT_UNITS`` (transcription x otherwise)."""
-    nv, nu = tr.robot.nv, tr.robot.nu
-    block = np.ones(tr.block)
-    if IPOPT_UNITS.get("v") is not None:
-        block[nv : 2 * nv] = IPOPT_UNITS["v"]
-    if IPOPT_UNITS.get("u") is not None:
-        block[2 * nv : 2 * nv + nu] = IPOPT_UNITS["u"] / _problem.U_SCALE
-    return np.concatenate([np.tile(block, tr.N), [1.0]])
 
 
 def _user_capped(config: ProblemConfig) -> bool:
@@ -356,22 +319,30 @@ def _ipopt_options(config: ProblemConfig, **extra) -> dict:
     return opts
 
 
-def build_solver(config: ProblemConfig, backend: str | None = None) -> GaitSolver:
-    """Build (or fetch from this process's cache) the solver of ``config``'s problem structure."""
+def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bool | None = None) -> GaitSolver:
+    """Build (or fetch from this process's cache) the solver of ``config``'s problem structure.
+
+    ``compiled``: use the compiled NLP library (:func:`ernie_rws.codegen.compiled_library`; built and
+    cached on first use), or CasADi's SX virtual machine; None: compiled where a C compiler is found
+    (``ERNIE_RWS_COMPILE=0`` turns it off).
+    """
+    if compiled is None:
+        compiled = codegen.enabled()
     key = structure_key(config)
-    if key in _SOLVERS:
-        return _SOLVERS[key]
+    if (key, compiled) in _SOLVERS:
+        return _SOLVERS[key, compiled]
     t0 = time.perf_counter()
     robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
     dyn = build_dynamics(robot, backend)
     tr = build_transcription(config, robot, dyn)
-    solver = GaitSolver(config, robot, dyn, tr, 0.0, key, scaling=solver_scaling(tr))
-    for kind in ("cold", "warm", "final"):  # the first builds the derivatives (the expensive part), the others reuse them
+    library = codegen.compiled_library(tr.nlp) if compiled else None
+    solver = GaitSolver(config, robot, dyn, tr, 0.0, library, key)
+    for kind in ("cold", "warm", "final"):  # on the VM the first builds the derivatives, the others reuse them
         solver.nlpsol(kind)
     solver.build_seconds = time.perf_counter() - t0
     if len(_SOLVERS) >= _MAX_CACHED:
         _SOLVERS.pop(next(iter(_SOLVERS)))
-    _SOLVERS[key] = solver
+    _SOLVERS[key, compiled] = solver
     return solver
 
 

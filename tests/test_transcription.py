@@ -12,10 +12,11 @@ from ernie_rws.dynamics import build_dynamics
 from ernie_rws.model import build_model
 from ernie_rws.robot import robot_description
 from ernie_rws.transcription import CONTACT_NAMES, build_transcription, clearance
+from ernie_rws.transcription.problem import H_SCALE, U_SCALE
 
 GROUPS = {"dynamics_position", "dynamics_momentum", "friction_cone", "min_normal_force", "foot_height", "swing_clearance",
           "complementarity_height", "complementarity_knee", "complementarity_slip", "thigh_angle", "shank_angle",
-          "periodicity", "step_length"}
+          "periodicity", "step_length", "energy_split"}
 
 
 def _build(**kw):
@@ -42,6 +43,18 @@ def test_group_sizes_match_the_formulation():
     assert size["complementarity_height"] == 2 * N and size["complementarity_knee"] == 2 * N
     assert size["complementarity_slip"] == 2 * 2 * 2 * N  # two feet, two components, two sides
     assert size["periodicity"] == (nv - 2) + nv + nu + len(CONTACT_NAMES)
+    # the exact split: one slack constraint per limb motor (eta_neg 0 < eta_pos) and interval; the
+    # wheel at eta_neg = eta_pos = 1 needs none
+    assert tr.layout.slack_motors == (0, 1, 2, 3)
+    assert size["energy_split"] == (N - 1) * 4
+
+
+def test_the_blend_has_no_slack_and_the_split_one_per_regenerating_motor():
+    """energy="blend" adds no variables; with the split every motor whose eta_neg < eta_pos gets a slack."""
+    _, _, blend = _build(robot="wheel", energy="blend")
+    assert blend.layout.ns == 0 and "energy_split" not in {g.name for g in blend.groups}
+    _, _, half = _build(robot="wheel", eta_neg_wheel=0.5)
+    assert half.layout.slack_motors == (0, 1, 2, 3, 4)
 
 
 def test_bounds_follow_table_one():
@@ -58,8 +71,8 @@ def test_bounds_follow_table_one():
     assert np.all(ub[:, nv + i("left_hip")] == pytest.approx(120 * 2 * math.pi / 60))
     assert np.all(ub[:, nv + i("wheel")] == pytest.approx(240 * 2 * math.pi / 60))
     u = slice(2 * nv, 2 * nv + robot.nu)
-    assert np.allclose(ub[:, u] * 10.0, [40, 40, 40, 40, 20])
-    assert tr.lbx[-1] * 0.01 == pytest.approx(0.005) and tr.ubx[-1] * 0.01 == pytest.approx(0.05)
+    assert np.allclose(ub[:, u] * U_SCALE, [40, 40, 40, 40, 20])
+    assert tr.lbx[-1] * H_SCALE == pytest.approx(0.005) and tr.ubx[-1] * H_SCALE == pytest.approx(0.05)
     assert np.all(lb[:, 2 * nv + robot.nu + CONTACT_NAMES.index("left_foot_z")] == 0.0)
 
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 from ..config import ProblemConfig
 from ..result import save_gait
-from .optimize import format_summary
 from .variants import describe_variants
 
 
@@ -28,7 +27,7 @@ def run(args) -> int:
     print(f"\noptimizing the 10 kg reaction-wheel biped at normalized speed {config.speed} ...", flush=True)
     result = solve_gait(config, progress=lambda st: print(
         f"  stage eps={st.eps:.0e}: {st.status}, {st.iterations} iterations, {st.seconds:.1f} s", flush=True))
-    print(format_summary(result))
+    print(result)
     gait = save_gait(result, out / "wheel_gait.npz")
     print(f"gait saved to {gait}")
     try:

@@ -112,3 +112,32 @@ def build_dynamics(robot: ErnieModel, backend: str | None = None) -> Dynamics:
         foot_jacobian=ca.Function("foot_jacobian", [q], [J], ["q"], ["J"]),
         foot_velocity=ca.Function("foot_velocity", [q, v], [J @ v], ["q", "v"], ["pdot"]),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class MassDynamics:
+    """M(q, m) and C(q, v) v + G(q, m) of a robot variant as functions of its added mass m [kg].
+
+    Both are linear in the inertial parameters of each body, and the added body's (a point mass at the
+    hip, or a ring of fixed radius on the hip axis) are proportional to m, so the variant's dynamics
+    at two reference masses give them exactly at every m: f(m) = f(1) + (m - 1) (f(2) - f(1)). One
+    compiled NLP then serves every mass of a sweep (the mass is an NLP parameter).
+    """
+
+    mass_matrix: ca.Function  # (q, m) -> M
+    bias: ca.Function  # (q, v, m) -> b
+
+
+def build_mass_dynamics(kind: str, radius: float, backend: str | None = None) -> MassDynamics:
+    """The mass-parametric dynamics of the ``kind`` variant (``"point-mass"`` or ``"wheel"``)."""
+    from ..model import build_model
+    from ..robot import robot_description
+
+    one, two = (build_dynamics(build_model(robot_description(kind, m, radius)), backend) for m in (1.0, 2.0))
+    nv = one.nv
+    q, v, m = ca.SX.sym("q", nv), ca.SX.sym("v", nv), ca.SX.sym("m")
+    M1, M2 = one.mass_matrix(q), two.mass_matrix(q)
+    b1, b2 = one.bias(q, v), two.bias(q, v)
+    M, b = ca.cse(M1 + (m - 1.0) * (M2 - M1)), ca.cse(b1 + (m - 1.0) * (b2 - b1))
+    return MassDynamics(ca.Function("mass_matrix_m", [q, m], [M], ["q", "m"], ["M"]),
+                        ca.Function("bias_m", [q, v, m], [b], ["q", "v", "m"], ["b"]))
