@@ -26,14 +26,10 @@ from pathlib import Path
 import casadi as ca
 from filelock import FileLock
 
-from .errors import ErnieError
+from .errors import CompileError
 
 CFLAGS = ("-O1", "-fPIC", "-shared")  # measured: -O1 compiles ~3x faster than -O2 for the same evaluation speed
 _warned = False
-
-
-class CompileError(ErnieError, RuntimeError):
-    """The C compiler failed on generated code (its output is in the message)."""
 
 
 def cache_dir() -> Path:

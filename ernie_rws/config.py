@@ -12,9 +12,11 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from .errors import ConfigError
-from .robot import LEG_MASS, ROBOT_KINDS, WHEEL_RADIUS
+from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, WHEEL_RADIUS
 
 RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+WHEEL_TORQUE_MAX = 20.0  # [N m] Table I
+WHEEL_RATE_MAX = 240 * RPM  # [rad/s] Table I, relative to the torso
 ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
 RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
 
@@ -88,9 +90,9 @@ class ProblemConfig:
     limb_angle_max: float = math.pi / 2
     pitch_max: float = 0.1
     joint_rate_max: float = 120 * RPM
-    wheel_rate_max: float = 240 * RPM
+    wheel_rate_max: float = WHEEL_RATE_MAX
     joint_torque_max: float = 40.0
-    wheel_torque_max: float = 20.0
+    wheel_torque_max: float = WHEEL_TORQUE_MAX
     step_min: float = 0.1
     step_max: float = 2.0
 
@@ -113,8 +115,8 @@ class ProblemConfig:
         return self.robot == "wheel"
 
     @property
-    def robot_mass(self) -> float:
-        """Mass added to the base biped [kg]."""
+    def extra_mass(self) -> float:
+        """Mass this configuration adds to the base biped [kg]: ``added_mass``, or 0 for the base biped."""
         return 0.0 if self.robot == "base" else self.added_mass
 
     def ipopt_options(self) -> dict[str, object]:
@@ -148,7 +150,7 @@ class ProblemConfig:
         return replace(self, **changes)
 
 
-def mass_for_ratio(ratio: float, body_mass: float = 13.6) -> float:
+def mass_for_ratio(ratio: float, body_mass: float = BODY_MASS) -> float:
     """Point mass at the hip [kg] that gives a body-to-leg mass ratio (Fig. 4)."""
     return ratio * LEG_MASS - body_mass
 

@@ -51,3 +51,27 @@ class SolveError(ErnieError, RuntimeError):
 
 class StoreError(ErnieError, RuntimeError):
     """A results store is unreadable or was asked for something it cannot do."""
+
+
+class DynamicsError(ErnieError, ValueError):
+    """A robot model holds something the CasADi dynamics cannot evaluate (a joint type, say)."""
+
+
+class CompileError(ErnieError, RuntimeError):
+    """The C compiler failed on the generated NLP code (its output is in the message)."""
+
+
+class PlotError(ErnieError, ValueError):
+    """A figure cannot be drawn: ``element`` at fault, its ``value``, what is ``allowed``."""
+
+    def __init__(self, element: str, value: object, allowed: str):
+        self.element, self.value, self.allowed = element, value, allowed
+        super().__init__(f"{element}: got {value!r}; allowed: {allowed}")
+
+
+class PlaybackError(ErnieError, ValueError):
+    """A gait cannot be drawn or played: ``element`` at fault, its ``value``, what is ``allowed``."""
+
+    def __init__(self, element: str, value: object, allowed: str):
+        self.element, self.value, self.allowed = element, value, allowed
+        super().__init__(f"{element}: got {value!r}; allowed: {allowed}")

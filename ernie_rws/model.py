@@ -85,6 +85,15 @@ class ErnieModel:
     def foot_frame_id(self, foot: str) -> int:
         return self.model.getFrameId(foot)
 
+    @property
+    def leg_segments(self) -> tuple[float, float]:
+        """(thigh, shank) lengths [m] of the left leg, from the model's joint and foot placements (the URDF)."""
+        knee = self.model.getJointId(f"{LEGS[0]}_knee")
+        foot = self.model.frames[self.foot_frame_id(self.foot_frames[0])]
+        thigh = float(np.linalg.norm(self.model.jointPlacements[knee].translation))
+        shank = float(np.linalg.norm(foot.placement.translation))
+        return thigh, shank
+
     def swap_legs(self) -> np.ndarray:
         """Permutation matrix P with P q = q with the left and right legs exchanged."""
         perm = np.eye(self.nv)

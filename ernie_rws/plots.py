@@ -16,10 +16,10 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .errors import ErnieError
+from .errors import PlotError
 from .model import build_model
 from .result import GaitResult
-from .transcription.energy import motor_power, trapezoid_rates
+from .transcription.energy import motor_constants, motor_power, motor_rates
 
 BASE = ("x_h", "z_h")  # base translation: not a joint, left out of Fig. 6
 WHEEL = "wheel"
@@ -28,14 +28,6 @@ GAIT_SIZE = (11.0, 8.0)  # [in]
 CONTACTS_SIZE = (9.0, 4.5)  # [in]
 POWER_ROW = 1.8  # [in] per motor
 POSITIVE_COLOR, REGENERATED_COLOR = "tab:red", "tab:green"
-
-
-class PlotError(ErnieError, ValueError):
-    """A figure cannot be drawn: ``element`` at fault, its ``value``, what is ``allowed``."""
-
-    def __init__(self, element: str, value: object, allowed: str):
-        self.element, self.value, self.allowed = element, value, allowed
-        super().__init__(f"{element}: got {value!r}; allowed: {allowed}")
 
 
 def joint_label(name: str) -> str:
@@ -48,12 +40,12 @@ def joint_label(name: str) -> str:
 
 def _title(result: GaitResult) -> str:
     cfg = result.config
-    robot = cfg.robot if cfg.robot == "base" else f"{cfg.robot} {cfg.robot_mass:g} kg"
+    robot = cfg.robot if cfg.robot == "base" else f"{cfg.robot} {cfg.extra_mass:g} kg"
     state = "" if result.success else f" [{result.status}]"
     return f"{robot}: v* {result.speed:.3f}, d_s/l {result.step_length_normalized:.3f}, c_et {result.cost_of_transport:.4f}{state}"
 
 
-def _new_figure(size: tuple[float, float]) -> Figure:
+def new_figure(size: tuple[float, float]) -> Figure:
     """A plain Figure; in a notebook with the inline backend a pyplot one, so the cell shows it."""
     pyplot = sys.modules.get("matplotlib.pyplot")
     if pyplot is not None and "inline" in pyplot.get_backend():
@@ -62,7 +54,7 @@ def _new_figure(size: tuple[float, float]) -> Figure:
 
 
 def _new_axes(rows: int, cols: int, size: tuple[float, float]) -> np.ndarray:
-    return np.asarray(_new_figure(size).subplots(rows, cols, sharex=True, squeeze=False))
+    return np.asarray(new_figure(size).subplots(rows, cols, sharex=True, squeeze=False))
 
 
 def plot_gait(result: GaitResult, axes: np.ndarray | None = None) -> Figure:
@@ -148,22 +140,22 @@ def plot_contact_forces(result: GaitResult, ax: Axes | None = None) -> Figure:
     return ax.figure
 
 
-def motor_powers(result: GaitResult) -> tuple[np.ndarray, np.ndarray]:
+def motor_powers(result: GaitResult, rule: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Electrical power of each motor, eq. (12) with the sharp eta switch of (13), at waypoints
-    i = 2..N with the trapezoid rates (14): (P (N - 1, nu) [W], mechanical u w (N - 1, nu) [W]).
+    i = 2..N with the rates of ``rule`` (default the configuration's rate rule, eq. (14)):
+    (P (N - 1, nu) [W], mechanical u w (N - 1, nu) [W]).
 
-    E_motor = h sum_i P_i, the result's ``energy_per_motor``.
+    E_motor = h sum_i P_i, the result's ``energy_per_motor`` under its own rule.
     """
     cfg = result.config
     model = build_model(result.urdf)
     if tuple(model.actuator_names) != tuple(result.actuator_names):
         raise PlotError("actuator_names", list(result.actuator_names), f"the URDF's motors {list(model.actuator_names)}")
     order = [result.coordinate_names.index(n) for n in model.coordinate_names]
-    w = trapezoid_rates(result.v[:, order], model.B)
+    w = motor_rates(result.v[:, order], model.B, rule or cfg.rate_rule)
     u = result.u[1:]
-    resistive = cfg.ra_over_kt2 / model.reductions**2
-    eta_neg = np.array([cfg.eta_neg_wheel if a == WHEEL else cfg.eta_neg_limbs for a in model.actuator_names])
-    return motor_power(u, w, resistive, cfg.eta_pos, eta_neg, None), u * w
+    m = motor_constants(cfg, model)
+    return motor_power(u, w, m.resistive, m.eta_pos, m.eta_neg, None), u * w
 
 
 def _steps(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +203,8 @@ def plot_power(result: GaitResult, ax: Axes | Sequence[Axes] | None = None) -> F
     axes[0].legend(loc="upper right", fontsize="small")
     axes[-1].set_xlabel("time [s]")
     fig = axes[0].figure
-    fig.suptitle(f"motor power, E = {result.energy:.2f} J")
+    rules = ", ".join(f"{e:.2f} J ({rule} rates)" for rule, e in result.energy_by_rule.items()) or f"{result.energy:.2f} J"
+    fig.suptitle(f"motor power ({result.config.rate_rule} rates), E = {rules}")
     return fig
 
 

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -119,7 +120,7 @@ class GaitResult:
             "success": bool(self.success),
             "status": self.status,
             "robot": self.config.robot,
-            "added_mass": float(self.config.robot_mass),
+            "added_mass": float(self.config.extra_mass),
             "energy_model": self.config.energy,
             "rate_rule": self.config.rate_rule,
             "cost_of_transport": float(self.cost_of_transport),
@@ -223,11 +224,29 @@ def json_default(x):
     raise TypeError(f"not JSON serializable: {type(x)}")
 
 
+def _unreadable(exc: Exception) -> str:
+    """Why a file is not a gait file, in words that do not invite unpickling it."""
+    text = str(exc)
+    if "pickle" in text:
+        why = "it holds Python objects, which a gait file never does (refused, not loaded)"
+    elif isinstance(exc, (zipfile.BadZipFile, EOFError)) or "zip" in text.lower():
+        why = f"it is not a complete zip archive ({type(exc).__name__})"
+    elif isinstance(exc, json.JSONDecodeError):
+        why = f"its metadata is not valid JSON ({exc.msg})"
+    else:
+        why = f"{type(exc).__name__}: {text}"
+    return f"not a gait file (.npz, written by save_gait): {why}"
+
+
 def load_gait(path: str | Path) -> GaitResult:
     """Read a gait file; validates the arrays' shapes against the names in its metadata."""
     path = Path(path)
     if not path.is_file():
         raise GaitFileError(path, "no such file")
+    with open(path, "rb") as fh:
+        if fh.read(4) != b"PK\x03\x04":
+            raise GaitFileError(path, "not a gait file (.npz, written by save_gait): it is not a zip archive, "
+                                      "as every numpy .npz file is")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: np.asarray(data[k], dtype=float) for k in ARRAYS if k in data.files}
@@ -239,8 +258,8 @@ def load_gait(path: str | Path) -> GaitResult:
                 if "dual_x" in data.files and "dual_g" in data.files else None
     except GaitFileError:
         raise
-    except Exception as exc:  # zipfile, pickle refusal, JSON
-        raise GaitFileError(path, f"not a readable gait file ({type(exc).__name__}: {exc})") from None
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as exc:  # zipfile, pickle refusal, JSON
+        raise GaitFileError(path, _unreadable(exc)) from None
     if meta.get("format") != FORMAT:
         raise GaitFileError(path, f"metadata format {meta.get('format')!r}; expected {FORMAT!r}")
     try:

@@ -30,12 +30,8 @@ REQUIRED_JOINTS = ("left_hip", "left_knee", "left_foot_joint", "right_hip", "rig
 FOOT_FRAMES = ("left_foot", "right_foot")
 WHEEL_LINK, WHEEL_JOINT = "wheel", "wheel_joint"
 
-LIMB_REDUCTION = 91.0  # Table I: 91:1 gearhead on every limb joint
 WHEEL_REDUCTION = 45.5  # Section II-A: half the limb reduction on the wheel motor
 WHEEL_RADIUS = 0.10  # [m] Table I
-WHEEL_TORQUE_LIMIT = 20.0  # [N m] Table I
-WHEEL_RATE_LIMIT = 240.0 * 2.0 * math.pi / 60.0  # [rad/s] 240 rpm relative to the torso
-LEG_MASS = 2 * (1.5 + 1.0)  # [kg] both thighs and shanks (Table I)
 
 
 @dataclass(frozen=True)
@@ -255,9 +251,16 @@ def _add_point_mass(urdf: yourdfpy.URDF, mass: float) -> None:
     torso.inertial = yourdfpy.Inertial(origin=origin, mass=m, inertia=inertia)
 
 
+def wheel_axle_inertia(mass: float, radius: float) -> float:
+    """Axle inertia of the wheel: all of its ``mass`` [kg] at ``radius`` [m], m r^2 [kg m^2] (Section II-A)."""
+    return mass * radius**2
+
+
 def _add_wheel(urdf: yourdfpy.URDF, mass: float, radius: float) -> None:
-    """A disc on the hip axis with all of its mass at ``radius``: axle inertia m r^2 (Section II-A)."""
-    axle = mass * radius**2
+    """A disc on the hip axis with all of its mass at ``radius`` (Section II-A), with Table I's limits."""
+    from .config import WHEEL_RATE_MAX, WHEEL_TORQUE_MAX  # the configuration owns the limits
+
+    axle = wheel_axle_inertia(mass, radius)
     inertial = yourdfpy.Inertial(origin=np.eye(4), mass=mass, inertia=np.diag([axle / 2, axle, axle / 2]))
     disc = np.eye(4)
     disc[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # cylinder axis (z) onto the axle (y)
@@ -274,7 +277,7 @@ def _add_wheel(urdf: yourdfpy.URDF, mass: float, radius: float) -> None:
     urdf.robot.joints.append(
         yourdfpy.Joint(
             name=WHEEL_JOINT, type="continuous", parent="torso", child=WHEEL_LINK, origin=np.eye(4), axis=np.array([0.0, 1.0, 0.0]),
-            limit=yourdfpy.Limit(effort=WHEEL_TORQUE_LIMIT, velocity=WHEEL_RATE_LIMIT),
+            limit=yourdfpy.Limit(effort=WHEEL_TORQUE_MAX, velocity=WHEEL_RATE_MAX),
         )
     )
 
@@ -314,8 +317,12 @@ def robot_description(kind: str = "base", mass: float = 10.0, radius: float = WH
     return load_description(robot_urdf(kind, mass, radius))
 
 
-def write_robot_urdf(path: str | Path, kind: str = "base", mass: float = 10.0, radius: float = WHEEL_RADIUS) -> Path:
-    """Write a variant's URDF to ``path`` and return the path."""
-    path = Path(path)
-    path.write_text(robot_urdf(kind, mass, radius))
-    return path
+def base_masses() -> tuple[float, float]:
+    """(body, legs) masses of the base biped [kg], read from its URDF: the torso, and both thighs and shanks."""
+    links = {link.name: link for link in load_description(BASE_URDF).urdf.robot.links}
+    body = float(links["torso"].inertial.mass)
+    legs = sum(float(links[f"{leg}_{part}"].inertial.mass) for leg in LEGS for part in ("thigh", "shank"))
+    return body, legs
+
+
+BODY_MASS, LEG_MASS = base_masses()  # [kg] 13.6 and 5.0 in Table I

@@ -20,11 +20,9 @@ import pinocchio as pin
 from .config import ProblemConfig
 from .model import GRAVITY, LEG_LENGTH, ErnieModel
 from .result import GaitResult
-from .transcription.constraints import CONTACT_NAMES, clearance
+from .transcription.constraints import CONTACT_NAMES, SWAP_CONTACTS, clearance
 from .transcription.energy import motor_constants
-from .transcription.problem import SWAP_CONTACTS
 
-THIGH, SHANK = 0.36, 0.36  # [m]
 DEFAULT_STEP = 0.45  # [m] step length of the seed when the problem leaves it free
 DEFAULT_SPEED = 0.2  # [-] normalized speed of the seed when the problem leaves it free
 SWING_MARGIN = 0.02  # [m] above the clearance curve
@@ -55,19 +53,20 @@ class Seed:
     duals: tuple[np.ndarray, np.ndarray] | None = None
 
 
-def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float) -> tuple[np.ndarray, np.ndarray]:
+def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float, segments: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """Absolute thigh angle and knee flexion placing the foot at (dx, dz) from the hip (dz < 0).
 
     Angles about +y: a positive thigh angle swings the foot backwards; the knee bends forwards.
     """
+    thigh, shank = segments  # [m]
     r = np.sqrt(dx**2 + dz**2)
-    r = np.minimum(r, (THIGH + SHANK) * math.cos(min_flex / 2))
-    cos_k = (r**2 - THIGH**2 - SHANK**2) / (2 * THIGH * SHANK)
+    r = np.minimum(r, (thigh + shank) * math.cos(min_flex / 2))
+    cos_k = (r**2 - thigh**2 - shank**2) / (2 * thigh * shank)
     flex = np.arccos(np.clip(cos_k, -1.0, 1.0))
     # direction of the hip-to-foot line, measured like the joints (0 = straight down, + = backwards)
     line = np.arctan2(-dx, -dz)
     # the thigh leans forward of that line by the interior angle at the hip
-    alpha = np.arcsin(np.clip(SHANK * np.sin(flex) / r, -1.0, 1.0))
+    alpha = np.arcsin(np.clip(shank * np.sin(flex) / r, -1.0, 1.0))
     return line - alpha, flex
 
 
@@ -133,7 +132,7 @@ def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None =
     vstar = config.speed if config.speed is not None else (DEFAULT_SPEED if speed is None else speed)
     h = float(np.clip(d_s / (vstar * vel_scale) / (N - 1), config.h_min, config.h_max))
     k_stance = math.radians(config.knee_flex + STANCE_MARGIN)
-    reach = (THIGH + SHANK) * math.cos(k_stance / 2)  # hip to foot with the knee at k_stance
+    reach = sum(robot.leg_segments) * math.cos(k_stance / 2)  # hip to foot with the knee at k_stance
 
     s = np.linspace(0.0, 1.0, N)
     stance_x = d_s / 2  # the hip goes from x = 0 to d_s over the stance foot at d_s / 2 ...
@@ -145,8 +144,8 @@ def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None =
     lift = clearance(s, config.clearance_max, config.clearance_scale) if config.clearance else 0.05 * 4 * s * (1 - s)
     swing_z = lift + SWING_MARGIN * 4 * s * (1 - s)
 
-    th1, k1 = _leg_ik(stance_x - x_h, -z_h, 0.999 * k_stance)
-    th2, k2 = _leg_ik(swing_x - x_h, swing_z - z_h, 0.999 * k_stance)
+    th1, k1 = _leg_ik(stance_x - x_h, -z_h, 0.999 * k_stance, robot.leg_segments)
+    th2, k2 = _leg_ik(swing_x - x_h, swing_z - z_h, 0.999 * k_stance, robot.leg_segments)
     q = np.zeros((N, robot.nv))
     q[:, robot.index("x_h")] = x_h
     q[:, robot.index("z_h")] = z_h
@@ -203,12 +202,12 @@ def seed_from_result(result: GaitResult, config: ProblemConfig, robot: ErnieMode
         q[:, robot.index("x_h")] *= scale
         v[:, robot.index("x_h")] *= scale
         d_s *= scale
+    duals = None
+    if result.duals is not None and result.N == N and tuple(result.actuator_names) == tuple(robot.actuator_names):
+        duals = result.duals
     if config.speed is not None:
         h_new = d_s / (config.speed * math.sqrt(GRAVITY * LEG_LENGTH)) / (N - 1)
         v *= h / h_new
         h = h_new
     h = float(np.clip(h, config.h_min, config.h_max))
-    duals = None
-    if result.duals is not None and result.N == N and tuple(result.actuator_names) == tuple(robot.actuator_names):
-        duals = result.duals
     return Seed(q, v, u, lam, h, f"result:{result.config.key()}", NEIGHBOUR, duals)

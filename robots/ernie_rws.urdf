@@ -156,7 +156,7 @@
     <child link="wheel"/>
     <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0.0 1.0 0.0"/>
-    <limit effort="20.0" velocity="25.13274122871834"/>
+    <limit effort="20.0" velocity="25.132741228718345"/>
   </joint>
   <material name="torso_yellow">
     <color rgba="0.95 0.8 0.1 1.0"/>

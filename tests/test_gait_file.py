@@ -53,8 +53,9 @@ def test_broken_gait_files_are_refused(wheel_gait_file, tmp_path):
             load_gait(_rewrite(wheel_gait_file, tmp_path / f"{name}.npz", **change))
     junk = tmp_path / "junk.npz"
     junk.write_bytes(b"not a zip file")
-    with pytest.raises(GaitFileError, match="not a readable gait file"):
+    with pytest.raises(GaitFileError, match=r"not a gait file \(\.npz.*not a zip archive") as err:
         load_gait(junk)
+    assert "allow_pickle" not in str(err.value)  # numpy's hint reads like advice to unpickle it
     with pytest.raises(GaitFileError, match="no such file"):
         load_gait(tmp_path / "absent.npz")
 
@@ -64,5 +65,30 @@ def test_pickled_arrays_are_not_loaded(wheel_gait_file, tmp_path):
     out = _rewrite(wheel_gait_file, tmp_path / "pickled.npz", t=np.array([object()] * 3, dtype=object))
     with zipfile.ZipFile(out) as zf:
         assert "t.npy" in zf.namelist()
-    with pytest.raises(GaitFileError):
+    with pytest.raises(GaitFileError, match="not a gait file") as err:
         load_gait(out)
+    assert "allow_pickle" not in str(err.value)
+
+
+def test_summary_holds_plain_python_numbers(wheel_gait):
+    """The summary (also the CLI's JSON) holds plain floats, ints, bools and strings, never numpy scalars."""
+    def plain(value):
+        if isinstance(value, dict):
+            return all(plain(v) for v in value.values())
+        return type(value) in (float, int, bool, str) or value is None
+
+    summary = wheel_gait.summary()
+    assert all(plain(v) for v in summary.values()), {k: type(v) for k, v in summary.items()}
+    assert "np.float64" not in repr(summary)
+    text = str(wheel_gait)
+    assert text.startswith("OPTIMAL") and f"{wheel_gait.cost_of_transport:.5f}" in text
+
+
+def test_both_rate_rules_are_saved_and_loaded(wheel_gait_file):
+    """E under the trapezoid and the backward-Euler rates survives the gait file, and the configured rule's is E."""
+    r = load_gait(wheel_gait_file)
+    assert set(r.energy_by_rule) == {"trapezoid", "backward-euler"}
+    assert r.energy_by_rule[r.config.rate_rule] == pytest.approx(r.energy, rel=1e-12)
+    s = r.summary()
+    assert s["cost_of_transport_backward_euler"] == pytest.approx(r.cost_of_transport_by_rule()["backward-euler"], rel=1e-12)
+    assert r.duals is not None and len(r.duals[1]) > 0  # IPOPT's multipliers, for warm starts from the file

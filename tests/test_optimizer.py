@@ -131,10 +131,10 @@ def test_stage_wall_time_cap_ends_a_solve_as_not_converged():
     """Every IPOPT stage carries the wall-time cap (a configuration's own wins); a capped solve is a failure."""
     from ernie_rws import solve as _solve
 
-    for extra in (_solve.COLD_OPTIONS, _solve.WARM_OPTIONS, _solve.NEIGHBOUR_OPTIONS, _solve.FINAL_OPTIONS):
+    for extra in _solve.STAGE_OPTIONS.values():
         assert _solve._ipopt_options(CASES["base"], **extra)["ipopt.max_wall_time"] == _solve.STAGE_WALL_TIME
     cfg = CASES["base"].replace(ipopt=(("max_wall_time", 0.05),))
-    assert _solve._ipopt_options(cfg, **_solve.COLD_OPTIONS)["ipopt.max_wall_time"] == 0.05
+    assert _solve._ipopt_options(cfg, **_solve.STAGE_OPTIONS["cold"])["ipopt.max_wall_time"] == 0.05
     r = _solve.solve_gait(cfg)
     assert not r.success and not r.is_optimal()
     assert "WallTime" in r.status, r.status

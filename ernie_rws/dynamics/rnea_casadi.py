@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ErnieError
+from ..errors import DynamicsError
 
 _AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
 
@@ -45,7 +45,7 @@ def _simple(joint) -> tuple[bool, np.ndarray]:
             return revolute, _AXES[tail]
     if name in ("JointModelRevoluteUnaligned", "JointModelRevoluteUnboundedUnaligned", "JointModelPrismaticUnaligned"):
         return name.startswith("JointModelRevolute"), np.asarray(joint.extract().axis, dtype=float)
-    raise ErnieError(f"joint type {name} is not supported by the CasADi dynamics; supported: "
+    raise DynamicsError(f"joint type {name} is not supported by the CasADi dynamics; supported: "
                      "revolute, revolute-unbounded and prismatic joints (aligned or not) and composites of them")
 
 

@@ -9,7 +9,8 @@
 from .animation import FPS, frame_times, walk
 from .html import RecordingWindow, gait_html, recording_visualizer, show_gaits, write_html
 from .player import SceneInfo, draw_gaits, play_gaits
-from .scene import LANE_SPACING, PlaybackError, RobotKinematics, robot_visuals
+from ..errors import PlaybackError
+from .scene import LANE_SPACING, RobotKinematics, robot_visuals
 from .server import MeshcatServer, start_server
 
 __all__ = [

@@ -14,7 +14,8 @@ import numpy as np
 from meshcat.animation import Animation
 
 from ..result import GaitResult
-from .scene import PlaybackError, RobotKinematics
+from ..errors import PlaybackError
+from .scene import RobotKinematics
 
 CYCLIC = ("x_h", "wheel")  # coordinates that advance from step to step instead of repeating
 FPS = 60  # [frames/s] of the animation clips (playback time)

@@ -18,7 +18,8 @@ from meshcat.visualizer import ViewerWindow
 
 from ..result import GaitResult
 from .animation import FPS, add_walk, walk
-from .scene import LANE_SPACING, PlaybackError, RobotKinematics, default_label, draw_ground, draw_label, draw_robot, set_camera
+from ..errors import PlaybackError
+from .scene import LANE_SPACING, RobotKinematics, default_label, draw_ground, draw_label, draw_robot, set_camera
 from .server import MeshcatServer, start_server
 
 

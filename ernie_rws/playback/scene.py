@@ -22,7 +22,7 @@ import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ErnieError
+from ..errors import PlaybackError
 from ..model import ErnieModel, build_model
 from ..result import GaitResult
 
@@ -34,14 +34,6 @@ STRIPE_SPACING = 0.25  # [m]
 LABEL_SIZE = 0.9  # [m] side of the square label plane
 LABEL_HEIGHT = 0.35  # [m] of the label's centre above the ground
 _Y_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # meshcat cylinders: axis y -> URDF z
-
-
-class PlaybackError(ErnieError, ValueError):
-    """A gait cannot be drawn: ``element`` at fault, its ``value``, what is ``allowed``."""
-
-    def __init__(self, element: str, value: object, allowed: str):
-        self.element, self.value, self.allowed = element, value, allowed
-        super().__init__(f"{element}: got {value!r}; allowed: {allowed}")
 
 
 @dataclass(frozen=True)
@@ -152,7 +144,7 @@ def translation(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
 def default_label(result: GaitResult) -> str:
     """``wheel 10 kg  c_et 0.214`` (``point-mass``, ``base`` likewise)."""
     cfg = result.config
-    name = cfg.robot if cfg.robot == "base" else f"{cfg.robot} {cfg.robot_mass:g} kg"
+    name = cfg.robot if cfg.robot == "base" else f"{cfg.robot} {cfg.extra_mass:g} kg"
     return f"{name}  c_et {result.cost_of_transport:.3f}"
 
 

@@ -18,7 +18,7 @@ import threading
 import time
 from dataclasses import dataclass
 
-from .scene import PlaybackError
+from ..errors import PlaybackError
 
 LOOPBACK = "127.0.0.1"
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import ProblemConfig
-from ..robot import LEG_MASS
+from ..robot import BODY_MASS, LEG_MASS
 from .sweep import Case, Study
 
-BASE_RATIO = 13.6 / LEG_MASS  # body-to-leg mass ratio of the base biped (2.72)
+BASE_RATIO = BODY_MASS / LEG_MASS  # body-to-leg mass ratio of the base biped (2.72)
 FIG6_SPEED = 0.18
 WHEEL_MASSES = (1.0, 2.5, 5.0, 10.0)  # [kg] Fig. 8
 REGENS = (0.0, 0.5, 1.0)  # eta_neg of the wheel motor, Fig. 5 and 7

@@ -12,7 +12,7 @@ import numpy as np
 from ..config import ProblemConfig
 from ..model import build_model
 from ..result import GaitResult
-from ..robot import robot_description
+from ..robot import robot_description, wheel_axle_inertia
 from ..seed import Seed, pendulum_seed, seed_from_result
 
 KICK_CENTRE, RECHARGE_CENTRE, WIDTH = 0.85, 0.4, 0.15  # [-] fractions of the step
@@ -32,7 +32,7 @@ def wheel_torque_profile(config: ProblemConfig, N: int, h: float, sign: float = 
     s = np.linspace(0.0, 1.0, N)
     shape = _bump(s, KICK_CENTRE, WIDTH) - _bump(s, RECHARGE_CENTRE, WIDTH)
     shape -= shape.mean()
-    inertia = config.added_mass * config.wheel_radius**2
+    inertia = wheel_axle_inertia(config.added_mass, config.wheel_radius)
     rate_shape = np.concatenate([[0.0], np.cumsum(shape[1:]) * h]) / inertia
     rate_shape -= 0.5 * (rate_shape.max() + rate_shape.min())
     scale = AMPLITUDE * min(config.wheel_torque_max / np.abs(shape).max(), config.wheel_rate_max / np.abs(rate_shape).max())

@@ -18,7 +18,7 @@ import numpy as np
 from ..config import ProblemConfig, mass_for_ratio
 from ..errors import ConfigError
 from ..result import GaitResult
-from ..robot import LEG_MASS
+from ..robot import BODY_MASS, LEG_MASS
 from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
 
@@ -42,7 +42,7 @@ def apply_axis(config: ProblemConfig, axis: str, value: float) -> ProblemConfig:
     if axis == "mass-ratio":
         mass = round(mass_for_ratio(float(value)), 9)  # [kg]; 23.6 / 5 gives 10 kg, not 10.000000000000002
         if mass < -1e-9:
-            raise ConfigError("mass-ratio", value, f">= {13.6 / LEG_MASS:.2f} (the base biped's ratio)")
+            raise ConfigError("mass-ratio", value, f">= {BODY_MASS / LEG_MASS:.2f} (the base biped's ratio)")
         return replace(config, robot="point-mass", added_mass=max(mass, 0.0) + 0.0)  # + 0.0: never -0.0 (another key)
     if axis == "wheel-mass":
         return replace(config, added_mass=float(value))

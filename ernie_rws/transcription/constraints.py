@@ -12,7 +12,8 @@ import casadi as ca
 import numpy as np
 
 CONTACT_NAMES = ("left_foot_x", "left_foot_z", "right_foot_x", "right_foot_z", "left_knee_stop", "right_knee_stop")
-N_FOOT_FORCES = 4
+# the contact variables with the legs swapped (left <-> right foot and knee): (2, 3, 0, 1, 5, 4)
+SWAP_CONTACTS = tuple(CONTACT_NAMES.index(n.replace("left", "@").replace("right", "left").replace("@", "right")) for n in CONTACT_NAMES)
 
 
 def clearance(s, c_max: float, k: float):

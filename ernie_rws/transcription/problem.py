@@ -39,7 +39,6 @@ S_SCALE = 1.0  # [W] energy-split slack
 MOMENTUM_SCALE = 1.0 / 0.015  # eq. (4) is in N m s; divide by a typical h to get N m
 SLACK_SCALE = 0.1  # the split's constraint s - u w >= 0 in units of 10 W
 OBJECTIVE_SCALE = 10.0  # c_et is of order 0.1
-SWAP_CONTACTS = (2, 3, 0, 1, 5, 4)  # lam with the legs swapped (left <-> right foot and knee)
 # the NLP's parameter vector: the homotopy's and the sweep's values, then configuration constants kept
 # out of the compiled code so that one library serves every mass, friction and motor of a structure
 PARAMETERS = ("eps", "target", "eta_band", "added_mass", "mu", "ra_over_kt2", "eta_pos", "eta_neg_limbs", "eta_neg_wheel")
@@ -321,7 +320,7 @@ def _periodicity(g: _Grid):
     robot, L, W = g.robot, g.L, g.W
     P = robot.swap_legs()
     P_u = robot.B.T @ P @ robot.B  # actuators follow their joints
-    P_lam = np.eye(L.nl)[list(SWAP_CONTACTS)]
+    P_lam = np.eye(L.nl)[list(C.SWAP_CONTACTS)]
     first, last = W[:, 0], W[:, -1]
     skip = {robot.index("x_h")} | ({robot.index("wheel")} if robot.has_wheel else set())
     keep = [j for j in range(L.nv) if j not in skip]

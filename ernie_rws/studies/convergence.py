@@ -1,0 +1,147 @@
+"""Grid convergence: c_et and the wheel's reduction of the headline configurations as the grid refines.
+
+The 10 kg point mass and the 10 kg wheel (eta_neg 1), at v* = 0.18 and at the optimal gait (speed and
+step free), optimised under each rate rule of eq. (14) at N = 30, 60, 120 and 240 waypoints. Each
+(case, rule) is one continuation chain along N: every grid is seeded from the converged coarser one
+(resampled), so a chain follows one optimum as it refines. Every optimum carries its energy under
+both rules, so the table shows what the other rule makes of it.
+
+``ernie-rws convergence --out DIR`` runs it into ``DIR/store`` (resumable) and writes
+``DIR/convergence.md`` and ``DIR/convergence.png``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..config import RATE_RULES, ProblemConfig
+from .store import ResultStore
+
+GRIDS = (30, 60, 120, 240)  # waypoints N
+QUICK_GRIDS = (20, 30)
+TOLERANCE = 0.005  # "converged": within 0.5 % of the finest grid's value
+CASES = {  # label: configuration template (N and the rate rule are set per point)
+    "v* 0.18": {"speed": 0.18},
+    "optimal gait": {"speed": None},
+}
+ROBOTS = {"point mass": {"robot": "point-mass"}, "wheel": {"robot": "wheel", "eta_neg_wheel": 1.0}}
+MASS = 10.0  # [kg] the headline configurations' added mass
+
+
+def point_config(case: str, robot: str, rule: str, N: int) -> ProblemConfig:
+    return ProblemConfig(added_mass=MASS, N=N, rate_rule=rule, **CASES[case], **ROBOTS[robot])
+
+
+def convergence_chains(grids=GRIDS, rules=RATE_RULES) -> list[list[ProblemConfig]]:
+    """One chain along N per (case, robot, rate rule), coarse to fine."""
+    return [[point_config(case, robot, rule, N) for N in grids] for case in CASES for robot in ROBOTS for rule in rules]
+
+
+@dataclass(frozen=True)
+class Row:
+    """One grid of one (case, optimised rule): both robots' c_et under both rules, and the reduction."""
+
+    case: str
+    rule: str  # the rule optimised under
+    N: int
+    cost: dict  # (robot, rule) -> c_et [-], None where not converged
+    reduction: float | None  # [%] wheel against point mass, under the optimised rule
+
+
+def convergence_rows(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> list[Row]:
+    rows = []
+    for case in CASES:
+        for rule in rules:
+            for N in grids:
+                cost = {}
+                for robot in ROBOTS:
+                    r = store.get(point_config(case, robot, rule, N))
+                    by_rule = r.cost_of_transport_by_rule() if r is not None and r.is_optimal() else {}
+                    for other in RATE_RULES:
+                        cost[robot, other] = by_rule.get(other)
+                pm, wh = cost["point mass", rule], cost["wheel", rule]
+                red = 100.0 * (1.0 - wh / pm) if pm and wh else None
+                rows.append(Row(case, rule, N, cost, red))
+    return rows
+
+
+def converged_from(values: list[tuple[int, float | None]], tol: float = TOLERANCE, relative: bool = True) -> int | None:
+    """The smallest N from which every finer grid is within ``tol`` of the finest (relative, or absolute
+    in the value's own units); None if the finest is missing."""
+    if not values or values[-1][1] is None:
+        return None
+    ref = values[-1][1]
+    ok = None
+    for N, v in reversed(values):
+        if v is None or abs(v - ref) > (tol * abs(ref) if relative else tol):
+            break
+        ok = N
+    return ok
+
+
+def convergence_report(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> str:
+    """Markdown: the table of every grid and, per (case, rule), the N from which c_et and the reduction
+    are within 0.5 % (c_et relative; the reduction within 0.5 percentage point) of the finest grid."""
+    rows = convergence_rows(store, grids, rules)
+
+    def f(x, fmt=".5f"):
+        return "-" if x is None else format(x, fmt)
+
+    lines = ["| case | optimised under | N | point mass c_et (trapezoid / backward-Euler) | "
+             "wheel c_et (trapezoid / backward-Euler) | reduction [%] |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.case} | {r.rule} | {r.N} | {f(r.cost['point mass', 'trapezoid'])} / "
+                     f"{f(r.cost['point mass', 'backward-euler'])} | {f(r.cost['wheel', 'trapezoid'])} / "
+                     f"{f(r.cost['wheel', 'backward-euler'])} | {f(r.reduction, '.2f')} |")
+    lines += ["", "| case | optimised under | c_et within 0.5 % of the finest grid from N = (point mass / wheel) | "
+              "reduction within 0.5 point from N = |", "|---|---|---|---|"]
+    for case in CASES:
+        for rule in rules:
+            sel = [r for r in rows if r.case == case and r.rule == rule]
+            n_pm = converged_from([(r.N, r.cost["point mass", rule]) for r in sel])
+            n_wh = converged_from([(r.N, r.cost["wheel", rule]) for r in sel])
+            n_red = converged_from([(r.N, r.reduction) for r in sel], tol=0.5, relative=False)
+            lines.append(f"| {case} | {rule} | {n_pm or 'not converged'} / {n_wh or 'not converged'} | {n_red or 'not converged'} |")
+    return "\n".join(lines)
+
+
+def plot_convergence(store: ResultStore, grids=GRIDS, rules=RATE_RULES):
+    """c_et against N (log axis), one panel per case: both robots, optimised under each rule."""
+    from ..plots import new_figure
+
+    rows = convergence_rows(store, grids, rules)
+    fig = new_figure((10, 4))
+    axes = fig.subplots(1, len(CASES), squeeze=False)[0]
+    for ax, case in zip(axes, CASES, strict=True):
+        for k, (robot, rule) in enumerate((r, u) for r in ROBOTS for u in rules):
+            pts = [(r.N, r.cost[robot, rule]) for r in rows if r.case == case and r.rule == rule and r.cost[robot, rule]]
+            if pts:
+                xs, ys = zip(*pts, strict=True)
+                ax.plot(xs, ys, marker="o", ls="-" if rule == "trapezoid" else "--", color=f"C{k // len(rules)}",
+                        label=f"{robot}, {rule}", gid=f"convergence:{case}:{robot}:{rule}")
+        ax.set_xscale("log")
+        ax.set_xticks(list(grids), [str(n) for n in grids])
+        ax.set_xlabel("waypoints N")
+        ax.set_ylabel("c_et")
+        ax.set_title(case)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+    return fig
+
+
+def run_convergence(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
+                    progress: bool = True, solve=None) -> Path:
+    """Solve every chain into ``out_dir/store``, then write ``convergence.md`` and ``convergence.png``."""
+    from .execution import run_chains
+
+    out_dir = Path(out_dir)
+    grids = QUICK_GRIDS if quick else GRIDS
+    store = ResultStore(out_dir / "store")
+    run_chains(convergence_chains(grids), store, solve=solve, workers=workers, scheduler=scheduler, progress=progress,
+               raise_on_error=False)
+    fig = plot_convergence(store, grids)
+    fig.savefig(out_dir / "convergence.png", dpi=120)
+    path = out_dir / "convergence.md"
+    path.write_text("# Grid convergence\n\n" + convergence_report(store, grids) + "\n")
+    return path
