@@ -51,3 +51,8 @@ class SolveError(ErnieError, RuntimeError):
 
 class StoreError(ErnieError, RuntimeError):
     """A results store is unreadable or was asked for something it cannot do."""
+
+
+class ClusterError(ErnieError, RuntimeError):
+    """A study cannot go on on a Dask cluster: a worker runs another ``ernie-rws`` version, the client
+    stopped answering, or the client is gone and the chain was cancelled."""

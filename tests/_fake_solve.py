@@ -135,3 +135,12 @@ def dying_solve(config: ProblemConfig, seed: GaitResult | None = None, *, log: s
         else:
             os.kill(os.getpid(), 9)
     return fake_solve(config, seed, log=log, delay=0.05)
+
+
+def env_solve(config: ProblemConfig, seed: GaitResult | None = None) -> GaitResult:
+    """:func:`fake_solve` configured by the environment of the process that runs it (a CLI's pool
+    worker, a Dask worker): ``ERNIE_RWS_FAKE_LOG`` the log file, ``ERNIE_RWS_FAKE_DELAY`` [s].
+
+    For ``ernie-rws sweep --solver _fake_solve:env_solve`` (with this folder on PYTHONPATH)."""
+    return fake_solve(config, seed, log=os.environ.get("ERNIE_RWS_FAKE_LOG") or None,
+                      delay=float(os.environ.get("ERNIE_RWS_FAKE_DELAY", "0")))

@@ -27,8 +27,30 @@ def register(sub) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", help="local worker processes")
     where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--solver", metavar="MODULE:FUNCTION",
+                   help="the optimiser, a top-level function solve(config, seed=None) -> GaitResult importable on every "
+                        "worker (default: ernie_rws.solve:solve_gait)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
+
+
+def solver_from_arg(value: str | None):
+    """The function a ``--solver MODULE:FUNCTION`` names, or None for the default optimiser."""
+    import importlib
+
+    if value is None:
+        return None
+    allowed = "MODULE:FUNCTION naming an importable top-level function solve(config, seed=None) -> GaitResult"
+    module_name, _, name = value.partition(":")
+    if not module_name or not name:
+        raise ConfigError("--solver", value, allowed)
+    try:
+        function = getattr(importlib.import_module(module_name), name)
+    except (ImportError, AttributeError) as exc:
+        raise ConfigError("--solver", value, f"{allowed} ({type(exc).__name__}: {exc})") from None
+    if not callable(function):
+        raise ConfigError("--solver", value, allowed)
+    return function
 
 
 def sweep_study(args):
@@ -48,16 +70,17 @@ def sweep_study(args):
 
 
 def run(args) -> int:
-    from ..studies.execution import run_chains
+    from ..studies.execution import ChainError, run_chains
     from ..studies.figures import study_points
     from ..studies.report import markdown_table
     from ..studies.store import ResultStore
     from ..studies.sweep import continuation_chain
 
     study = sweep_study(args)
+    solve = solver_from_arg(args.solver)
     store = ResultStore(args.store)
-    report = run_chains(study.chains(), store, solve_chain=continuation_chain, workers=args.workers,
-                        scheduler=args.scheduler, progress=not args.no_progress)
+    report = run_chains(study.chains(), store, solve=solve, solve_chain=continuation_chain, workers=args.workers,
+                        scheduler=args.scheduler, progress=not args.no_progress, raise_on_error=False)
     (points,) = study_points(store, study).values()
     rows = []
     for p in points:
@@ -68,4 +91,6 @@ def run(args) -> int:
     print(markdown_table([args.axis, "status", "c_et", "v*", "d_s/l", "seed kept", "attempts"], rows))
     print(f"{report.n_solved} solved and {report.n_infeasible} infeasible in this run, {report.n_done_before} done before, "
           f"{report.elapsed:.0f} s; store {store.root}")
+    if report.errors or not report.complete:
+        raise ChainError(report)  # exit status 2, saying how many points are missing
     return 0

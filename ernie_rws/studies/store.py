@@ -3,9 +3,11 @@
 Layout of a store folder::
 
     gaits/<key>.npz     the gait (load_gait); for an infeasible point, its last iterate if one was kept
-    records/<key>.json  the point's record: configuration, status, every attempt, timestamp
+    records/<key>.json  the point's record: configuration, status, every attempt, timestamp, and the
+                        SHA-256 of its gait file (``gait_sha256``; absent in stores written before it)
     index.csv           one row per configuration: flattened config, summary() figures, status, attempts
     .lock               the lock every writer holds (filelock)
+    damaged/<stamp>/    files :meth:`ResultStore.repair_damage` moved aside (never deleted)
 
 ``<key>`` is :meth:`ProblemConfig.key`. The gait and record files are the truth; ``index.csv`` is
 derived from them and rebuilt by :meth:`ResultStore.reindex` whenever it misses one (a writer killed
@@ -13,12 +15,17 @@ between its writes). Every file is written atomically (temporary file in the sam
 ``os.replace``), and a writer holds the lock for the whole of a put, so a SIGKILL at any moment
 loses at most the put in progress and never leaves a partial file under a final name. Readers take
 no lock: they see each file either before or after a write, never in between.
+
+Damage after the fact (a truncated copy, a full disk, bit rot) is found by :meth:`ResultStore.check`,
+which compares every gait file with the hash in its record (``ernie-rws store check DIR``);
+:meth:`ResultStore.repair_damage` moves damaged files aside so that a re-run re-solves those points.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import io
 import json
 import math
@@ -36,11 +43,12 @@ import numpy as np
 
 from ..config import ProblemConfig
 from ..errors import GaitFileError, StoreError
-from ..result import ARRAYS, GaitResult, json_default as _json_default, load_gait, save_gait
+from ..result import ARRAYS, GaitResult, load_gait, save_gait
+from ..result import json_default as _json_default
 
 INDEX_NAME = "index.csv"
 LOCK_NAME = ".lock"
-GAITS_DIR, RECORDS_DIR = "gaits", "records"
+GAITS_DIR, RECORDS_DIR, DAMAGED_DIR = "gaits", "records", "damaged"
 LOCK_TIMEOUT = 300.0  # [s] a put holds the lock for milliseconds; this only guards against a hung writer
 STALE_TEMP_AGE = 3600.0  # [s] temporary files older than this are leftovers of a killed writer
 _KEY = re.compile(r"^[0-9a-f]{20}$")
@@ -90,6 +98,40 @@ def _fsync_dir(folder: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def file_sha256(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes, as hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@dataclasses.dataclass
+class CheckReport:
+    """What :meth:`ResultStore.check` found. Each problem is ``(key, what is wrong)``.
+
+    damaged: a gait file whose SHA-256 differs from its record's, or (where no hash is known) that
+        does not load or holds another configuration; also a record that does not parse.
+    missing: a record names a gait file that is not there; an index row names a point with no files.
+    unverified: keys of gait files whose record has no hash (a store written before hashes): each was
+        checked by loading it instead, and it loads.
+    rebuilt: keys of gait files without a record that load (a writer killed between its two writes):
+        :meth:`ResultStore.reindex` rebuilds their records, nothing is re-solved.
+    """
+
+    n_points: int = 0
+    damaged: list[tuple[str, str]] = dataclasses.field(default_factory=list)
+    missing: list[tuple[str, str]] = dataclasses.field(default_factory=list)
+    unverified: list[str] = dataclasses.field(default_factory=list)
+    rebuilt: list[str] = dataclasses.field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Nothing damaged or missing (unverified and rebuildable points are fine)."""
+        return not self.damaged and not self.missing
 
 
 def attempt_record(result: GaitResult, seed: str | None = None) -> dict:
@@ -241,11 +283,14 @@ class ResultStore:
             return self.gait_path(result.config)
         attempts = [attempt_record(result)] if attempts is None else list(attempts)
         record = _record(result.config, result.status, True, True, attempts, result.summary())
+        path = self.gait_path(result.config)
         with self._locked():
-            save_gait(result, self.gait_path(result.config))
+            save_gait(result, path)
+            record["gait_sha256"] = file_sha256(path)
             self._write_record(record)
             self._write_index_row(record)
-        return self.gait_path(result.config)
+        self._stored(record)
+        return path
 
     def put_infeasible(self, config: ProblemConfig, status: str, last_iterate: GaitResult | None = None,
                        attempts: list[dict] | None = None) -> None:
@@ -272,10 +317,41 @@ class ResultStore:
             path = self.gait_path(config)
             if last_iterate is not None:
                 save_gait(last_iterate, path)
+                record["gait_sha256"] = file_sha256(path)
             elif path.is_file():
                 path.unlink()  # a gait of an earlier solve of this point no longer describes it
             self._write_record(record)
             self._write_index_row(record)
+        self._stored(record)
+
+    def put_files(self, record: dict, gait: bytes | None) -> None:
+        """Store a point given as its record and its gait file's bytes (from a worker that shares no disk).
+
+        ``record`` is a record as :meth:`record` returns it; ``gait`` the bytes of its gait file, or
+        None when the record has no gait file. The bytes must match the record's ``gait_sha256``, so
+        a point damaged on its way is refused (:class:`StoreError`) rather than stored. Atomic like
+        :meth:`put`; a point stored again replaces its files and its index row.
+        """
+        key = _key(str(record.get("key")))
+        if bool(record.get("has_gait")) != (gait is not None):
+            raise StoreError(f"point {key}: has_gait={record.get('has_gait')!r} but gait file bytes "
+                             f"{'given' if gait is not None else 'not given'}; allowed: bytes exactly when has_gait")
+        if gait is not None:
+            digest = hashlib.sha256(gait).hexdigest()
+            if digest != record.get("gait_sha256"):
+                raise StoreError(f"point {key}: gait file bytes have SHA-256 {digest}, the record says "
+                                 f"{record.get('gait_sha256')!r}; the point was damaged on its way and is not stored")
+        with self._locked():
+            path = self.gait_path(key)
+            if gait is not None:
+                atomic_write(path, lambda fh: fh.write(gait), binary=True)
+            elif path.is_file():
+                path.unlink()
+            self._write_record(record)
+            self._write_index_row(record)
+
+    def _stored(self, record: dict) -> None:
+        """Called after every put with the point's record (a hook: a worker's store sends the point on)."""
 
     # -- consistency ----------------------------------------------------------------------------
     def is_consistent(self) -> bool:
@@ -294,6 +370,88 @@ class ResultStore:
                 return False
             self.reindex()
             return True
+
+    def check(self) -> CheckReport:
+        """Verify every gait file against its record's SHA-256 and list what is damaged or missing.
+
+        A record without a hash (a store written before hashes) cannot be verified that way: its
+        gait file is loaded instead, and listed as ``unverified`` if it loads. Reads only; takes no lock.
+        See :class:`CheckReport`; :meth:`repair_damage` acts on it.
+        """
+        report = CheckReport()
+        gait_keys = _keys_in(self.gaits_dir, ".npz")
+        record_keys = _keys_in(self.records_dir, ".json")
+        for key in sorted(gait_keys | record_keys):
+            report.n_points += 1
+            path = self.gait_path(key)
+            try:
+                record = self.record(key)
+            except StoreError as exc:
+                report.damaged.append((key, f"records/{key}.json: {exc}"))
+                continue
+            if record is None:
+                problem = self._gait_problem(key)
+                if problem is None:
+                    report.rebuilt.append(key)
+                else:
+                    report.damaged.append((key, f"gaits/{key}.npz (no record): {problem}"))
+                continue
+            if not record.get("has_gait"):
+                continue
+            if key not in gait_keys:
+                report.missing.append((key, f"records/{key}.json names gaits/{key}.npz, which is missing"))
+            elif record.get("gait_sha256") is None:
+                problem = self._gait_problem(key)
+                if problem is None:
+                    report.unverified.append(key)
+                else:
+                    report.damaged.append((key, f"gaits/{key}.npz (no hash in its record): {problem}"))
+            elif file_sha256(path) != record["gait_sha256"]:
+                reason = f"gaits/{key}.npz: SHA-256 {file_sha256(path)[:12]}... differs from its record's {record['gait_sha256'][:12]}..."
+                report.damaged.append((key, reason))
+        try:
+            index_keys = [row.get("key") for row in self.index_rows()]
+        except (OSError, csv.Error, UnicodeDecodeError):
+            index_keys = []
+        for key in sorted(set(index_keys) - gait_keys - record_keys):
+            report.missing.append((key, f"index.csv has a row for {key}, which has neither record nor gait file"))
+        return report
+
+    def repair_damage(self, report: CheckReport | None = None) -> list[Path]:
+        """Move every damaged file (and the record of every missing or damaged gait) aside into
+        ``damaged/<UTC time>/``, so that a re-run of the study re-solves exactly those points; never deletes.
+
+        Also records the hash of every ``unverified`` gait file (it loaded), and rebuilds the index
+        (a lone intact gait file gets its record back). Returns the paths moved aside, at their new place.
+        """
+        with self._locked():
+            report = self.check() if report is None else report
+            stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
+            moved = []
+            for key, _ in report.damaged + report.missing:
+                for path in (self.gait_path(key), self.record_path(key)):
+                    if path.is_file():
+                        target = self.root / DAMAGED_DIR / stamp / path.parent.name / path.name
+                        target.parent.mkdir(parents=True, exist_ok=True)
+                        os.replace(path, target)
+                        moved.append(target)
+            for key in report.unverified:
+                record = self.record(key)
+                if record is not None and record.get("gait_sha256") is None and self._gait_problem(key) is None:
+                    record["gait_sha256"] = file_sha256(self.gait_path(key))
+                    self._write_record(record)
+            self.reindex()
+            return moved
+
+    def _gait_problem(self, key: str) -> str | None:
+        """Why a gait file is not usable (does not load, or holds another configuration), or None."""
+        try:
+            result = load_gait(self.gait_path(key))
+        except GaitFileError as exc:
+            return exc.reason
+        if result.config.key() != key:
+            return f"holds configuration {result.config.key()}, not {key}"
+        return None
 
     def reindex(self) -> int:
         """Rebuild ``index.csv`` from the record and gait files; returns the number of rows.
@@ -338,7 +496,9 @@ class ResultStore:
         summary = result.summary()
         figures = summary if result.success else {k: summary[k] for k in DIAGNOSTICS}
         timestamp = datetime.fromtimestamp(path.stat().st_mtime, timezone.utc).isoformat()
-        return _record(result.config, result.status, bool(result.success), True, [attempt], figures, timestamp)
+        record = _record(result.config, result.status, bool(result.success), True, [attempt], figures, timestamp)
+        record["gait_sha256"] = file_sha256(path)
+        return record
 
     def _write_record(self, record: dict) -> None:
         text = json.dumps(record, indent=1, default=_json_default)
@@ -392,6 +552,7 @@ def _record(config: ProblemConfig, status: str, success: bool, has_gait: bool, a
         "timestamp": timestamp or datetime.now(timezone.utc).isoformat(),
         "attempts": attempts,
         "figures": figures,
+        "gait_sha256": None,  # set once the gait file is written
     }
 
 
