@@ -333,17 +333,21 @@ def _reply_name(run_id: str, attempt: str) -> str:
 
 def _run_on_dask(chains, todo, store, solve, solve_chain, scheduler, report, bar, keys, poll_interval):
     """Submit one task per chain and write the points they send into ``store`` as they arrive."""
+    import cloudpickle
     from distributed import Client, Queue
 
     from .. import __version__
 
     run_id = uuid.uuid4().hex
+    # the chain's functions as bytes, unpickled only on the worker: the scheduler, which deserialises
+    # task graphs, needs ernie-rws but not the module of a custom solve (a test's fake, say)
+    functions = cloudpickle.dumps((solve_chain, solve))
     with Client(scheduler) as client:
         inbox = Queue(_inbox_name(run_id), client=client)
         relay = _ClientRelay(store, client, run_id, report)
         futures = {}
         for i in todo:
-            future = client.submit(_run_chain_on_worker, solve_chain, [c.to_dict() for c in chains[i]], i, run_id, solve,
+            future = client.submit(_run_chain_on_worker, functions, [c.to_dict() for c in chains[i]], i, run_id,
                                    __version__, key=f"ernie-rws-chain-{i}-{run_id}", pure=False)
             futures[future] = i
         try:
@@ -417,16 +421,21 @@ class _ClientRelay:
         return point
 
 
-def _run_chain_on_worker(solve_chain: SolveChain, chain_dicts: list[dict], index: int, run_id: str,
-                         solve: Solve | None, version: str):
-    """The task a Dask worker runs: one chain against a :class:`WorkerStore` in its own temporary folder."""
+def _run_chain_on_worker(functions: bytes, chain_dicts: list[dict], index: int, run_id: str, version: str):
+    """The task a Dask worker runs: one chain against a :class:`WorkerStore` in its own temporary folder.
+
+    ``functions`` is the pickle of ``(solve_chain, solve)``, loaded once the versions are known to match.
+    """
     import socket
+
+    import cloudpickle
 
     from .. import __version__
 
     if version != __version__:
         raise ClusterError(f"worker {socket.gethostname()} runs ernie-rws {__version__}, the client {version}; "
                            "install the client's version on every worker")
+    solve_chain, solve = cloudpickle.loads(functions)
     chain = [ProblemConfig.from_dict(d) for d in chain_dicts]
     root = tempfile.mkdtemp(prefix="ernie-rws-chain-")
     channel = _WorkerChannel(run_id, index)
