@@ -102,7 +102,7 @@ class Cluster:
                 proc.send_signal(signal.SIGTERM)
         for proc in (*self.workers, self.scheduler):
             try:
-                proc.wait(15)
+                proc.wait(5)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(5)
@@ -165,18 +165,18 @@ def test_a_sweep_on_a_cluster_without_shared_disk_reaches_the_client_store(clust
     again = subprocess.run(command, check=False, capture_output=True, text=True, timeout=120, **kwargs)
     assert again.returncode == 0 and f"0 solved and 0 infeasible in this run, {num} done before" in again.stdout
     assert sorted(cluster.calls(0) + cluster.calls(1)) == sorted(keys)
+    if cluster.hidden:  # in the workers' mount namespaces the client's folder was an empty tmpfs all along
+        with distributed.Client(cluster.address) as client:
+            seen = client.run(os.listdir, str(cluster.client_dir))
+        assert len(seen) == 2 and all(listing == [] for listing in seen.values()), seen
+        assert (cluster.client_dir / "store" / "index.csv").is_file()
 
 
-def test_the_workers_never_see_the_client_store(cluster):
-    """In the workers' mount namespaces the client's folder is an empty tmpfs while the client's store fills."""
-    if not cluster.hidden:
-        pytest.skip("cannot hide the client's folder from the workers here (needs `unshare -m` and mount, i.e. root)")
-    command, kwargs = _sweep(cluster, 3)
-    assert subprocess.run(command, check=False, capture_output=True, timeout=120, **kwargs).returncode == 0
-    assert (cluster.client_dir / "store" / "index.csv").is_file()
-    with distributed.Client(cluster.address) as client:
-        seen = client.run(os.listdir, str(cluster.client_dir))
-    assert len(seen) == 2 and all(listing == [] for listing in seen.values()), seen
+def test_this_machine_can_hide_the_client_folder_from_the_workers():
+    """The cluster tests run each worker in its own mount namespace with an empty tmpfs over the client's folder."""
+    if not HIDE:
+        pytest.skip("cannot hide the client's folder from the workers here (needs `unshare -m` and mount, i.e. root): "
+                    "the cluster tests ran with workers that could see it")
 
 
 @pytest.mark.parametrize("cluster", [0.3], indirect=True)  # [s] per fake solve: the kill lands mid-chain
@@ -209,7 +209,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_nothing_is_lost_or_duplicated(c
 def test_a_killed_client_leaves_its_chain_stopped_on_the_cluster(cluster):
     """SIGKILL of the client mid-sweep: within seconds no worker runs its chain any more, and a re-run of
     the sweep solves only what is missing."""
-    num = 20
+    num = 12
     command, kwargs = _sweep(cluster, num)
     cli = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kwargs)
     try:

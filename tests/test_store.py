@@ -2,20 +2,23 @@
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import json
 import math
 import multiprocessing
 import os
 import pickle
+from functools import partial
 
 import _fake_solve as fake
 import numpy as np
 import pytest
 
+from ernie_rws.cli import main as cli_main
 from ernie_rws.errors import StoreError
 from ernie_rws.result import load_gait
-from ernie_rws.studies import ResultStore, atomic_write
-from ernie_rws.studies.store import INDEX_NAME
+from ernie_rws.studies import ResultStore, atomic_write, run_chains
+from ernie_rws.studies.store import INDEX_NAME, file_sha256
 
 
 def _temporaries(root) -> list[str]:
@@ -238,3 +241,133 @@ def test_store_key_must_be_a_config_or_its_hash(tmp_path):
     with pytest.raises(StoreError, match="20 hex digits"):
         store.has("../../etc/passwd")
     assert os.listdir(store.root / "gaits") == []
+
+
+# ----------------------------------------------------------------------------- damage after the fact
+
+
+def _solved_study(tmp_path, log):
+    """Two chains of three points solved into a store; returns (chains, store)."""
+    chains = fake.study_chains(2, 3)
+    with cf.ThreadPoolExecutor(2) as executor:
+        run_chains(chains, tmp_path / "store", solve=partial(fake.fake_solve, log=str(log)), executor=executor, progress=False)
+    return chains, ResultStore(tmp_path / "store")
+
+
+def _rerun(chains, store, log) -> list[str]:
+    """Re-run the study; returns the keys it solved."""
+    log.unlink(missing_ok=True)
+    with cf.ThreadPoolExecutor(2) as executor:
+        report = run_chains(chains, store.root, solve=partial(fake.fake_solve, log=str(log)), executor=executor,
+                            progress=False)
+    assert report.complete
+    return [key for key, _ in fake.solve_calls(log)]
+
+
+def _truncate(path):
+    path.write_bytes(path.read_bytes()[:1000])
+
+
+def _flip_one_byte(path):
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+DAMAGE = {"truncated": _truncate, "one byte flipped": _flip_one_byte, "deleted": lambda path: path.unlink()}
+
+
+@pytest.mark.parametrize("damage", DAMAGE)
+def test_store_check_finds_a_damaged_gait_file_and_a_rerun_resolves_exactly_it(tmp_path, damage, capsys):
+    """A gait file truncated, with one byte flipped, or deleted is listed by `store check`; after `--repair`
+    (which moves it aside, never deletes) a re-run of the study re-solves that point and nothing else."""
+    log = tmp_path / "calls.log"
+    chains, store = _solved_study(tmp_path, log)
+    victim = chains[0][1]
+    original = store.gait_path(victim).read_bytes()
+    DAMAGE[damage](store.gait_path(victim))
+    assert store.is_consistent()  # the quick check lists folders only: it sees none of these
+
+    assert cli_main(["store", "check", str(store.root)]) == 1
+    out = capsys.readouterr().out
+    kind = "missing" if damage == "deleted" else "damaged"
+    (line,) = [line for line in out.splitlines() if victim.key() in line]  # that point, and only it
+    assert line.startswith(f"{kind}     {victim.key()}")
+    assert "6 points checked" in out
+    report = store.check()
+    assert [key for key, _ in report.damaged + report.missing] == [victim.key()] and report.unverified == []
+
+    assert cli_main(["store", "check", str(store.root), "--repair"]) == 0
+    assert "1 points marked for re-solving" in capsys.readouterr().out
+    aside = sorted((store.root / "damaged").rglob("*"))
+    assert f"{victim.key()}.json" in {p.name for p in aside}  # the record is kept aside, not deleted
+    if damage != "deleted":
+        (kept,) = [p for p in aside if p.name == f"{victim.key()}.npz"]
+        assert kept.read_bytes() != original and len(kept.read_bytes()) > 0
+    assert not store.has(victim)
+
+    assert _rerun(chains, store, log) == [victim.key()]
+    assert store.gait_path(victim).read_bytes() == original  # the fake optimiser is deterministic
+    assert store.check().ok and cli_main(["store", "check", str(store.root)]) == 0
+    _assert_intact(store)
+
+
+def test_a_deleted_record_is_found_and_rebuilt_from_its_gait_file_without_a_resolve(tmp_path, capsys):
+    """A deleted record is listed by `store check`; the next run rebuilds it from its intact gait file,
+    hash included, and solves nothing."""
+    log = tmp_path / "calls.log"
+    chains, store = _solved_study(tmp_path, log)
+    victim = chains[1][2]
+    store.record_path(victim).unlink()
+    assert not store.is_consistent()
+    assert cli_main(["store", "check", str(store.root)]) == 0  # nothing is lost but its attempts
+    assert f"no record   {victim.key()}" in capsys.readouterr().out
+    assert store.check().rebuilt == [victim.key()]
+    assert _rerun(chains, store, log) == []
+    record = store.record(victim)
+    assert record["gait_sha256"] == file_sha256(store.gait_path(victim)) and "rebuilt" in record["attempts"][0]["note"]
+    assert store.check().ok and store.check().rebuilt == []
+    _assert_intact(store)
+
+
+def test_an_old_store_without_hashes_loads_and_is_checked_by_loading_its_files(tmp_path, capsys):
+    """Records written before hashes still load; `store check` calls their files unverified if they load and
+    damaged if not; `--repair` records the hashes of the good ones and moves the bad one aside."""
+    log = tmp_path / "calls.log"
+    chains, store = _solved_study(tmp_path, log)
+    for path in store.records_dir.glob("*.json"):
+        record = json.loads(path.read_text())
+        del record["gait_sha256"]
+        path.write_text(json.dumps(record))
+    old = ResultStore(store.root)
+    assert old.get(chains[0][0]).config == chains[0][0]
+    assert sorted(old.check().unverified) == sorted(c.key() for chain in chains for c in chain)
+    victim = chains[1][0]
+    _truncate(old.gait_path(victim))
+    assert cli_main(["store", "check", str(old.root)]) == 1
+    out = capsys.readouterr().out
+    assert f"damaged     {victim.key()}  gaits/{victim.key()}.npz (no hash in its record)" in out
+    assert out.count("unverified  ") == 5 and "5 unverified (no hash)" in out
+    assert cli_main(["store", "check", str(old.root), "--repair"]) == 0
+    assert "5 records got the SHA-256" in capsys.readouterr().out
+    assert all(old.record(c)["gait_sha256"] for chain in chains for c in chain if c != victim)
+    assert _rerun(chains, old, log) == [victim.key()]
+    report = old.check()
+    assert report.ok and report.unverified == []
+
+
+def test_put_files_refuses_gait_bytes_that_do_not_match_the_record(tmp_path):
+    """A point whose gait file was damaged on its way (bytes differ from the record's SHA-256) is not stored."""
+    source = ResultStore(tmp_path / "source")
+    config = fake.make_config(speed=0.2)
+    source.put(fake.make_result(config))
+    record, gait = source.record(config), source.gait_path(config).read_bytes()
+    target = ResultStore(tmp_path / "target")
+    with pytest.raises(StoreError, match="damaged on its way"):
+        target.put_files(record, gait[:-1] + bytes([gait[-1] ^ 1]))
+    with pytest.raises(StoreError, match="has_gait"):
+        target.put_files(record, None)
+    assert not target.has(config) and target.keys() == []
+    target.put_files(record, gait)
+    assert target.get(config).config == config and target.check().ok
+    _assert_intact(target)

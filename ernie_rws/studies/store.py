@@ -33,6 +33,7 @@ import os
 import re
 import tempfile
 import time
+import zipfile
 from collections.abc import Callable, Iterable
 from datetime import datetime, timezone
 from pathlib import Path
@@ -355,13 +356,15 @@ class ResultStore:
 
     # -- consistency ----------------------------------------------------------------------------
     def is_consistent(self) -> bool:
-        """Whether the index holds exactly one row per stored point (no lock; a quick check)."""
+        """Whether the index holds exactly one row per stored point and every gait file has its record
+        (no lock; a quick check that lists the folders, reads no gait file: see :meth:`check`)."""
         try:
             rows = self.index_rows()
         except (OSError, csv.Error, UnicodeDecodeError):
             return False
         keys = [row.get("key") for row in rows]
-        return len(keys) == len(set(keys)) and set(keys) == set(self.keys())
+        gait_keys, record_keys = _keys_in(self.gaits_dir, ".npz"), _keys_in(self.records_dir, ".json")
+        return len(keys) == len(set(keys)) and set(keys) == gait_keys | record_keys and gait_keys <= record_keys
 
     def repair(self) -> bool:
         """Rebuild the index if, under the lock, it is still inconsistent; returns whether it was."""
@@ -445,8 +448,16 @@ class ResultStore:
 
     def _gait_problem(self, key: str) -> str | None:
         """Why a gait file is not usable (does not load, or holds another configuration), or None."""
+        path = self.gait_path(key)
+        try:  # the zip's own CRCs first: numpy leaves a broken zip's file open when it fails to load it
+            with zipfile.ZipFile(path) as archive:
+                bad = archive.testzip()
+        except (OSError, zipfile.BadZipFile) as exc:
+            return f"not a readable gait file ({type(exc).__name__}: {exc})"
+        if bad is not None:
+            return f"not a readable gait file (member {bad} fails its CRC)"
         try:
-            result = load_gait(self.gait_path(key))
+            result = load_gait(path)
         except GaitFileError as exc:
             return exc.reason
         if result.config.key() != key:
@@ -489,7 +500,8 @@ class ResultStore:
         try:
             result = load_gait(path)
         except GaitFileError as exc:
-            raise StoreError(f"{self.root}: unreadable gait file ({exc})") from None
+            raise StoreError(f"{self.root}: unreadable gait file without a record ({exc}); "
+                             f"`ernie-rws store check {self.root} --repair` moves it aside") from None
         if result.config.key() != key:
             raise StoreError(f"{path}: holds configuration {result.config.key()}, not {key}")
         attempt = {**attempt_record(result), "note": "record rebuilt from the gait file; earlier attempts unknown"}
