@@ -187,3 +187,48 @@ def test_dask_cluster_stores_the_same_points_as_the_process_pool(tmp_path):
     assert pool_store.statuses() == dask_store.statuses()
     assert set(dask_store.keys()) == _all_keys(chains)
     _assert_intact(dask_store)
+
+
+def _gone(process) -> bool:
+    """Whether a process has exited (a zombie waiting for init to reap it has)."""
+    import psutil
+
+    try:
+        return process.status() == psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return True
+
+
+def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
+    """SIGKILL of `ernie-rws sweep --workers 1` (the CLI alone, not its process group) mid-run: within a few
+    seconds every process it started - pool worker, multiprocessing helpers - has exited."""
+    psutil = pytest.importorskip("psutil")
+    log = tmp_path / "calls.log"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]),
+           "ERNIE_RWS_FAKE_LOG": str(log), "ERNIE_RWS_FAKE_DELAY": "0.3"}
+    command = [str(Path(sys.executable).parent / "ernie-rws"), "sweep", "--axis", "speed", "--start", "0.1", "--stop", "0.3",
+               "--num", "20", "--robot", "point-mass", "-N", "5", "--store", str(tmp_path / "store"), "--workers", "1",
+               "--solver", "_fake_solve:env_solve", "--no-progress"]
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    run = []
+    try:
+        deadline = time.monotonic() + 60
+        while not fake.solve_calls(log):  # a pool worker is solving
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the sweep solved nothing within 60 s"
+            time.sleep(0.02)
+        run = psutil.Process(proc.pid).children(recursive=True)
+        assert run, "the sweep runs no worker process"
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 5
+        while not all(_gone(p) for p in run) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [(p.pid, p.cmdline()) for p in run if not _gone(p)]
+        assert left == [], f"still running 5 s after the CLI was killed: {left}"
+        assert len(fake.solve_calls(log)) < 20, "the sweep had finished before the kill"
+    finally:
+        proc.stderr.close()
+        for p in run:
+            if not _gone(p):
+                p.kill()
