@@ -70,6 +70,7 @@ from .store import ResultStore, _key, atomic_write, attempt_record
 
 POLL_INTERVAL = 0.5  # [s] between two looks at the store (or the cluster) for the progress bar
 REPLY_TIMEOUT = 120.0  # [s] a chain on a Dask worker waits this long for the client to answer a read
+QUEUE_LOOK_INTERVAL = 0.05  # [s] between two looks of the client at its queue while no message comes
 PARENT_WATCH_INTERVAL = 1.0  # [s] between two looks of a pool worker's watchdog at its parent
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
@@ -335,6 +336,7 @@ def _run_on_dask(chains, todo, store, solve, solve_chain, scheduler, report, bar
     """Submit one task per chain and write the points they send into ``store`` as they arrive."""
     import cloudpickle
     from distributed import Client, Queue
+    from distributed import wait as distributed_wait
 
     from .. import __version__
 
@@ -351,9 +353,14 @@ def _run_on_dask(chains, todo, store, solve, solve_chain, scheduler, report, bar
                                    __version__, key=f"ernie-rws-chain-{i}-{run_id}", pure=False)
             futures[future] = i
         try:
-            pending = set(futures)
+            pending, shown = set(futures), time.monotonic()
             while pending:
-                relay.serve(inbox, timeout=poll_interval)
+                # a queue get that times out is logged as an error by the scheduler: look at the queue
+                # (batch=True returns at once) and wait for the chains in between
+                handled = relay.serve(inbox)
+                if not handled:
+                    with contextlib.suppress(*_TIMEOUTS):  # no chain finished meanwhile
+                        distributed_wait(pending, timeout=QUEUE_LOOK_INTERVAL, return_when="FIRST_COMPLETED")
                 for future in [f for f in pending if f.done()]:
                     pending.discard(future)
                     i = futures[future]
@@ -361,8 +368,10 @@ def _run_on_dask(chains, todo, store, solve, solve_chain, scheduler, report, bar
                         report.chain_results[i] = future.result()
                     except Exception as exc:  # noqa: BLE001 - a bug in one chain must not stop the others
                         report.errors.append((i, _format(exc)))
-                _update_bar(bar, keys, store.statuses())
-            relay.serve(inbox, timeout=0)  # what the last chains put before they returned
+                if handled or time.monotonic() - shown > poll_interval:
+                    _update_bar(bar, keys, store.statuses())
+                    shown = time.monotonic()
+            relay.serve(inbox)  # what the last chains put before they returned
         finally:
             for future in futures:
                 if not future.done():
@@ -377,20 +386,15 @@ class _ClientRelay:
         self.store, self.client, self.run_id, self.report = store, client, run_id, report
         self.attempts: dict[int, str] = {}  # chain -> its latest attempt (a rescheduled chain starts another)
 
-    def serve(self, inbox, timeout: float) -> None:
-        """Handle every waiting message, waiting up to ``timeout`` [s] for the first."""
-        messages = []
-        if timeout > 0:
-            try:
-                messages.append(inbox.get(timeout=timeout))
-            except _TIMEOUTS:
-                return
-        messages += inbox.get(batch=True)
+    def serve(self, inbox) -> int:
+        """Handle every waiting message (without waiting); returns how many there were."""
+        messages = inbox.get(batch=True)
         for message in messages:
             try:
                 self.handle(message)
             except ErnieError as exc:  # a point damaged on its way: that chain's error, the others go on
                 self.report.errors.append((message.get("chain", -1), _format(exc)))
+        return len(messages)
 
     def handle(self, message: dict) -> None:
         from distributed import Queue
