@@ -17,7 +17,7 @@ import numpy as np
 from ernie_rws.config import ProblemConfig
 from ernie_rws.model import GRAVITY, LEG_LENGTH
 from ernie_rws.result import GaitResult
-from ernie_rws.studies import ResultStore
+from ernie_rws.studies import ResultStore, attempt_record
 
 N = 5  # waypoints of every test problem
 DURATION = 0.4  # [s] of every fake half step
@@ -144,3 +144,29 @@ def env_solve(config: ProblemConfig, seed: GaitResult | None = None) -> GaitResu
     For ``ernie-rws sweep --solver _fake_solve:env_solve`` (with this folder on PYTHONPATH)."""
     return fake_solve(config, seed, log=os.environ.get("ERNIE_RWS_FAKE_LOG") or None,
                       delay=float(os.environ.get("ERNIE_RWS_FAKE_DELAY", "0")))
+
+
+def broken_solve(config: ProblemConfig, seed: GaitResult | None = None) -> GaitResult:
+    """A solve with a bug above speed 0.15 (for ``ernie-rws sweep --solver _fake_solve:broken_solve``)."""
+    if config.speed is not None and config.speed > 0.15:
+        raise RuntimeError(f"fake optimiser bug at speed={config.speed}")
+    return make_result(config)
+
+
+def forgetful_chain(chain, store: ResultStore, solve) -> list[dict]:
+    """A ``solve_chain`` that solves every point but stores only the first (a chain that loses results)."""
+    for n, config in enumerate(chain):
+        result = solve(config)
+        if n == 0:
+            store.put(result)
+    return []
+
+
+def reading_chain(chain, store: ResultStore, solve, *, other: str) -> list[dict]:
+    """A ``solve_chain`` that reads the stored point ``other`` (a key of another chain) and notes its c_et
+    in the attempts of every point it stores."""
+    base = store.get(other)
+    for config in chain:
+        result = solve(config)
+        store.put(result, attempts=[{**attempt_record(result), "seed": f"read:{base.config.key()}:{base.cost_of_transport}"}])
+    return [{"key": c.key(), "outcome": "solved"} for c in chain]

@@ -6,6 +6,7 @@ import concurrent.futures as cf
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -15,6 +16,7 @@ from pathlib import Path
 import _fake_solve as fake
 import pytest
 
+from ernie_rws.cli import main as cli_main
 from ernie_rws.errors import ConfigError
 from ernie_rws.result import load_gait
 from ernie_rws.studies import ChainError, ResultStore, run_chains
@@ -232,3 +234,69 @@ def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
         for p in run:
             if not _gone(p):
                 p.kill()
+
+
+def test_a_run_whose_points_do_not_all_reach_the_store_raises_saying_how_many(tmp_path):
+    """A study whose chains return without storing every point fails, naming the number missing."""
+    chains = fake.study_chains(2, 3)
+    with cf.ThreadPoolExecutor(2) as executor, pytest.raises(ChainError, match="4 of 6 points did not reach the store"):
+        run_chains(chains, tmp_path / "store", solve=fake.fake_solve, solve_chain=fake.forgetful_chain, executor=executor,
+                   progress=False)
+    with cf.ThreadPoolExecutor(2) as executor:
+        report = run_chains(chains, tmp_path / "store", solve=fake.fake_solve, solve_chain=fake.forgetful_chain,
+                            executor=executor, progress=False, raise_on_error=False)
+    assert report.errors == [] and report.n_missing == 4 and not report.complete
+
+
+def test_the_sweep_cli_exits_non_zero_when_points_are_missing(tmp_path, capsys):
+    """`ernie-rws sweep` whose optimiser breaks half-way prints the table, then exits 2 saying how many are missing."""
+    code = cli_main(["sweep", "--axis", "speed", "--start", "0.10", "--stop", "0.25", "--num", "4", "--robot", "point-mass",
+                     "-N", "5", "--store", str(tmp_path / "store"), "--workers", "1", "--solver", "_fake_solve:broken_solve",
+                     "--no-progress"])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert "2 of 4 points did not reach the store" in err and "fake optimiser bug" in err
+    assert "2 solved and 0 infeasible in this run" in out
+
+
+def test_the_sweep_cli_refuses_a_solver_it_cannot_import(tmp_path, capsys):
+    """`--solver` must name MODULE:FUNCTION of an importable function; anything else is refused, naming it."""
+    base = ["sweep", "--axis", "speed", "--start", "0.1", "--stop", "0.2", "--num", "2", "--store", str(tmp_path / "s")]
+    for value in ("nocolon", "_fake_solve:no_such_function", "no_such_module:solve"):
+        assert cli_main([*base, "--solver", value]) == 2
+        assert f"--solver={value!r} is not allowed" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_chain_on_dask_reads_points_of_other_chains_from_the_client_store(tmp_path):
+    """On Dask a chain reads a point it does not own (stored by the client) through the client, and its
+    own points come back into the client's store with their hashes."""
+    distributed = pytest.importorskip("distributed")
+    store = ResultStore(tmp_path / "store")
+    other = fake.make_config(speed=0.3, added_mass=50.0)
+    store.put(fake.make_result(other))
+    chains = fake.study_chains(2, 2)
+    solve_chain = partial(fake.reading_chain, other=other.key())
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None) as cluster:
+        report = run_chains(chains, store, solve=fake.fake_solve, solve_chain=solve_chain,
+                            scheduler=cluster.scheduler_address, progress=False)
+    assert report.complete and report.errors == [] and report.n_solved == 4
+    for config in (c for chain in chains for c in chain):
+        record = store.record(config)
+        assert record["attempts"][0]["seed"] == f"read:{other.key()}:{fake.fake_cost(other)}"
+    assert store.check().ok and store.check().n_points == 5
+    _assert_intact(store)
+
+
+def test_a_scheduler_that_does_not_answer_is_reported_by_address(tmp_path, monkeypatch):
+    """run_chains given an address where no scheduler listens fails with a ClusterError naming it."""
+    pytest.importorskip("distributed")
+    from ernie_rws.errors import ClusterError
+    from ernie_rws.studies import execution
+
+    monkeypatch.setattr(execution, "CONNECT_TIMEOUT", 2.0)
+    with socket.socket() as s:  # a port that was free a moment ago: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    with pytest.raises(ClusterError, match=f"scheduler='{address}'"):
+        run_chains(fake.study_chains(1, 1), tmp_path / "store", scheduler=address, progress=False)

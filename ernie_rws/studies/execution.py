@@ -69,7 +69,9 @@ from ..result import GaitResult
 from .store import ResultStore, _key, atomic_write, attempt_record
 
 POLL_INTERVAL = 0.5  # [s] between two looks at the store (or the cluster) for the progress bar
+CONNECT_TIMEOUT = 30.0  # [s] for the client to reach the scheduler
 REPLY_TIMEOUT = 120.0  # [s] a chain on a Dask worker waits this long for the client to answer a read
+FETCH_BATCH = 8  # points per answer to a chain's read: a gait file is ~50-100 kB, and answers go through the scheduler
 QUEUE_LOOK_INTERVAL = 0.05  # [s] between two looks of the client at its queue while no message comes
 PARENT_WATCH_INTERVAL = 1.0  # [s] between two looks of a pool worker's watchdog at its parent
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
@@ -344,7 +346,12 @@ def _run_on_dask(chains, todo, store, solve, solve_chain, scheduler, report, bar
     # the chain's functions as bytes, unpickled only on the worker: the scheduler, which deserialises
     # task graphs, needs ernie-rws but not the module of a custom solve (a test's fake, say)
     functions = cloudpickle.dumps((solve_chain, solve))
-    with Client(scheduler) as client:
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, *_TIMEOUTS) as exc:
+        raise ClusterError(f"scheduler={scheduler!r}: no Dask scheduler answered within {CONNECT_TIMEOUT:g} s ({exc}); "
+                           "start one with `dask scheduler` and give its address, e.g. tcp://host:8786") from None
+    with client:
         inbox = Queue(_inbox_name(run_id), client=client)
         relay = _ClientRelay(store, client, run_id, report)
         futures = {}
@@ -509,17 +516,17 @@ class WorkerStore(ResultStore):
         self._seen: set[str] = set()
 
     def fetch(self, configs: Sequence[ProblemConfig | str]) -> None:
-        """Copy the points not seen yet from the client's store, in one request."""
+        """Copy the points not seen yet from the client's store (FETCH_BATCH points per request)."""
         wanted = [k for k in dict.fromkeys(_key(c) for c in configs) if k not in self._seen]
-        if not wanted:
-            return
-        for point in self._channel.fetch(wanted):
-            key = _key(point["key"])
-            for name, path in (("record", self.record_path(key)), ("gait", self.gait_path(key))):
-                data = point[name]
-                if data is not None:
-                    atomic_write(path, lambda fh, data=data: fh.write(data), binary=True)
-        self._seen.update(wanted)
+        for start in range(0, len(wanted), FETCH_BATCH):
+            batch = wanted[start:start + FETCH_BATCH]
+            for point in self._channel.fetch(batch):
+                key = _key(point["key"])
+                for name, path in (("record", self.record_path(key)), ("gait", self.gait_path(key))):
+                    data = point[name]
+                    if data is not None:
+                        atomic_write(path, lambda fh, data=data: fh.write(data), binary=True)
+            self._seen.update(batch)
 
     def has(self, config):
         self.fetch([config])

@@ -78,6 +78,7 @@ def atomic_write(path: str | Path, write: Callable[[IO], None], *, binary: bool 
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; a store's files are ordinary files
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -85,6 +86,12 @@ def atomic_write(path: str | Path, write: Callable[[IO], None], *, binary: bool 
         raise
     _fsync_dir(path.parent)
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _fsync_dir(folder: Path) -> None:
