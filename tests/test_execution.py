@@ -300,3 +300,49 @@ def test_a_scheduler_that_does_not_answer_is_reported_by_address(tmp_path, monke
         address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
     with pytest.raises(ClusterError, match=f"scheduler='{address}'"):
         run_chains(fake.study_chains(1, 1), tmp_path / "store", scheduler=address, progress=False)
+
+
+def test_points_from_a_superseded_chain_attempt_are_not_written(tmp_path, monkeypatch):
+    """Once a chain restarted on another worker, points still arriving from its first attempt are dropped
+    (even after a late read by it); the new attempt's points are written, and reads are answered from the store."""
+    distributed = pytest.importorskip("distributed")
+    from ernie_rws.studies import RunReport, execution
+
+    answers = []
+
+    class Replies:  # stands for the reply queue of one attempt
+        def __init__(self, name, client=None):
+            self.name = name
+
+        def put(self, value):
+            answers.append((self.name, value))
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(distributed, "Queue", Replies)
+    source = ResultStore(tmp_path / "worker")
+    first, second = fake.make_config(speed=0.2), fake.make_config(speed=0.25)
+    for config in (first, second):
+        source.put(fake.make_result(config))
+
+    def put(attempt, config):
+        return {"op": "put", "chain": 0, "attempt": attempt, "record": source.record_path(config).read_bytes(),
+                "gait": source.gait_path(config).read_bytes()}
+
+    def get(attempt):
+        return {"op": "get", "chain": 0, "attempt": attempt, "keys": [first.key(), second.key()]}
+
+    store = ResultStore(tmp_path / "client")
+    relay = execution._ClientRelay(store, None, "run", RunReport(1, 2, 0))
+    relay.handle(get("a"))
+    relay.handle(put("a", first))
+    relay.handle(get("b"))  # the chain was rescheduled: attempt b starts
+    relay.handle(get("a"))  # a late read of attempt a does not make it current again
+    relay.handle(put("a", second))
+    assert store.has(first) and not store.has(second)
+    relay.handle(put("b", second))
+    assert store.has(second) and store.check().ok
+    assert [name for name, _ in answers] == ["ernie-rws-run-a", "ernie-rws-run-b", "ernie-rws-run-a"]
+    assert [p["gait"] is not None for p in answers[0][1]["points"]] == [False, False]
+    assert [p["gait"] is not None for p in answers[1][1]["points"]] == [True, False]  # b resumes after `first`

@@ -392,6 +392,7 @@ class _ClientRelay:
     def __init__(self, store: ResultStore, client, run_id: str, report: RunReport):
         self.store, self.client, self.run_id, self.report = store, client, run_id, report
         self.attempts: dict[int, str] = {}  # chain -> its latest attempt (a rescheduled chain starts another)
+        self.known: set[str] = set()  # every attempt seen
 
     def serve(self, inbox) -> int:
         """Handle every waiting message (without waiting); returns how many there were."""
@@ -408,7 +409,9 @@ class _ClientRelay:
 
         chain, attempt = message["chain"], message["attempt"]
         if message["op"] == "get":
-            self.attempts[chain] = attempt  # every attempt starts with a read of its chain
+            if attempt not in self.known:  # every attempt starts with a read of its chain; the last to start is current
+                self.known.add(attempt)
+                self.attempts[chain] = attempt
             points = [self._point(key) for key in message["keys"]]
             replies = Queue(_reply_name(self.run_id, attempt), client=self.client)
             replies.put({"points": points})
