@@ -170,3 +170,16 @@ def reading_chain(chain, store: ResultStore, solve, *, other: str) -> list[dict]
         result = solve(config)
         store.put(result, attempts=[{**attempt_record(result), "seed": f"read:{base.config.key()}:{base.cost_of_transport}"}])
     return [{"key": c.key(), "outcome": "solved"} for c in chain]
+
+
+def run_study_on_local_cluster(root: str, log: str, n_chains: int, n_points: int, delay: float) -> None:
+    """A study on a Dask LocalCluster of two worker processes started here (the body of a SIGKILL test)."""
+    from functools import partial
+
+    from distributed import LocalCluster
+
+    from ernie_rws.studies import run_chains
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        run_chains(study_chains(n_chains, n_points), root, solve=partial(fake_solve, log=log, delay=delay),
+                   scheduler=cluster.scheduler_address, progress=False)

@@ -201,10 +201,39 @@ def _gone(process) -> bool:
         return True
 
 
+def _kill_and_assert_nothing_remains(proc: subprocess.Popen, log: Path, n_points: int) -> None:
+    """Once ``proc`` solves, SIGKILL it alone (not its process group) and assert that within 5 s every process
+    it started has exited."""
+    import psutil
+
+    run = []
+    try:
+        deadline = time.monotonic() + 60
+        while not fake.solve_calls(log):  # a worker is solving
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the run solved nothing within 60 s"
+            time.sleep(0.02)
+        run = psutil.Process(proc.pid).children(recursive=True)
+        assert run, "the run has no worker process"
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 5
+        while not all(_gone(p) for p in run) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [(p.pid, p.cmdline()) for p in run if not _gone(p)]
+        assert left == [], f"still running 5 s after the run was killed: {left}"
+        assert len(fake.solve_calls(log)) < n_points, "the run had finished before the kill"
+    finally:
+        proc.stderr.close()
+        for p in run:
+            if not _gone(p):
+                p.kill()
+
+
 def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
-    """SIGKILL of `ernie-rws sweep --workers 1` (the CLI alone, not its process group) mid-run: within a few
-    seconds every process it started - pool worker, multiprocessing helpers - has exited."""
-    psutil = pytest.importorskip("psutil")
+    """SIGKILL of `ernie-rws sweep --workers 1` mid-run: within a few seconds every process it started -
+    pool worker, multiprocessing helpers - has exited (they die with their parent)."""
+    pytest.importorskip("psutil")
     log = tmp_path / "calls.log"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]),
            "ERNIE_RWS_FAKE_LOG": str(log), "ERNIE_RWS_FAKE_DELAY": "0.3"}
@@ -212,28 +241,23 @@ def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
                "--num", "20", "--robot", "point-mass", "-N", "5", "--store", str(tmp_path / "store"), "--workers", "1",
                "--solver", "_fake_solve:env_solve", "--no-progress"]
     proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    run = []
-    try:
-        deadline = time.monotonic() + 60
-        while not fake.solve_calls(log):  # a pool worker is solving
-            assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, "the sweep solved nothing within 60 s"
-            time.sleep(0.02)
-        run = psutil.Process(proc.pid).children(recursive=True)
-        assert run, "the sweep runs no worker process"
-        proc.kill()
-        proc.wait(10)
-        deadline = time.monotonic() + 5
-        while not all(_gone(p) for p in run) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        left = [(p.pid, p.cmdline()) for p in run if not _gone(p)]
-        assert left == [], f"still running 5 s after the CLI was killed: {left}"
-        assert len(fake.solve_calls(log)) < 20, "the sweep had finished before the kill"
-    finally:
-        proc.stderr.close()
-        for p in run:
-            if not _gone(p):
-                p.kill()
+    _kill_and_assert_nothing_remains(proc, log, 20)
+
+
+def test_a_killed_client_of_a_local_dask_cluster_leaves_no_process_behind(tmp_path):
+    """SIGKILL of a study running on a Dask LocalCluster it started: within a few seconds its scheduler
+    and worker processes have exited too."""
+    pytest.importorskip("psutil")
+    pytest.importorskip("distributed")
+    log = tmp_path / "calls.log"
+    code = ("import _fake_solve\n"
+            "if __name__ == '__main__':\n"
+            f"    _fake_solve.run_study_on_local_cluster({str(tmp_path / 'store')!r}, {str(log)!r}, 2, 20, delay=0.3)\n")
+    script = tmp_path / "study.py"
+    script.write_text(code)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _kill_and_assert_nothing_remains(proc, log, 40)
 
 
 def test_a_run_whose_points_do_not_all_reach_the_store_raises_saying_how_many(tmp_path):
