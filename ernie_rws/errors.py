@@ -75,3 +75,28 @@ class PlaybackError(ErnieError, ValueError):
     def __init__(self, element: str, value: object, allowed: str):
         self.element, self.value, self.allowed = element, value, allowed
         super().__init__(f"{element}: got {value!r}; allowed: {allowed}")
+
+
+class ClusterError(ErnieError, RuntimeError):
+    """A study cannot go on on a Dask cluster: a worker runs another ``ernie-rws`` version, the client
+    stopped answering, or the client is gone and the chain was cancelled."""
+
+
+class ChainError(ErnieError, RuntimeError):
+    """Chains raised (a bug, or a worker that died) or points did not reach the store; every point
+    that did is kept.
+
+    ``report`` is the :class:`~ernie_rws.studies.execution.RunReport` of the run, ``report.errors`` the chains' tracebacks,
+    ``report.n_missing`` the points not stored.
+    """
+
+    def __init__(self, report: object):
+        self.report = report
+        parts = []
+        if report.errors:
+            first = report.errors[0]
+            parts.append(f"{len(report.errors)} of {report.n_chains} chains failed; first, chain {first[0]}:\n{first[1]}")
+        if report.n_missing:
+            parts.append(f"{report.n_missing} of {report.n_points} points did not reach the store")
+        parts.append(f"{report.n_stored} of {report.n_points} points are stored; re-run to resume")
+        super().__init__("\n".join(parts))

@@ -16,9 +16,13 @@ def test_every_error_class_lives_in_errors_and_derives_from_the_base():
     from ernie_rws.playback import scene
 
     for cls in (errors.PlotError, errors.PlaybackError, errors.DynamicsError, errors.CompileError, errors.ConfigError,
-                errors.GaitFileError, errors.SolveError, errors.StoreError, errors.RobotDescriptionError):
+                errors.GaitFileError, errors.SolveError, errors.StoreError, errors.RobotDescriptionError, errors.ChainError,
+                errors.ClusterError):
         assert issubclass(cls, errors.ErnieError) and cls.__module__ == "ernie_rws.errors"
+    from ernie_rws.studies import execution
+
     assert plots.PlotError is errors.PlotError and scene.PlaybackError is errors.PlaybackError
+    assert execution.ChainError is errors.ChainError
 
 
 def test_a_configuration_of_another_structure_is_refused_by_a_built_solver():

@@ -6,6 +6,7 @@ import concurrent.futures as cf
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -15,6 +16,7 @@ from pathlib import Path
 import _fake_solve as fake
 import pytest
 
+from ernie_rws.cli import main as cli_main
 from ernie_rws.errors import ConfigError
 from ernie_rws.result import load_gait
 from ernie_rws.studies import ChainError, ResultStore, run_chains
@@ -187,3 +189,184 @@ def test_dask_cluster_stores_the_same_points_as_the_process_pool(tmp_path):
     assert pool_store.statuses() == dask_store.statuses()
     assert set(dask_store.keys()) == _all_keys(chains)
     _assert_intact(dask_store)
+
+
+def _gone(process) -> bool:
+    """Whether a process has exited (a zombie waiting for init to reap it has)."""
+    import psutil
+
+    try:
+        return process.status() == psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return True
+
+
+def _kill_and_assert_nothing_remains(proc: subprocess.Popen, log: Path, n_points: int) -> None:
+    """Once ``proc`` solves, SIGKILL it alone (not its process group) and assert that within 5 s every process
+    it started has exited."""
+    import psutil
+
+    run = []
+    try:
+        deadline = time.monotonic() + 60
+        while not fake.solve_calls(log):  # a worker is solving
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "the run solved nothing within 60 s"
+            time.sleep(0.02)
+        run = psutil.Process(proc.pid).children(recursive=True)
+        assert run, "the run has no worker process"
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 5
+        while not all(_gone(p) for p in run) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        left = [(p.pid, p.cmdline()) for p in run if not _gone(p)]
+        assert left == [], f"still running 5 s after the run was killed: {left}"
+        assert len(fake.solve_calls(log)) < n_points, "the run had finished before the kill"
+    finally:
+        proc.stderr.close()
+        for p in run:
+            if not _gone(p):
+                p.kill()
+
+
+def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
+    """SIGKILL of `ernie-rws sweep --workers 1` mid-run: within a few seconds every process it started -
+    pool worker, multiprocessing helpers - has exited (they die with their parent)."""
+    pytest.importorskip("psutil")
+    log = tmp_path / "calls.log"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]),
+           "ERNIE_RWS_FAKE_LOG": str(log), "ERNIE_RWS_FAKE_DELAY": "0.3"}
+    command = [str(Path(sys.executable).parent / "ernie-rws"), "sweep", "--axis", "speed", "--start", "0.1", "--stop", "0.3",
+               "--num", "20", "--robot", "point-mass", "-N", "5", "--store", str(tmp_path / "store"), "--workers", "1",
+               "--solver", "_fake_solve:env_solve", "--no-progress"]
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _kill_and_assert_nothing_remains(proc, log, 20)
+
+
+def test_a_killed_client_of_a_local_dask_cluster_leaves_no_process_behind(tmp_path):
+    """SIGKILL of a study running on a Dask LocalCluster it started: within a few seconds its scheduler
+    and worker processes have exited too."""
+    pytest.importorskip("psutil")
+    pytest.importorskip("distributed")
+    log = tmp_path / "calls.log"
+    code = ("import _fake_solve\n"
+            "if __name__ == '__main__':\n"
+            f"    _fake_solve.run_study_on_local_cluster({str(tmp_path / 'store')!r}, {str(log)!r}, 2, 20, delay=0.3)\n")
+    script = tmp_path / "study.py"
+    script.write_text(code)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _kill_and_assert_nothing_remains(proc, log, 40)
+
+
+def test_a_run_whose_points_do_not_all_reach_the_store_raises_saying_how_many(tmp_path):
+    """A study whose chains return without storing every point fails, naming the number missing."""
+    chains = fake.study_chains(2, 3)
+    with cf.ThreadPoolExecutor(2) as executor, pytest.raises(ChainError, match="4 of 6 points did not reach the store"):
+        run_chains(chains, tmp_path / "store", solve=fake.fake_solve, solve_chain=fake.forgetful_chain, executor=executor,
+                   progress=False)
+    with cf.ThreadPoolExecutor(2) as executor:
+        report = run_chains(chains, tmp_path / "store", solve=fake.fake_solve, solve_chain=fake.forgetful_chain,
+                            executor=executor, progress=False, raise_on_error=False)
+    assert report.errors == [] and report.n_missing == 4 and not report.complete
+
+
+def test_the_sweep_cli_exits_non_zero_when_points_are_missing(tmp_path, capsys):
+    """`ernie-rws sweep` whose optimiser breaks half-way prints the table, then exits 2 saying how many are missing."""
+    code = cli_main(["sweep", "--axis", "speed", "--start", "0.10", "--stop", "0.25", "--num", "4", "--robot", "point-mass",
+                     "-N", "5", "--store", str(tmp_path / "store"), "--workers", "1", "--solver", "_fake_solve:broken_solve",
+                     "--no-progress"])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert "2 of 4 points did not reach the store" in err and "fake optimiser bug" in err
+    assert "2 solved and 0 infeasible in this run" in out
+
+
+def test_the_sweep_cli_refuses_a_solver_it_cannot_import(tmp_path, capsys):
+    """`--solver` must name MODULE:FUNCTION of an importable function; anything else is refused, naming it."""
+    base = ["sweep", "--axis", "speed", "--start", "0.1", "--stop", "0.2", "--num", "2", "--store", str(tmp_path / "s")]
+    for value in ("nocolon", "_fake_solve:no_such_function", "no_such_module:solve"):
+        assert cli_main([*base, "--solver", value]) == 2
+        assert f"--solver={value!r} is not allowed" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_chain_on_dask_reads_points_of_other_chains_from_the_client_store(tmp_path):
+    """On Dask a chain reads a point it does not own (stored by the client) through the client, and its
+    own points come back into the client's store with their hashes."""
+    distributed = pytest.importorskip("distributed")
+    store = ResultStore(tmp_path / "store")
+    other = fake.make_config(speed=0.3, added_mass=50.0)
+    store.put(fake.make_result(other))
+    chains = fake.study_chains(2, 2)
+    solve_chain = partial(fake.reading_chain, other=other.key())
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None) as cluster:
+        report = run_chains(chains, store, solve=fake.fake_solve, solve_chain=solve_chain,
+                            scheduler=cluster.scheduler_address, progress=False)
+    assert report.complete and report.errors == [] and report.n_solved == 4
+    for config in (c for chain in chains for c in chain):
+        record = store.record(config)
+        assert record["attempts"][0]["seed"] == f"read:{other.key()}:{fake.fake_cost(other)}"
+    assert store.check().ok and store.check().n_points == 5
+    _assert_intact(store)
+
+
+def test_a_scheduler_that_does_not_answer_is_reported_by_address(tmp_path, monkeypatch):
+    """run_chains given an address where no scheduler listens fails with a ClusterError naming it."""
+    pytest.importorskip("distributed")
+    from ernie_rws.errors import ClusterError
+    from ernie_rws.studies import execution
+
+    monkeypatch.setattr(execution, "CONNECT_TIMEOUT", 2.0)
+    with socket.socket() as s:  # a port that was free a moment ago: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    with pytest.raises(ClusterError, match=f"scheduler='{address}'"):
+        run_chains(fake.study_chains(1, 1), tmp_path / "store", scheduler=address, progress=False)
+
+
+def test_points_from_a_superseded_chain_attempt_are_not_written(tmp_path, monkeypatch):
+    """Once a chain restarted on another worker, points still arriving from its first attempt are dropped
+    (even after a late read by it); the new attempt's points are written, and reads are answered from the store."""
+    distributed = pytest.importorskip("distributed")
+    from ernie_rws.studies import RunReport, execution
+
+    answers = []
+
+    class Replies:  # stands for the reply queue of one attempt
+        def __init__(self, name, client=None):
+            self.name = name
+
+        def put(self, value):
+            answers.append((self.name, value))
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(distributed, "Queue", Replies)
+    source = ResultStore(tmp_path / "worker")
+    first, second = fake.make_config(speed=0.2), fake.make_config(speed=0.25)
+    for config in (first, second):
+        source.put(fake.make_result(config))
+
+    def put(attempt, config):
+        return {"op": "put", "chain": 0, "attempt": attempt, "record": source.record_path(config).read_bytes(),
+                "gait": source.gait_path(config).read_bytes()}
+
+    def get(attempt):
+        return {"op": "get", "chain": 0, "attempt": attempt, "keys": [first.key(), second.key()]}
+
+    store = ResultStore(tmp_path / "client")
+    relay = execution._ClientRelay(store, None, "run", RunReport(1, 2, 0))
+    relay.handle(get("a"))
+    relay.handle(put("a", first))
+    relay.handle(get("b"))  # the chain was rescheduled: attempt b starts
+    relay.handle(get("a"))  # a late read of attempt a does not make it current again
+    relay.handle(put("a", second))
+    assert store.has(first) and not store.has(second)
+    relay.handle(put("b", second))
+    assert store.has(second) and store.check().ok
+    assert [name for name, _ in answers] == ["ernie-rws-run-a", "ernie-rws-run-b", "ernie-rws-run-a"]
+    assert [p["gait"] is not None for p in answers[0][1]["points"]] == [False, False]
+    assert [p["gait"] is not None for p in answers[1][1]["points"]] == [True, False]  # b resumes after `first`
