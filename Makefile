@@ -15,12 +15,15 @@ $(VENV)/.installed-test: pyproject.toml | $(PY)
 	$(PY) -m pip install -q -e '.[test]'
 	touch $@
 
-.PHONY: demo test bench
+.PHONY: demo test lint bench
 demo: $(VENV)/.installed
 	$(VENV)/bin/ernie-rws demo --out out
 
 test: $(VENV)/.installed-test
 	$(PY) -m pytest -v --durations=25
+
+lint: $(VENV)/.installed-test
+	$(VENV)/bin/ruff check .
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/dynamics.py

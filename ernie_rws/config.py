@@ -129,7 +129,7 @@ class ProblemConfig:
         return d
 
     @classmethod
-    def from_dict(cls, data: dict) -> "ProblemConfig":
+    def from_dict(cls, data: dict) -> ProblemConfig:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -146,7 +146,7 @@ class ProblemConfig:
         text = json.dumps({**self.to_dict(), "solver": solver}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
-    def replace(self, **changes) -> "ProblemConfig":
+    def replace(self, **changes) -> ProblemConfig:
         return replace(self, **changes)
 
 

@@ -238,7 +238,7 @@ def _add_point_mass(urdf: yourdfpy.URDF, mass: float) -> None:
 
     Parallel-axis theorem: the torso's COM moves down, its inertia about the new COM grows.
     """
-    torso = next(l for l in urdf.robot.links if l.name == "torso")
+    torso = next(link for link in urdf.robot.links if link.name == "torso")
     inertial = torso.inertial
     m0 = float(inertial.mass)
     c0 = np.asarray(inertial.origin[:3, 3], dtype=float)

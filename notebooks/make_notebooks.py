@@ -42,7 +42,7 @@ NOTEBOOKS = {
         ("code", QUICK),
         ("code", "from ernie_rws import ProblemConfig\nfrom ernie_rws.solve import solve_gait\n"
                  "config = ProblemConfig(robot='wheel', added_mass=10.0, eta_neg_wheel=1.0, speed=0.18, N=N)\n"
-                 "result = solve_gait(config, progress=print)\nprint(result.summary())\nassert result.is_optimal(), result.status"),
+                 "result = solve_gait(config, progress=print)\nprint(result)\nassert result.is_optimal(), result.status"),
         ("md", "## An independent check\nEvery constraint recomputed with numeric Pinocchio (largest violation of each):"),
         ("code", "from ernie_rws.verify import check_gait\nreport = check_gait(result)\n"
                  "for name, value in report.items():\n    print(f'{name:28s} {value:.2e}')\nassert max(report.values()) < 1e-5"),

@@ -10,11 +10,12 @@ import os
 
 import numpy as np
 import pytest
-from factories import synthetic_gait
 from PIL import Image
 
 from ernie_rws.playback import gait_html
 from ernie_rws.playback.browser import INSTALL_HINT, find_chromium, screenshot
+
+from factories import synthetic_gait
 
 pytestmark = pytest.mark.browser
 

@@ -13,13 +13,14 @@ import sys
 import time
 from pathlib import Path
 
-import _fake_solve as fake
 import pytest
 
 from ernie_rws.cli import build_parser
 from ernie_rws.cli.sweep import sweep_study
 from ernie_rws.result import load_gait
 from ernie_rws.studies import ResultStore
+
+import _fake_solve as fake
 
 distributed = pytest.importorskip("distributed")
 

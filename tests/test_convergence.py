@@ -6,20 +6,21 @@ import dataclasses
 
 import pytest
 
-from _fake_solve import make_result
 from ernie_rws.model import GRAVITY
 from ernie_rws.studies import ResultStore
 from ernie_rws.studies.convergence import (
     CASES,
     GRIDS,
     ROBOTS,
+    converged_from,
     convergence_chains,
     convergence_report,
     convergence_rows,
-    converged_from,
     plot_convergence,
     point_config,
 )
+
+from _fake_solve import make_result
 
 
 def test_chains_refine_one_configuration_under_each_rule():

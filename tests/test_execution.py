@@ -13,13 +13,14 @@ import time
 from functools import partial
 from pathlib import Path
 
-import _fake_solve as fake
 import pytest
 
 from ernie_rws.cli import main as cli_main
 from ernie_rws.errors import ConfigError
 from ernie_rws.result import load_gait
 from ernie_rws.studies import ChainError, ResultStore, run_chains
+
+import _fake_solve as fake
 
 TESTS_DIR = Path(__file__).resolve().parent
 

@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from conftest import solved
-from problems import CASES
 from ernie_rws.model import GRAVITY, LEG_LENGTH
 from ernie_rws.verify import check_gait
+
+from conftest import solved
+from problems import CASES
 
 pytestmark = pytest.mark.slow
 

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import umsgpack
-from factories import synthetic_gait
 
 from ernie_rws.cli import main
 from ernie_rws.playback import (
@@ -31,6 +30,8 @@ from ernie_rws.playback import (
     write_html,
 )
 from ernie_rws.result import save_gait
+
+from factories import synthetic_gait
 
 
 @pytest.fixture(scope="module")

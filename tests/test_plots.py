@@ -6,7 +6,6 @@ import struct
 
 import numpy as np
 import pytest
-from factories import synthetic_gait
 from matplotlib.figure import Figure
 
 from ernie_rws.cli import main
@@ -21,6 +20,8 @@ from ernie_rws.plots import (
     plot_power,
 )
 from ernie_rws.result import save_gait
+
+from factories import synthetic_gait
 
 
 @pytest.fixture(scope="module", params=["wheel", "point-mass"])

@@ -5,8 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import solved
-from problems import CASES
 from ernie_rws import codegen
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
@@ -14,6 +12,9 @@ from ernie_rws.model import GRAVITY
 from ernie_rws.seed import COLD, NEIGHBOUR
 from ernie_rws.solve import build_solver
 from ernie_rws.studies.search import wheel_seeds
+
+from conftest import solved
+from problems import CASES
 
 pytestmark = pytest.mark.slow
 

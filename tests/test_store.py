@@ -10,7 +10,6 @@ import os
 import pickle
 from functools import partial
 
-import _fake_solve as fake
 import numpy as np
 import pytest
 
@@ -19,6 +18,8 @@ from ernie_rws.errors import StoreError
 from ernie_rws.result import load_gait
 from ernie_rws.studies import ResultStore, atomic_write, run_chains
 from ernie_rws.studies.store import INDEX_NAME, file_sha256
+
+import _fake_solve as fake
 
 
 def _temporaries(root) -> list[str]:

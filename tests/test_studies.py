@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import _fake_solve as fake
 import numpy as np
 import pytest
 
@@ -21,6 +20,8 @@ from ernie_rws.studies.paper import FIG6_SPEED, paper_studies
 from ernie_rws.studies.reproduce import redraw_studies, reproduction_plan, unique_chains
 from ernie_rws.studies.sensitivity import sensitivity_studies
 from ernie_rws.studies.store import ResultStore
+
+import _fake_solve as fake
 
 REDUCTION = {0.0: 2.0, 0.5: 6.0, 1.0: 10.0}  # [%] c_et saved by a wheel of >= 2.5 kg, by eta_neg
 SMALL_WHEEL_REDUCTION = 1.0  # [%] by a 1 kg wheel
@@ -103,7 +104,7 @@ def _study(name: str):
 
 def _line(ax, gid: str):
     lines = [line for line in ax.get_lines() if line.get_gid() == gid]
-    assert len(lines) == 1, f"expected one line {gid!r}, found {[l.get_gid() for l in ax.get_lines()]}"
+    assert len(lines) == 1, f"expected one line {gid!r}, found {[line.get_gid() for line in ax.get_lines()]}"
     return lines[0]
 
 
@@ -168,7 +169,7 @@ def test_missing_points_are_left_out(tmp_path):
     (ax,) = fig5(store, study).axes
     line = _line(ax, f"reduction:{wheel.label}")
     assert list(line.get_xdata()) == [FIG6_SPEED] and math.isclose(line.get_ydata()[0], 10.0)
-    assert [l.get_gid() for l in ax.get_lines() if (l.get_gid() or "").startswith(("reduction:", "infeasible:"))] == \
+    assert [line.get_gid() for line in ax.get_lines() if (line.get_gid() or "").startswith(("reduction:", "infeasible:"))] == \
         [f"reduction:{wheel.label}"]
 
 

@@ -7,10 +7,11 @@ import math
 
 import pytest
 
-from _fake_solve import make_config, make_result
 from ernie_rws.errors import ConfigError
 from ernie_rws.studies import ResultStore
 from ernie_rws.studies.sweep import Case, Study, apply_axis, continuation_chain
+
+from _fake_solve import make_config, make_result
 
 
 class SeedAwareSolve:
@@ -84,7 +85,7 @@ def test_wheel_chain_start_tries_wheel_torque_seeds(tmp_path):
     solve = SeedAwareSolve(bad_speed=None)
     continuation_chain([make_config(speed=0.2)], ResultStore(tmp_path), solve)
     labels = [label for _, label in solve.calls]
-    assert labels[0] == "built-in" and any(l.startswith("wheel-kick") for l in labels)
+    assert labels[0] == "built-in" and any(label.startswith("wheel-kick") for label in labels)
 
 
 def test_axes_map_to_configuration_fields():

@@ -59,7 +59,7 @@ def sweep_study(args):
 
     if not (isinstance(args.num, int) and args.num >= 1):
         raise ConfigError("--num", args.num, "a number of axis values >= 1")
-    for name, axis in (("speed", "speed"), ("step_length", "step-length")):
+    for name in ("speed", "step_length"):
         if getattr(args, name) is not None and args.axis in ("speed", "step-length"):
             raise ConfigError(f"--{name.replace('_', '-')}", getattr(args, name),
                               f"no fixed speed or step length with --axis {args.axis} (the axis sets one, the other is free)")

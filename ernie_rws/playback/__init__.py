@@ -6,10 +6,10 @@
 - :func:`draw_gaits`: draw into any ``meshcat.Visualizer``.
 """
 
+from ..errors import PlaybackError
 from .animation import FPS, frame_times, walk
 from .html import RecordingWindow, gait_html, recording_visualizer, show_gaits, write_html
 from .player import SceneInfo, draw_gaits, play_gaits
-from ..errors import PlaybackError
 from .scene import LANE_SPACING, RobotKinematics, robot_visuals
 from .server import MeshcatServer, start_server
 

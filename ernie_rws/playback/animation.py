@@ -13,8 +13,8 @@ import math
 import numpy as np
 from meshcat.animation import Animation
 
-from ..result import GaitResult
 from ..errors import PlaybackError
+from ..result import GaitResult
 from .scene import RobotKinematics
 
 CYCLIC = ("x_h", "wheel")  # coordinates that advance from step to step instead of repeating

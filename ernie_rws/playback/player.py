@@ -16,9 +16,9 @@ import numpy as np
 from meshcat.animation import Animation
 from meshcat.visualizer import ViewerWindow
 
+from ..errors import PlaybackError
 from ..result import GaitResult
 from .animation import FPS, add_walk, walk
-from ..errors import PlaybackError
 from .scene import LANE_SPACING, RobotKinematics, default_label, draw_ground, draw_label, draw_robot, set_camera
 from .server import MeshcatServer, start_server
 

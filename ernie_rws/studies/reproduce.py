@@ -6,7 +6,6 @@ Re-running :func:`reproduce` on the same folder resumes: the store skips every p
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 from ..config import ProblemConfig

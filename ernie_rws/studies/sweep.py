@@ -10,10 +10,8 @@ does not converge is stored as infeasible with the solver's status.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
-from typing import Callable, Sequence
-
-import numpy as np
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 from ..config import ProblemConfig, mass_for_ratio
 from ..errors import ConfigError
@@ -139,7 +137,7 @@ def continuation_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve
     outcomes: list[dict] = []
     results: list[GaitResult | None] = []
     costs: list[tuple[float, float]] = []
-    for n, config in enumerate(chain):
+    for config in chain:
         if store.has(config):
             stored = store.get(config)
             results.append(stored)

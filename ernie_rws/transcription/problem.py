@@ -26,9 +26,9 @@ import numpy as np
 
 from ..config import ProblemConfig
 from ..dynamics import Dynamics
+from ..dynamics.functions import build_mass_dynamics
 from ..model import GRAVITY, LEG_LENGTH, ErnieModel
 from . import constraints as C
-from ..dynamics.functions import build_mass_dynamics
 from .energy import WHEEL_JOINT_NAME, eta_blend, motor_constants, motor_rates
 
 # variable scales: physical = scale * decision variable
@@ -282,14 +282,14 @@ class _Grid:
     eps: ca.MX
     target: ca.MX
     P: dict  # waypoint outputs, (n, N) each
-    I: dict  # interval outputs, (n, N - 1) each
+    Iv: dict  # interval outputs, (n, N - 1) each
     slip: ca.MX  # (4, N)
     d_s: ca.MX
 
 
 def _dynamics(g: _Grid):
     """eqs. (3)-(4), backward Euler, i = 2..N."""
-    return [("dynamics_position", g.I["pos"], 0.0, 0.0), ("dynamics_momentum", g.I["mom"], 0.0, 0.0)]
+    return [("dynamics_position", g.Iv["pos"], 0.0, 0.0), ("dynamics_momentum", g.Iv["mom"], 0.0, 0.0)]
 
 
 def _contact(g: _Grid):
@@ -345,7 +345,7 @@ def _progress(g: _Grid):
 
 def _energy_split(g: _Grid):
     """The exact split of eq. (13): s >= u w for every slack motor, i = 2..N (s >= 0 is a bound)."""
-    return [("energy_split", g.I["slack"], 0.0, np.inf)] if g.L.ns else []
+    return [("energy_split", g.Iv["slack"], 0.0, np.inf)] if g.L.ns else []
 
 
 GROUPS = (_dynamics, _contact, _complementarity, _limb_angles, _periodicity, _progress, _energy_split)
@@ -387,14 +387,14 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     W = ca.reshape(X[:-1], L.block, N)
     h = H_SCALE * X[-1]
     P = waypoint_function(config, robot, dyn, L).map(N)(w=W, mu=p[PARAMETERS.index("mu")])
-    I = interval_function(config, robot, dyn, L).map(N - 1)(w_prev=W[:, :-1], w=W[:, 1:], h=h, delta=p[2], c=p[3:])
+    Iv = interval_function(config, robot, dyn, L).map(N - 1)(w_prev=W[:, :-1], w=W[:, 1:], h=h, delta=p[2], c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
     # predecessor of waypoint 1: waypoint N-1 through the leg swap, shifted back by d_s
     pp = P["feet"][:, N - 2]
     feet_prev = ca.horzcat(ca.vertcat(pp[2] - d_s, pp[3], pp[0] - d_s, pp[1]), P["feet"][:, :-1])
     slip = slip_function(L).map(N)(feet_prev, P["feet"], W, h)
-    grid = _Grid(config, robot, L, W, h, p[0], p[1], P, I, slip, d_s)
+    grid = _Grid(config, robot, L, W, h, p[0], p[1], P, Iv, slip, d_s)
 
     parts = [part for builder in GROUPS for part in builder(grid)]
     groups, exprs, lbg, ubg, start = [], [], [], [], 0
@@ -408,7 +408,7 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
         start += n
     g = ca.vertcat(*exprs)
 
-    E = h * ca.sum2(I["power"])  # eqs. (12)-(14) [J]
+    E = h * ca.sum2(Iv["power"])  # eqs. (12)-(14) [J]
     mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
     cet = E / (mass * GRAVITY * d_s)
     residual = ca.vertcat(ca.vec(P["comp_height"]), ca.vec(P["comp_knee"]), ca.fabs(ca.vec(slip)))
