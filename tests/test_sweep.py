@@ -128,3 +128,28 @@ def test_wheel_point_above_its_point_mass_is_resolved_from_the_idle_wheel(tmp_pa
     assert any(a["seed"].startswith("idle-wheel") for a in store.record(wheel)["attempts"])
     baseline_chain([wheel], store, solve)  # a re-run does not try again
     assert len(calls) == 1
+
+
+def test_wheel_point_above_its_lower_regeneration_is_resolved_from_it(tmp_path):
+    """With more regeneration a gait can only cost less: an eta_neg 0.5 point above its eta_neg 0 twin (and
+    not above its point mass) is re-solved from the eta_neg 0 gait, and a re-run does not try again."""
+    from ernie_rws.studies.sweep import baseline_chain, point_mass_equivalent
+
+    store = ResultStore(tmp_path)
+    half, zero = make_config(speed=0.2, eta_neg_wheel=0.5), make_config(speed=0.2, eta_neg_wheel=0.0)
+    c0 = make_result(zero).cost_of_transport
+    store.put(dataclasses.replace(make_result(point_mass_equivalent(half)), cost_of_transport=2 * c0))
+    store.put(make_result(zero))
+    store.put(dataclasses.replace(make_result(half), cost_of_transport=1.1 * c0))
+    calls = []
+
+    def solve(config, seed=None):
+        calls.append(seed.config.key() if hasattr(seed, "config") else seed.label)
+        return dataclasses.replace(make_result(config), cost_of_transport=0.98 * c0)
+
+    baseline_chain([half], store, solve)
+    assert calls == [zero.key()]  # seeded from the eta_neg 0 optimum itself
+    assert store.get(half).cost_of_transport == pytest.approx(0.98 * c0)
+    assert any(a["seed"] == f"lower-regen:{zero.key()}" for a in store.record(half)["attempts"])
+    baseline_chain([half], store, solve)
+    assert len(calls) == 1

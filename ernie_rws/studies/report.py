@@ -9,6 +9,7 @@ from a results store, so a report can be written from any store, complete or not
 from __future__ import annotations
 
 import math
+import os
 from collections import Counter
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -239,11 +240,14 @@ def optimal_table(store: ResultStore, study: Study | None) -> str:
         red_text = "baseline" if red is None else (_pct(red.percent) if red.state == SOLVED else red.state.replace(
             MISSING, NOT_COMPUTED))
         if p.solved:
-            rows.append([case.label, f"{p.speed:.3f}", f"{p.step_length:.3f}", f"{p.cost:.4f}", red_text, p.seed or "",
-                         p.attempts])
+            result = store.get(p.config)
+            other = (result.cost_of_transport_by_rule() if result is not None else {}).get("backward-euler")
+            rows.append([case.label, f"{p.speed:.3f}", f"{p.step_length:.3f}", f"{p.cost:.4f}",
+                         "" if other is None else f"{other:.4f}", red_text, p.seed or "", p.attempts])
         else:
-            rows.append([case.label, "", "", _state_text(p), red_text, "", p.attempts])
-    return markdown_table(["case", "v*", "d_s/l", "c_et", "reduction vs baseline", "seed kept", "attempts"], rows)
+            rows.append([case.label, "", "", _state_text(p), "", red_text, "", p.attempts])
+    return markdown_table(["case", "v*", "d_s/l", "c_et", "c_et of that gait, w_i = v_i", "reduction vs baseline",
+                           "seed kept", "attempts"], rows)
 
 
 @dataclass(frozen=True)
@@ -341,7 +345,7 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
              "Section III of the paper. Reductions are 100 (c_baseline - c_RWS) / c_baseline at the same axis value; "
              "an infeasible point (no converged gait) is never counted as a cost.")
     lines = ["# Reproduction report", "", intro, "",
-             f"Store: `{store.root}`; written {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}."]
+             f"Store: `{os.path.relpath(store.root, out_dir)}` (relative to this report); written {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}."]
     if run is not None:
         lines += ["", (f"Run: {run.n_points} points, {run.n_done_before} done before, {run.n_solved} solved and "
                        f"{run.n_infeasible} infeasible in this run, {run.elapsed:.0f} s wall time.")]

@@ -217,37 +217,52 @@ def point_mass_equivalent(config: ProblemConfig) -> ProblemConfig:
     return replace(config, robot="point-mass", eta_neg_wheel=default.eta_neg_wheel, wheel_radius=default.wheel_radius)
 
 
-def baseline_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
-    """Second pass over a wheel chain: a point that costs more than its point-mass equivalent (or failed
-    where it converged) is re-solved from that gait with the wheel idling (:func:`idle_wheel_seed`).
+REGENERATIONS = (0.0, 0.5, 1.0)  # eta_neg of the wheel motor whose optima bound each other (Figs. 5 and 7)
 
-    The idle-wheel gait is feasible and costs exactly the point mass's, so a wheel optimum must not be
-    above it; a point above it sat in a worse local optimum. Every attempt is recorded; the cheapest
-    converged result is kept.
+
+def baseline_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
+    """Second pass over a wheel chain: make the orderings that physics guarantees hold at every point.
+
+    - A wheel point must not cost more than its point-mass equivalent: the point-mass gait with the wheel
+      idling (:func:`idle_wheel_seed`) is a feasible wheel gait of exactly its cost.
+    - A wheel point must not cost more than the same point with less regeneration (eta_neg lower):
+      that gait is feasible here and its regenerated energy only grows with eta_neg.
+
+    A point above either bound sat in a worse local optimum and is re-solved from the bounding gait.
+    Every attempt is recorded; the cheapest converged result is kept. Candidates are tried in a fixed
+    order (point mass, then each lower regeneration), so the result does not depend on scheduling.
     """
     outcomes = []
     for config in chain:
         if not config.has_wheel:
             continue
-        base = store.get(point_mass_equivalent(config))
-        if base is None:
-            continue
-        current = store.get(config)
         record = store.record(config) or {}
         attempts = list(record.get("attempts", []))
-        if any(str(a.get("seed", "")).startswith("idle-wheel") for a in attempts):
-            continue  # tried in an earlier run
-        if current is not None and current.cost_of_transport <= base.cost_of_transport:
-            continue
-        seed = idle_wheel_seed(base, config)
-        candidate = solve(config, seed=seed)
-        attempts.append(attempt_record(candidate, seed=seed.label))
-        if candidate.success and _cost(candidate) < _cost(current):
-            store.put(candidate, attempts=attempts)
-            outcomes.append({"key": config.key(), "outcome": "improved", "status": candidate.status, "seed": seed.label})
-        elif current is not None:
+        tried = {str(a.get("seed", "")) for a in attempts}
+        current = store.get(config)
+        bounds = [("idle-wheel", point_mass_equivalent(config))] + [
+            ("lower-regen", replace(config, eta_neg_wheel=e)) for e in REGENERATIONS if e < config.eta_neg_wheel]
+        for kind, other in bounds:
+            base = store.get(other)
+            if base is None or (current is not None and current.cost_of_transport <= base.cost_of_transport * (1 + 1e-9)):
+                continue
+            if kind == "idle-wheel":
+                seed = idle_wheel_seed(base, config)
+                label = seed.label
+            else:
+                seed, label = base, f"lower-regen:{other.key()}"
+            if label in tried:
+                continue  # tried in an earlier run
+            candidate = solve(config, seed=seed)
+            attempts.append(attempt_record(candidate, seed=label))
+            if candidate.success and _cost(candidate) < _cost(current):
+                current = candidate
+                outcomes.append({"key": config.key(), "outcome": "improved", "status": candidate.status, "seed": label})
+        if len(attempts) == len(record.get("attempts", [])):
+            continue  # nothing tried
+        if current is not None:
             store.put(current, attempts=attempts)
         else:
             last = store.get(config, infeasible=True)
-            store.put_infeasible(config, record.get("status", candidate.status), last_iterate=last, attempts=attempts)
+            store.put_infeasible(config, record.get("status", "not converged"), last_iterate=last, attempts=attempts)
     return outcomes
