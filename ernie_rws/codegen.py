@@ -8,9 +8,11 @@ hash of the serialized NLP (so any change of the formulation, the robot or the c
 another library), the CasADi version and the compiler flags; every process (sweep workers included)
 loads it from there. A lock file keeps two processes from compiling the same library at once.
 
-Where no C compiler is found (``CC``, else ``cc``/``gcc``/``clang``), or with ``ERNIE_RWS_COMPILE=0``,
-the solver evaluates the same functions on CasADi's virtual machine instead (one line on stderr says
-so): the same iterates, about five times slower.
+A solver whose library is not cached yet compiles it in a background process
+(:func:`compile_in_background`) and evaluates the same functions on CasADi's virtual machine until it
+is there (``ERNIE_RWS_COMPILE=wait`` waits instead). Where no C compiler is found (``CC``, else
+``cc``/``gcc``/``clang``), or with ``ERNIE_RWS_COMPILE=0``, the virtual machine is used throughout (one
+line on stderr says so). Both give the same iterates; the virtual machine is about five times slower.
 """
 
 from __future__ import annotations
@@ -27,9 +29,11 @@ import casadi as ca
 from filelock import FileLock
 
 from .errors import CompileError
+from .processes import die_with_parent
 
 CFLAGS = ("-O1", "-fPIC", "-shared")  # measured: -O1 compiles ~3x faster than -O2 for the same evaluation speed
 _warned = False
+_BACKGROUND: list = []  # background compilations of this process (subprocess.Popen)
 
 
 def cache_dir() -> Path:
@@ -63,19 +67,42 @@ def enabled() -> bool:
     return True
 
 
-def library_key(nlp: dict) -> str:
+def nlp_function(nlp: dict) -> ca.Function:
+    """The NLP as one function (x, p) -> (f, g): what is serialized, hashed and compiled."""
+    return ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+
+
+def wait_for_compiler() -> bool:
+    """Whether a solver waits for a library the cache lacks (``ERNIE_RWS_COMPILE=wait``) instead of
+    compiling it in the background while it solves on the virtual machine."""
+    return os.environ.get("ERNIE_RWS_COMPILE", "1") == "wait"
+
+
+def library_key(nlp: dict | ca.Function) -> str:
     """Hash of the NLP (serialized), the CasADi version and the compiler flags."""
-    F = ca.Function("nlp_key", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]])
+    F = nlp if isinstance(nlp, ca.Function) else nlp_function(nlp)
     text = F.serialize() + "|" + ca.__version__ + "|" + " ".join(CFLAGS)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def compiled_library(nlp: dict) -> str:
-    """Path of the compiled library of ``nlp`` (a dict with ``x``, ``p``, ``f``, ``g``), built if not cached."""
-    key = library_key(nlp)
+def library_path(key: str) -> Path:
+    return cache_dir() / f"nlp_{key}.so"
+
+
+def cached_library(nlp: dict | ca.Function) -> str | None:
+    """The compiled library of ``nlp`` if the cache holds it, else None."""
+    path = library_path(library_key(nlp))
+    return str(path) if path.exists() else None
+
+
+def compiled_library(nlp: dict | ca.Function) -> str:
+    """Path of the compiled library of ``nlp`` (a dict with ``x``, ``p``, ``f``, ``g``, or the function
+    of :func:`nlp_function`), generated and compiled here if the cache does not hold it."""
+    F = nlp if isinstance(nlp, ca.Function) else nlp_function(nlp)
+    key = library_key(F)
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"nlp_{key}.so"
+    path = library_path(key)
     if path.exists():
         return str(path)
     with FileLock(str(folder / f"nlp_{key}.lock")):
@@ -85,7 +112,7 @@ def compiled_library(nlp: dict) -> str:
         if cc is None:
             raise CompileError("no C compiler found (CC, cc, gcc, clang)")
         with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
-            solver = ca.nlpsol("nlp", "ipopt", nlp, {"print_time": False, "ipopt.print_level": 0})
+            solver = ca.nlpsol("nlp", "ipopt", F, {"print_time": False, "ipopt.print_level": 0})
             cwd = os.getcwd()
             try:
                 os.chdir(tmp)  # generate_dependencies writes into the working directory
@@ -94,8 +121,45 @@ def compiled_library(nlp: dict) -> str:
                 os.chdir(cwd)
             out = Path(tmp) / "nlp.so"
             proc = subprocess.run([cc, *CFLAGS, str(Path(tmp) / "nlp.c"), "-o", str(out), "-lm"],
-                                  capture_output=True, text=True)
+                                  capture_output=True, text=True, check=False)
             if proc.returncode != 0:
                 raise CompileError(f"{cc} failed on the generated NLP code:\n{proc.stderr[-2000:]}")
             os.replace(out, path)  # atomic: a reader sees no library or a whole one
     return str(path)
+
+
+def compile_in_background(nlp: dict | ca.Function) -> subprocess.Popen:
+    """Compile the library of ``nlp`` in a separate process (``python -m ernie_rws.codegen FILE``), so that
+    the caller can solve on the virtual machine meanwhile; the NLP travels serialized. The child exits
+    when its parent dies (:func:`~ernie_rws.processes.die_with_parent`); a half-built library never
+    reaches the cache (atomic rename)."""
+    F = nlp if isinstance(nlp, ca.Function) else nlp_function(nlp)
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=folder, prefix=".nlp-", suffix=".casadi")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(F.serialize())
+    env = {**os.environ, "ERNIE_RWS_CACHE": str(folder), "ERNIE_RWS_PARENT": str(os.getpid())}
+    with open(folder / f"nlp_{library_key(F)}.log", "w") as log:  # the compiler's complaints, if any
+        proc = subprocess.Popen([sys.executable, "-m", "ernie_rws.codegen", name], env=env,
+                                stdout=subprocess.DEVNULL, stderr=log)
+    _BACKGROUND.append(proc)  # kept (and reaped) here, never garbage-collected while running
+    _BACKGROUND[:] = [p for p in _BACKGROUND if p is proc or p.poll() is None]
+    return proc
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Compile the serialized NLP function in the file ``argv[0]`` into the cache, then delete the file."""
+    path = Path((sys.argv[1:] if argv is None else argv)[0])
+    if "ERNIE_RWS_PARENT" in os.environ:
+        die_with_parent(int(os.environ["ERNIE_RWS_PARENT"]))
+    try:
+        F = ca.Function.deserialize(path.read_text())
+        print(compiled_library(F))
+    finally:
+        path.unlink(missing_ok=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

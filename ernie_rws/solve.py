@@ -89,9 +89,10 @@ class GaitSolver:
     """A built NLP and its IPOPT solvers, reusable across homotopy stages and sweep points.
 
     The NLP is built once; its functions and derivatives come from a compiled library
-    (:mod:`ernie_rws.codegen`, cached on disk) or, without a C compiler, from CasADi's virtual
-    machine evaluating the same graph (the same iterates, about 5x slower). The IPOPT instances (one
-    per kind of stage) are created on first use.
+    (:mod:`ernie_rws.codegen`, cached on disk) or from CasADi's virtual machine evaluating the same
+    graph (the same iterates, about 5x slower): without a C compiler, and while the library of a new
+    structure compiles in the background (each stage starts on the library as soon as it is there).
+    The IPOPT instances (one per kind of stage) are created on first use.
     """
 
     config: ProblemConfig
@@ -99,13 +100,24 @@ class GaitSolver:
     dyn: Dynamics
     transcription: Transcription
     build_seconds: float = 0.0
-    library: str | None = None  # the compiled NLP library, None on the SX virtual machine
+    library: str | None = None  # the compiled NLP library, None on the virtual machine
+    compiling: object = field(default=None, repr=False)  # the background compilation (subprocess.Popen), if any
     _cache_key: tuple = field(default=(), repr=False)
     _solvers: dict = field(default_factory=dict, repr=False)
     _shared: dict = field(default_factory=dict, repr=False)  # derivative functions shared by the VM instances
     _last_duals: tuple = field(default=(None, None), repr=False)  # IPOPT's multipliers at the last converged point
 
     # -- IPOPT instances -------------------------------------------------------------------
+    def adopt_library(self) -> bool:
+        """Switch to the compiled library once its background compilation has finished; True if in use."""
+        if self.library is None and self.compiling is not None and self.compiling.poll() is not None:
+            self.compiling = None
+            self.library = codegen.cached_library(self.transcription.nlp)
+            if self.library is not None:
+                self._solvers.clear()
+                self._shared.clear()
+        return self.library is not None
+
     def nlpsol(self, kind: str) -> ca.Function:
         """The IPOPT instance of ``kind`` (a key of :data:`STAGE_OPTIONS`), created on first use."""
         if kind not in self._solvers:
@@ -114,7 +126,7 @@ class GaitSolver:
                 solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self.library, opts)
             else:
                 opts.update(self._shared)  # the MX graph itself (not expanded): the compiled library's iterates
-                solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self.transcription.nlp, opts)
+                solver = ca.nlpsol(f"ernie_{kind}", "ipopt", codegen.nlp_function(self.transcription.nlp), opts)
                 if not self._shared:  # share the first instance's derivative functions with the others
                     self._shared.update({opt: solver.get_function(name) for opt, name in (
                         ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
@@ -237,6 +249,7 @@ class GaitSolver:
         args = {"x0": x, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
         if kind in ("warm", "final"):
             args.update(lam_x0=lam_x, lam_g0=lam_g)
+        self.adopt_library()
         solver = self.nlpsol(kind)
         ts = time.perf_counter()
         sol = solver(**args)
@@ -319,15 +332,20 @@ def _ipopt_options(config: ProblemConfig, **extra) -> dict:
     return opts
 
 
-def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bool | None = None) -> GaitSolver:
+def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bool | None = None,
+                 wait: bool | None = None) -> GaitSolver:
     """Build (or fetch from this process's cache) the solver of ``config``'s problem structure.
 
-    ``compiled``: use the compiled NLP library (:func:`ernie_rws.codegen.compiled_library`; built and
-    cached on first use), or CasADi's SX virtual machine; None: compiled where a C compiler is found
-    (``ERNIE_RWS_COMPILE=0`` turns it off).
+    ``compiled``: use the compiled NLP library (:mod:`ernie_rws.codegen`, cached on disk), or CasADi's
+    virtual machine; None: compiled where a C compiler is found (``ERNIE_RWS_COMPILE=0`` turns it off).
+    ``wait``: when the cache lacks the library, compile it before returning; otherwise (the default,
+    unless ``ERNIE_RWS_COMPILE=wait``) compile it in a background process and solve on the virtual
+    machine until it is there - the same iterates either way.
     """
     if compiled is None:
         compiled = codegen.enabled()
+    if wait is None:
+        wait = codegen.wait_for_compiler()
     key = structure_key(config)
     if (key, compiled) in _SOLVERS:
         return _SOLVERS[key, compiled]
@@ -335,8 +353,12 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
     robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
     dyn = build_dynamics(robot, backend)
     tr = build_transcription(config, robot, dyn)
-    library = codegen.compiled_library(tr.nlp) if compiled else None
-    solver = GaitSolver(config, robot, dyn, tr, 0.0, library, key)
+    library = compiling = None
+    if compiled:
+        library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
+        if library is None:
+            compiling = codegen.compile_in_background(tr.nlp)
+    solver = GaitSolver(config, robot, dyn, tr, 0.0, library, compiling, key)
     for kind in ("cold", "warm", "final"):  # on the VM the first builds the derivatives, the others reuse them
         solver.nlpsol(kind)
     solver.build_seconds = time.perf_counter() - t0

@@ -29,7 +29,7 @@ def test_a_configuration_of_another_structure_is_refused_by_a_built_solver():
     """GaitSolver.solve names the configuration and says what it accepts (a ConfigError, which the CLI reports)."""
     from ernie_rws.solve import build_solver
 
-    solver = build_solver(ProblemConfig(robot="point-mass", N=8))
+    solver = build_solver(ProblemConfig(robot="point-mass", N=8), compiled=False)
     with pytest.raises(errors.ConfigError, match="problem structure"):
         solver.solve(ProblemConfig(robot="point-mass", N=9))
 

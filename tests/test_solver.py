@@ -83,7 +83,7 @@ def test_energy_model_and_rate_rule_enter_the_store_key():
 def test_compiled_and_virtual_machine_give_the_same_iterates(monkeypatch):
     """The compiled library and CasADi's virtual machine evaluate the same functions: same iterations, same c_et."""
     cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=16)
-    compiled = build_solver(cfg, compiled=True)
+    compiled = build_solver(cfg, compiled=True, wait=True)
     vm = build_solver(cfg, compiled=False)
     assert compiled.library is not None and vm.library is None
     a, b = compiled.solve(cfg), vm.solve(cfg)
@@ -91,3 +91,19 @@ def test_compiled_and_virtual_machine_give_the_same_iterates(monkeypatch):
     assert [s["iterations"] for s in a.stages] == [s["iterations"] for s in b.stages]
     assert a.cost_of_transport == pytest.approx(b.cost_of_transport, rel=1e-9, abs=0)
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
+
+
+@pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
+def test_a_new_structure_solves_while_its_library_compiles(monkeypatch, tmp_path):
+    """With an empty cache the first solve runs on the virtual machine while a background process compiles;
+    the next solve uses the library, with the same iterates."""
+    monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path))
+    cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=15)
+    solver = build_solver(cfg, compiled=True, wait=False)
+    assert solver.library is None and solver.compiling is not None
+    first = solver.solve(cfg)
+    assert solver.compiling is None or solver.compiling.wait(timeout=600) == 0
+    second = solver.solve(cfg)
+    assert solver.library is not None and solver.library.startswith(str(tmp_path))
+    assert [s["iterations"] for s in first.stages] == [s["iterations"] for s in second.stages]
+    assert first.cost_of_transport == second.cost_of_transport

@@ -46,15 +46,11 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
-import ctypes
 import json
 import multiprocessing
 import os
 import shutil
-import signal
-import sys
 import tempfile
-import threading
 import time
 import traceback
 import uuid
@@ -65,6 +61,7 @@ from pathlib import Path
 
 from ..config import ProblemConfig
 from ..errors import ChainError, ClusterError, ConfigError, ErnieError, StoreError
+from ..processes import die_with_parent
 from ..result import GaitResult
 from .store import ResultStore, _key, atomic_write, attempt_record
 
@@ -73,8 +70,6 @@ CONNECT_TIMEOUT = 30.0  # [s] for the client to reach the scheduler
 REPLY_TIMEOUT = 120.0  # [s] a chain on a Dask worker waits this long for the client to answer a read
 FETCH_BATCH = 8  # points per answer to a chain's read: a gait file is ~50-100 kB, and answers go through the scheduler
 QUEUE_LOOK_INTERVAL = 0.05  # [s] between two looks of the client at its queue while no message comes
-PARENT_WATCH_INTERVAL = 1.0  # [s] between two looks of a pool worker's watchdog at its parent
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 Solve = Callable[..., GaitResult]  # solve(config, seed=GaitResult | None) -> GaitResult
 SolveChain = Callable[[Sequence[ProblemConfig], ResultStore, Solve], object]
@@ -236,31 +231,6 @@ def run_chains(chains: Sequence[Sequence[ProblemConfig]], store: ResultStore | s
 def _run_chain(solve_chain: SolveChain, chain: list[ProblemConfig], root: str, solve: Solve | None):
     """The task a local worker runs: open the store, then solve one chain into it."""
     return solve_chain(chain, ResultStore(root), solve if solve is not None else default_solve())
-
-
-def die_with_parent(parent: int) -> None:
-    """Initializer of a pool worker: exit when process ``parent`` (the one that started it) dies.
-
-    On Linux the kernel sends SIGKILL at the parent's death (``prctl(PR_SET_PDEATHSIG)``; it fires
-    when the parent's *thread* that started the worker ends, which in :func:`run_chains` outlives the
-    pool). Everywhere a daemon thread also polls ``os.getppid()`` (the worker is re-parented when its
-    parent dies) and exits the process; it also covers a parent that died before the prctl call.
-    """
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass  # no prctl: the watchdog alone
-    if os.getppid() != parent:
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent,), name="ernie-rws parent watchdog", daemon=True).start()
-
-
-def _watch_parent(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(PARENT_WATCH_INTERVAL)
-    os._exit(1)  # no cleanup to wait for: every store write is atomic
 
 
 def _run_local(chains, todo, store, solve, solve_chain, workers, executor, report, bar, keys, poll_interval,
