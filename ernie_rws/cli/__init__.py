@@ -9,7 +9,7 @@ import sys
 from ..errors import ErnieError
 
 # subcommand modules, in the order of the pipeline
-COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "figures", "reproduce", "play", "plot")
+COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "figures", "reproduce", "play", "plot", "simulate")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -64,7 +64,7 @@ class ControllerGains:
     kp: float = 400.0
     kd: float = 40.0
     k_wheel: float = 2.0
-    k_theta: float = 300.0
+    k_theta: float = 60.0
     blend: float = 0.3  # [-] share of the phase range over which the post-impact correction fades out
     k_push: float = 0.03  # [rad per unit relative speed error] event-based push-off update per half step
     push_max: float = 0.35  # [rad] bound of the push-off offset
@@ -195,5 +195,5 @@ class WalkingController:
             targets.append(np.array([wd - a0[self.iw]]))
         u = np.linalg.solve(np.vstack(rows), np.concatenate(targets))
         u = np.clip(u, -self.limits, self.limits)
-        u_ff, _, _ = self.ref.torque(theta)
+        u_ff = self.ref.torque.s(min(max(theta, self.ref.torque.x0), self.ref.torque.x1))  # held, not extrapolated
         return u, np.asarray(u_ff), theta

@@ -28,7 +28,7 @@ from lxml import etree
 
 from ..errors import ConfigError
 from ..model import BASE_COORDINATES, ErnieModel, build_model
-from ..robot import FOOT_FRAMES, RobotDescription, WHEEL_JOINT
+from ..robot import FOOT_FRAMES, WHEEL_JOINT, RobotDescription
 
 ROOT_JOINTS = (("x_h", mujoco.mjtJoint.mjJNT_SLIDE, (1.0, 0.0, 0.0)),
                ("z_h", mujoco.mjtJoint.mjJNT_SLIDE, (0.0, 0.0, 1.0)),

@@ -65,6 +65,8 @@ class Snapshot:
     stance: int
     step: int
     push_off: float = 0.0
+    step_t0: float = 0.0
+    step_x0: float = 0.0
 
 
 @dataclass
@@ -76,6 +78,9 @@ class HalfStep:
     x0: float
     x1: float
     stance: int
+    energy: np.ndarray  # [J] per motor (toolkit actuator order), eq. (12) integrated over the simulation steps
+    peak_torque: np.ndarray  # [N m] per motor
+    peak_rate: np.ndarray  # [rad/s] per motor (joint rate; the wheel's relative to the torso)
 
 
 @dataclass(eq=False)
@@ -90,7 +95,6 @@ class WalkLog:
     u: list = field(default_factory=list)
     u_ff: list = field(default_factory=list)
     stance: list = field(default_factory=list)
-    energy_samples: list = field(default_factory=list)  # (dt, u, w) per simulation step, folded into arrays at the end
     half_steps: list[HalfStep] = field(default_factory=list)
     mid_stance: list[Snapshot] = field(default_factory=list)
     stop_reason: str = ""
@@ -122,6 +126,9 @@ class Walker:
         swap = {"left_hip": "right_hip", "right_hip": "left_hip", "left_knee": "right_knee", "right_knee": "left_knee"}
         self.Pu = np.eye(len(names))[[names.index(swap.get(n, n)) for n in names]]
         self.act_dofs = self.sim.dof_index[[self.robot.index(n) for n in names]]
+        self.resistive = cfg.ra_over_kt2 / self.robot.reductions**2  # R_a / (k_t N_r)^2 [W/(N m)^2], eq. (12)
+        self.eta_pos = np.full(len(names), cfg.eta_pos)
+        self.eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in names])
         self.ix, self.ipitch = self.robot.index("x_h"), self.robot.index("pitch")
         self.iz = self.robot.index("z_h")
         self.iw = self.robot.index("wheel") if self.robot.has_wheel else None
@@ -146,21 +153,20 @@ class Walker:
 
     def snapshot(self) -> Snapshot:
         return Snapshot(float(self.data.time), self.data.qpos.copy(), self.data.qvel.copy(), self.stance, self.step,
-                        self.controller.push_off)
+                        self.controller.push_off, self.step_t0, self.step_x0)
 
-    def restore(self, snap: Snapshot, step_t0: float | None = None, step_x0: float | None = None) -> None:
-        """Continue from a snapshot (the half-step bookkeeping restarts at its time)."""
+    def restore(self, snap: Snapshot) -> None:
+        """Continue from a mid-stance snapshot (its half step's start time and hip position included)."""
         mujoco.mj_resetData(self.sim.model, self.data)
         self.data.time = snap.time
         self.data.qpos[:] = snap.qpos
         self.data.qvel[:] = snap.qvel
         mujoco.mj_forward(self.sim.model, self.data)
         self.stance, self.step = snap.stance, snap.step
-        self.step_t0 = snap.time if step_t0 is None else step_t0
-        self.after_touchdown = False  # snapshots are taken at mid-stance, after the correction has faded out
-        self.controller.clear_step()
+        self.step_t0, self.step_x0 = snap.step_t0, snap.step_x0
+        self.after_touchdown = True  # mid-stance: the post-impact window (IMPACT_WINDOW) is long past
+        self.controller.clear_step()  # and the post-impact correction has faded out (MID_STANCE > blend)
         self.controller.push_off = snap.push_off
-        self.step_x0 = float(self.sim.q(self.data)[self.ix]) if step_x0 is None else step_x0
 
     def canonical(self, x: np.ndarray) -> np.ndarray:
         return self.P @ x if self.stance else x
@@ -196,6 +202,7 @@ class Walker:
         push_force, push_until = 0.0, -1.0
         prev_s = self.progress()
         u = np.zeros(self.robot.nu)
+        energy, peak_u, peak_w = np.zeros(self.robot.nu), np.zeros(self.robot.nu), np.zeros(self.robot.nu)
         k = 0
         rate_limit = self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR
         while self.step < half_steps:
@@ -217,7 +224,11 @@ class Walker:
             d.qfrc_applied[sim.dof_index[self.ix]] = push_force if d.time < push_until else 0.0
             mujoco.mj_step(m, d)
             k += 1
-            log.energy_samples.append((u.copy(), d.qvel[self.act_dofs].copy()))
+            w = d.qvel[self.act_dofs]
+            mech = u * w
+            energy += dt * (self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech)  # eqs. (12)-(13)
+            np.maximum(peak_u, np.abs(u), out=peak_u)
+            np.maximum(peak_w, np.abs(w), out=peak_w)
             s = self.progress()
             if prev_s < MID_STANCE <= s:
                 log.mid_stance.append(self.snapshot())
@@ -247,8 +258,10 @@ class Walker:
                 return log
             if s > TOUCHDOWN_ARM and self.swing_contact():
                 x = float(d.qpos[sim.qpos_index[self.ix]])
-                log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance))
-                if self.speed_correction and self.after_touchdown:  # a whole half step, not one begun at a snapshot
+                log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
+                                               peak_u.copy(), peak_w.copy()))
+                energy[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
+                if self.speed_correction:
                     plan = self.ref.step_length / self.ref.duration
                     self.controller.update_push_off((plan - (x - self.step_x0) / (d.time - self.step_t0)) / plan)
                 self.stance, self.step = 1 - self.stance, self.step + 1

@@ -1,0 +1,66 @@
+"""``ernie-rws simulate``: walk a gait file in MuJoCo under the feedback controller and measure it."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="walk a gait in MuJoCo under the walking controller; speed, energy, effort, stability")
+    p.add_argument("gait", metavar="GAIT.npz", help="an optimal gait file")
+    p.add_argument("--steps", type=int, default=50, metavar="K", help="half steps to walk (default 50)")
+    p.add_argument("--push", type=float, default=None, metavar="N_S",
+                   help="a horizontal impulse at the hip [N s] (positive forwards) at mid-stance of half step 10 (or K/2)")
+    p.add_argument("--html", default=None, metavar="OUT.html", help="write a playback of the simulated walk, the plan ghosted beside it")
+    p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    p.add_argument("--floquet", action="store_true", help="compute the Floquet multipliers of the stride map (slower)")
+    p.add_argument("--no-wheel-feedback", action="store_true", help="the wheel only follows its planned rate")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..errors import ConfigError
+    from ..result import load_gait
+    from ..simulate.measure import simulate_gait
+    from ..simulate.run import Push
+
+    if not (isinstance(args.steps, int) and args.steps >= 1):
+        raise ConfigError("--steps", args.steps, "an integer number of half steps >= 1")
+    gait = load_gait(args.gait)
+    reasons = []
+    if not gait.is_optimal():
+        reasons.append(f"the gait is not an optimum (status {gait.status!r}, complementarity residual "
+                       f"{gait.complementarity_residual:.2e}); only optimal gaits are simulated")
+    payload = {"half_steps_walked": 0, "fell": None, "stop_reason": "not simulated", "mean_speed": None, "planned_speed": gait.speed,
+               "cost_of_transport_sim": None, "cost_of_transport_plan": gait.cost_of_transport, "feedback_effort": None,
+               "max_floquet_modulus": None}
+    if not reasons:
+        pushes = () if args.push is None else (Push(args.push, min(10, args.steps // 2)),)
+        options = {"wheel_feedback": not args.no_wheel_feedback}
+        m, walker, log = simulate_gait(gait, args.steps, pushes=pushes, **options)
+        if args.floquet and not m.fell:
+            from ..simulate.stability import floquet_multipliers
+
+            m.max_floquet_modulus = float(floquet_multipliers(gait, **options).max_modulus)
+        print(m.table())
+        payload.update({k: _finite(v) for k, v in m.to_json().items()})
+        if m.fell:
+            reasons.append(f"the controller could not walk the gait: {m.stop_reason}")
+        if args.html is not None:
+            from ..simulate.playback import write_simulation_html
+
+            path = write_simulation_html(gait, walker, log, args.html)
+            print(f"wrote {path}: the simulated walk, the plan ghosted beside it")
+    for r in reasons:
+        print(f"ernie-rws simulate: {r}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(payload))
+    return 1 if reasons else 0
+
+
+def _finite(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x

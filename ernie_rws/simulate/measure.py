@@ -1,0 +1,130 @@
+"""The per-gait measurement table of a simulated walk (issue item 3).
+
+Over the second half of the walk (the half steps after the first ``SETTLE_FRACTION``: the start from the
+plan's touchdown state, and the event-based push-off settling, are a transient of about ten half steps): mean normalized speed; the electrical energy of eqs. (12)-(14) integrated at every
+simulation step from the applied torques and the simulated joint rates, as c_et = E / (m g d) with
+d the distance walked; beside the optimiser's c_et with both rate rules of eq. (14) (the paper's
+trapezoid, w_i = B^T (v_{i-1} + v_i) / 2, and w_i = B^T v_i, the rate at which backward Euler moves
+the joints); peak torques and rates against Table I's limits; the feedback effort, RMS(u - u_ff) /
+RMS(u_ff) over all motors, with u_ff the plan's torques at the current phase.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..model import GRAVITY, LEG_LENGTH
+from ..result import GaitResult
+from ..transcription.energy import motor_power
+from .run import Walker, WalkLog
+
+SETTLE_FRACTION = 0.5  # [-] share of the walk's half steps left out of the averages
+
+
+@dataclass
+class SimMeasurement:
+    """Figures of one walk; units: speeds normalized v* = v / sqrt(g l) [-], c_et [-], torques [N m],
+    rates [rad/s], effort [-]; per-motor dicts keyed by actuator name."""
+
+    half_steps_walked: int
+    fell: bool
+    stop_reason: str
+    mean_speed: float
+    planned_speed: float
+    cost_of_transport_sim: float
+    cost_of_transport_plan: float
+    cost_of_transport_plan_rate_v: float
+    feedback_effort: float
+    peak_torque: dict
+    torque_limit: dict
+    peak_rate: dict
+    rate_limit: dict
+    max_floquet_modulus: float | None = None
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+    def table(self) -> str:
+        """A plain-text table (the CLI prints it)."""
+        lines = [
+            f"half steps walked        {self.half_steps_walked}{' (fell)' if self.fell else ''}: {self.stop_reason}",
+            f"mean speed v*            {self.mean_speed:.4f}   plan {self.planned_speed:.4f}"
+            f"   ({100 * (self.mean_speed / self.planned_speed - 1):+.1f} %)" if math.isfinite(self.mean_speed) else
+            f"mean speed v*            n/a   plan {self.planned_speed:.4f}",
+            f"c_et simulated           {self.cost_of_transport_sim:.4f}",
+            f"c_et plan, trapezoid     {self.cost_of_transport_plan:.4f}   (eq. 14, the optimiser's)",
+            f"c_et plan, w = v_i       {self.cost_of_transport_plan_rate_v:.4f}",
+            f"feedback effort          {self.feedback_effort:.3f}   RMS(u - u_ff) / RMS(u_ff)",
+            "motor         peak |u| / limit [N m]   peak |w| / limit [rad/s]",
+        ]
+        for name in self.peak_torque:
+            lines.append(f"  {name:11s} {self.peak_torque[name]:7.2f} / {self.torque_limit[name]:5.1f}"
+                         f"            {self.peak_rate[name]:7.2f} / {self.rate_limit[name]:5.1f}")
+        if self.max_floquet_modulus is not None:
+            lines.append(f"max |Floquet multiplier| {self.max_floquet_modulus:.3f}")
+        return "\n".join(lines)
+
+
+def plan_cost_of_transport_rate_v(gait: GaitResult) -> float:
+    """The optimiser's c_et re-evaluated with w_i = B^T v_i instead of the trapezoid rule [-]."""
+    cfg = gait.config
+    from ..model import build_model
+
+    robot = build_model(gait.urdf)
+    order = [gait.coordinate_names.index(n) for n in robot.coordinate_names]
+    v = gait.v[:, order]
+    u = gait.u[:, [gait.actuator_names.index(n) for n in robot.actuator_names]]
+    resistive = cfg.ra_over_kt2 / robot.reductions**2
+    eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in robot.actuator_names])
+    power = motor_power(u[1:], v[1:] @ robot.B, resistive, cfg.eta_pos, eta_neg, None)
+    energy = gait.h * float(power.sum())
+    return energy / (gait.total_mass * GRAVITY * gait.step_length)
+
+
+def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasurement:
+    """The table of item 3 for a walk started at the plan (``Walker.reset_to_plan``); ``settle`` half steps
+    (default: ``SETTLE_FRACTION`` of those walked) are left out of the averages."""
+    settle = int(SETTLE_FRACTION * len(log.half_steps)) if settle is None else settle
+    gait, cfg, names = walker.gait, walker.gait.config, walker.robot.actuator_names
+    steps = log.half_steps[settle:] if len(log.half_steps) > settle else []
+    if steps:
+        dist = sum(s.x1 - s.x0 for s in steps)
+        dur = sum(s.t1 - s.t0 for s in steps)
+        speed = dist / dur / math.sqrt(GRAVITY * LEG_LENGTH)
+        energy = sum(float(s.energy.sum()) for s in steps)
+        cet = energy / (walker.sim.total_mass * GRAVITY * dist)
+        t_from = steps[0].t0
+    else:
+        speed = cet = float("nan")
+        t_from = 0.0
+    t = np.asarray(log.t)
+    keep = t >= t_from
+    u, uff = np.asarray(log.u)[keep], np.asarray(log.u_ff)[keep]
+    effort = float(np.sqrt(np.mean((u - uff) ** 2)) / np.sqrt(np.mean(uff**2))) if len(u) else float("nan")
+    all_steps = log.half_steps
+    peak_u = np.max([s.peak_torque for s in all_steps], axis=0) if all_steps else np.abs(np.asarray(log.u)).max(axis=0)
+    peak_w = np.max([s.peak_rate for s in all_steps], axis=0) if all_steps else np.zeros(len(names))
+    rate_lim = [cfg.wheel_rate_max if n == "wheel" else cfg.joint_rate_max for n in names]
+    return SimMeasurement(
+        half_steps_walked=len(log.half_steps), fell=bool(log.fell), stop_reason=log.stop_reason,
+        mean_speed=float(speed), planned_speed=float(gait.speed), cost_of_transport_sim=float(cet),
+        cost_of_transport_plan=float(gait.cost_of_transport), cost_of_transport_plan_rate_v=plan_cost_of_transport_rate_v(gait),
+        feedback_effort=effort, peak_torque=dict(zip(names, map(float, peak_u))), torque_limit=dict(zip(names, map(float, walker.limits))),
+        peak_rate=dict(zip(names, map(float, peak_w))), rate_limit=dict(zip(names, map(float, rate_lim))),
+    )
+
+
+def simulate_gait(gait: GaitResult, half_steps: int = 50, pushes=(), terrain=(), **walker_options
+                  ) -> tuple[SimMeasurement, Walker, WalkLog]:
+    """Walk ``gait`` from its touchdown state for ``half_steps`` half steps and measure the walk.
+
+    ``pushes``/``terrain``: :class:`~.run.Push` / :class:`~.run.TerrainStep` events; ``walker_options``
+    go to :class:`~.run.Walker` (``wheel_feedback``, ``feedforward_scale``, ``options``, ``gains``).
+    """
+    walker = Walker(gait, **walker_options)
+    walker.reset_to_plan()
+    log = walker.run(half_steps, pushes=tuple(pushes), terrain=tuple(terrain))
+    return measure(walker, log), walker, log
