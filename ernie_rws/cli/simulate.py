@@ -9,13 +9,15 @@ import sys
 
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="walk a gait in MuJoCo under the walking controller; speed, energy, effort, stability")
-    p.add_argument("gait", metavar="GAIT.npz", help="an optimal gait file")
+    p.add_argument("gait", metavar="GAIT.npz", nargs="?", help="an optimal gait file")
     p.add_argument("--steps", type=int, default=50, metavar="K", help="half steps to walk (default 50)")
     p.add_argument("--push", type=float, default=None, metavar="N_S",
                    help="a horizontal impulse at the hip [N s] (positive forwards) at mid-stance of half step 10 (or K/2)")
     p.add_argument("--html", default=None, metavar="OUT.html", help="write a playback of the simulated walk, the plan ghosted beside it")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     p.add_argument("--floquet", action="store_true", help="compute the Floquet multipliers of the stride map (slower)")
+    p.add_argument("--report", default=None, metavar="DIR",
+                   help="solve the issue's four gaits and write the report section stability.md and its figures into DIR")
     p.add_argument("--no-wheel-feedback", action="store_true", help="the wheel only follows its planned rate")
     p.set_defaults(run=run)
 
@@ -26,6 +28,13 @@ def run(args) -> int:
     from ..simulate.measure import simulate_gait
     from ..simulate.run import Push
 
+    if args.report is not None:
+        from ..simulate.report import write_stability_report
+
+        print(f"wrote {write_stability_report(args.report)}")
+        return 0
+    if args.gait is None:
+        raise ConfigError("GAIT.npz", None, "a gait file (or --report DIR)")
     if not (isinstance(args.steps, int) and args.steps >= 1):
         raise ConfigError("--steps", args.steps, "an integer number of half steps >= 1")
     gait = load_gait(args.gait)

@@ -66,7 +66,8 @@ class ControllerGains:
     k_wheel: float = 2.0
     k_theta: float = 60.0
     blend: float = 0.3  # [-] share of the phase range over which the post-impact correction fades out
-    k_push: float = 0.03  # [rad per unit relative speed error] event-based push-off update per half step
+    k_push: float = 0.03  # [rad per unit relative phase-rate error] integral gain of the push-off, per half step
+    k_push_p: float = 0.1  # [rad per unit relative phase-rate error] its proportional gain
     push_max: float = 0.35  # [rad] bound of the push-off offset
     push_start: float = 0.5  # [-] phase progress where the push-off offset starts to ramp in
 
@@ -94,6 +95,7 @@ class WalkingController:
         self.B = robot.B
         self.correction: tuple | None = None
         self.push_off = 0.0  # [rad] event-based offset of the stance knee in late stance (negative: extension)
+        self.push_int = 0.0  # [rad] its integral part (a state of the closed loop)
         self.knee_row = list(reference.output_index).index(robot.index("left_knee"))
 
     def start_step(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -106,13 +108,20 @@ class WalkingController:
         dy = (self.H @ v) / max(thetad, 1e-3) - dhd
         self.correction = (theta, y, dy, self.gains.blend * (self.ref.theta_end - self.ref.theta_start))
 
-    def update_push_off(self, speed_error: float) -> None:
-        """Event-based speed correction, once per touchdown: integral action on the relative speed error
-        (plan - walked) / plan of the half step just completed. A slow step extends the stance knee more
-        in late stance (a stronger push-off), which returns the energy that the continuous-time impact
-        takes beyond the plan's one-interval impulse."""
+    def update_push_off(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Event-based speed correction, once per half step at mid-stance (the Poincare section): PI action on
+        the relative error e = (thetad_plan(theta) - thetad) / thetad_plan of the phase rate, the one state
+        the virtual constraints leave free. The stance knee's late-stance offset is
+        push_off = push_int - k_push_p e, with push_int <- push_int - k_push e; a slow robot extends the
+        stance knee more (a stronger push-off), which returns the energy that the continuous-time impact
+        takes beyond the plan's one-interval impulse (the plan's stance knee pushes at the torque limit
+        during its last interval only)."""
         g = self.gains
-        self.push_off = float(np.clip(self.push_off - g.k_push * speed_error, -g.push_max, g.push_max))
+        theta, thetad = self._theta(q, v)
+        plan = float(self.ref.theta_rate(theta)[0])
+        e = (plan - thetad) / plan
+        self.push_int = float(np.clip(self.push_int - g.k_push * e, -g.push_max, g.push_max))
+        self.push_off = float(np.clip(self.push_int - g.k_push_p * e, -g.push_max, g.push_max))
 
     def clear_step(self) -> None:
         self.correction = None

@@ -64,7 +64,7 @@ class Snapshot:
     qvel: np.ndarray
     stance: int
     step: int
-    push_off: float = 0.0
+    push_off: float = 0.0  # [rad] the controller's integral push-off state before the section's event
     step_t0: float = 0.0
     step_x0: float = 0.0
 
@@ -149,11 +149,16 @@ class Walker:
         self.stance, self.step = 0, 0
         self.step_t0, self.step_x0, self.after_touchdown = 0.0, float(q[self.ix]), True
         self.controller.clear_step()
-        self.controller.push_off = 0.0
+        self.controller.push_off = self.controller.push_int = 0.0
 
     def snapshot(self) -> Snapshot:
         return Snapshot(float(self.data.time), self.data.qpos.copy(), self.data.qvel.copy(), self.stance, self.step,
-                        self.controller.push_off, self.step_t0, self.step_x0)
+                        self.controller.push_int, self.step_t0, self.step_x0)
+
+    def _at_section(self) -> None:
+        """The mid-stance event: the controller's speed correction (see ``WalkingController.update_push_off``)."""
+        if self.speed_correction:
+            self.controller.update_push_off(self.canonical(self.sim.q(self.data)), self.canonical(self.sim.v(self.data)))
 
     def restore(self, snap: Snapshot) -> None:
         """Continue from a mid-stance snapshot (its half step's start time and hip position included)."""
@@ -166,7 +171,8 @@ class Walker:
         self.step_t0, self.step_x0 = snap.step_t0, snap.step_x0
         self.after_touchdown = True  # mid-stance: the post-impact window (IMPACT_WINDOW) is long past
         self.controller.clear_step()  # and the post-impact correction has faded out (MID_STANCE > blend)
-        self.controller.push_off = snap.push_off
+        self.controller.push_int = self.controller.push_off = snap.push_off
+        self._at_section()  # a snapshot is taken at the section, before its event
 
     def canonical(self, x: np.ndarray) -> np.ndarray:
         return self.P @ x if self.stance else x
@@ -189,17 +195,23 @@ class Walker:
 
     # -- the loop -----------------------------------------------------------------------------
     def run(self, half_steps: int, *, pushes: tuple[Push, ...] = (), terrain: tuple[TerrainStep, ...] = (),
-            log: WalkLog | None = None, record: bool = True, stop_at_section: int | None = None) -> WalkLog:
+            log: WalkLog | None = None, record: bool = True, stop_at_section: int | None = None,
+            start_push: bool = False, start_terrain: bool = False) -> WalkLog:
         """Walk until ``half_steps`` half steps are completed (counted from 0 at the plan's start), or a fall.
 
         ``stop_at_section``: stop at the mid-stance crossing of that half step instead (its snapshot
-        is the last of ``log.mid_stance``).
+        is the last of ``log.mid_stance``). ``start_push``/``start_terrain``: apply the first push /
+        terrain step at once (the walk was restored at a section, whose crossing is not seen again).
         """
         log = log or WalkLog()
         m, d, sim = self.sim.model, self.data, self.sim
         dt = m.opt.timestep
         T = self.ref.duration
         push_force, push_until = 0.0, -1.0
+        if start_push and pushes:
+            push_force, push_until = pushes[0].impulse / PUSH_DURATION, float(d.time) + PUSH_DURATION
+        if start_terrain and terrain:
+            sim.set_terrain(float(d.xpos[sim.foot_bodies[self.stance]][0]) + 0.5 * self.ref.step_length, terrain[0].height)
         prev_s = self.progress()
         u = np.zeros(self.robot.nu)
         energy, peak_u, peak_w = np.zeros(self.robot.nu), np.zeros(self.robot.nu), np.zeros(self.robot.nu)
@@ -232,6 +244,7 @@ class Walker:
             s = self.progress()
             if prev_s < MID_STANCE <= s:
                 log.mid_stance.append(self.snapshot())
+                self._at_section()
                 for p in pushes:
                     if p.step == self.step:
                         push_force, push_until = p.impulse / PUSH_DURATION, float(d.time) + PUSH_DURATION
@@ -261,11 +274,9 @@ class Walker:
                 log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
                                                peak_u.copy(), peak_w.copy()))
                 energy[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
-                if self.speed_correction:
-                    plan = self.ref.step_length / self.ref.duration
-                    self.controller.update_push_off((plan - (x - self.step_x0) / (d.time - self.step_t0)) / plan)
                 self.stance, self.step = 1 - self.stance, self.step + 1
                 self.step_t0, self.step_x0, self.after_touchdown = float(d.time), x, True
+                k = 0  # the new stance's torques from this step on, not up to a control period late
                 prev_s = self.progress()
         log.stop_reason = f"walked {self.step} half steps"
         return log

@@ -12,6 +12,11 @@ controller is a state of the closed loop). Its fixed point is found by walking f
 touchdown state until the stride map settles; the Jacobian is by central differences, with steps
 ``STEP_ANGLE`` [rad], ``STEP_RATE`` [rad/s] and ``STEP_PUSH`` [rad]. The multipliers are its
 eigenvalues; the section removes one direction (the phase), so one multiplier is about zero.
+
+The steps are not smaller because the map is smooth only above the simulation's event resolution:
+a touchdown is detected at the first 2e-4 s step with contact, so a perturbation shifts it by whole
+steps. With steps a quarter of these (1e-3 rad, 1e-2 rad/s) the largest modulus of the point-mass
+optimum moved from 0.59 to 0.68 (measured); ``scale`` reruns at other steps to show the spread.
 """
 
 from __future__ import annotations
@@ -24,9 +29,9 @@ import pinocchio as pin
 from ..result import GaitResult
 from .run import Snapshot, Walker
 
-STEP_ANGLE = 1e-3  # [rad]
-STEP_RATE = 1e-2  # [rad/s]
-STEP_PUSH = 1e-3  # [rad]
+STEP_ANGLE = 4e-3  # [rad]
+STEP_RATE = 4e-2  # [rad/s]
+STEP_PUSH = 4e-3  # [rad]
 SETTLE_STRIDES = 12  # strides walked from the plan's touchdown state before the section state is taken
 MINIMAL = ("pitch", "left_hip", "left_knee", "right_hip", "right_knee")
 

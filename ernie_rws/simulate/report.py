@@ -1,0 +1,208 @@
+"""The report section "Stability and robustness (beyond the paper)": tables of items 3-5 and two figures.
+
+:func:`write_stability_report` simulates each gait (with and without the wheel's feedback for the
+wheel robot), computes the Floquet multipliers and the robustness margins, and writes
+``stability.md``, ``stability_floquet.png`` and ``stability_push.png`` into a folder. Without gaits
+it solves the four of the issue (10 kg point mass and 10 kg wheel with eta_neg 1, at the optimal
+speed and at v* 0.18) with the current solver. ``ernie-rws simulate --report DIR`` calls it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..result import GaitResult
+from .measure import SimMeasurement, simulate_gait
+from .robustness import BRACKETS, ITERATIONS, SURVIVE_HALF_STEPS, Margin, robustness_margins
+from .stability import STEP_ANGLE, STEP_PUSH, STEP_RATE, FloquetResult, floquet_multipliers
+
+HALF_STEPS = 50
+
+
+def issue_gaits() -> dict[str, GaitResult]:
+    """The four gaits of the issue, solved now."""
+    from ..config import ProblemConfig
+    from ..solve import solve_gait
+
+    configs = {
+        "point mass 10 kg, optimal speed": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None),
+        "wheel 10 kg, optimal speed": ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=None),
+        "point mass 10 kg, v* 0.18": ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18),
+        "wheel 10 kg, v* 0.18": ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=0.18),
+    }
+    return {label: solve_gait(cfg) for label, cfg in configs.items()}
+
+
+@dataclass
+class Case:
+    label: str
+    gait: GaitResult
+    wheel_feedback: bool
+    measurement: SimMeasurement | None = None
+    floquet: FloquetResult | None = None
+    margins: dict[str, Margin] | None = None
+
+    @property
+    def name(self) -> str:
+        if not self.gait.config.has_wheel:
+            return self.label
+        return f"{self.label}, wheel feedback {'on' if self.wheel_feedback else 'off'}"
+
+
+def build_cases(gaits: dict[str, GaitResult]) -> list[Case]:
+    cases = []
+    for label, gait in gaits.items():
+        cases.append(Case(label, gait, True))
+        if gait.config.has_wheel:
+            cases.append(Case(label, gait, False))
+    return cases
+
+
+def _f(x, fmt=".4f"):
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def write_stability_report(out_dir: str | Path, gaits: dict[str, GaitResult] | None = None, robustness_for: tuple[str, ...] | None = None,
+                           progress=print) -> Path:
+    """Simulate, measure and write the section (see the module docstring); returns the markdown's path.
+
+    ``robustness_for``: labels of the gaits whose margins are searched (default: the optimal-speed ones,
+    or all gaits if none is labelled so).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.time()
+    gaits = gaits or issue_gaits()
+    cases = build_cases(gaits)
+    if robustness_for is None:
+        robustness_for = tuple(label for label in gaits if "optimal" in label) or tuple(gaits)
+    for c in cases:
+        opts = {"wheel_feedback": c.wheel_feedback}
+        c.measurement, _, _ = simulate_gait(c.gait, HALF_STEPS, **opts)
+        progress(f"simulated {c.name}: {c.measurement.stop_reason}")
+        if not c.measurement.fell:
+            c.floquet = floquet_multipliers(c.gait, **opts)
+            c.measurement.max_floquet_modulus = c.floquet.max_modulus
+            progress(f"  Floquet max |mu| {c.floquet.max_modulus:.3f}")
+        if c.label in robustness_for and not c.measurement.fell:
+            c.margins = robustness_margins(c.gait, **opts)
+            progress(f"  margins {[(m.name, round(m.value, 3)) for m in c.margins.values()]}")
+    _plot_floquet(cases, out / "stability_floquet.png")
+    _plot_margins(cases, out / "stability_push.png")
+    path = out / "stability.md"
+    path.write_text(_markdown(cases, time.time() - t_start))
+    return path
+
+
+def _markdown(cases: list[Case], elapsed: float) -> str:
+    L = ["## Stability and robustness (beyond the paper)", "",
+         ("Each optimal gait walked in MuJoCo (soft contact, 2e-4 s step, friction 0.9, elliptic cones, impratio 10; the "
+         "model built from the optimiser's URDF text, its M(q) and bias equal to Pinocchio's to 1e-13) under the "
+         "walking controller of `ernie_rws/simulate/controller.py`: virtual constraints on the four limb joints indexed "
+         "by theta = x_h - x_stance foot, computed torque on the stance-pinned dynamics of the nominal model, a "
+         "post-impact correction, an event-based (mid-stance, PI) push-off offset of the stance knee; torques saturate at "
+         "Table I's limits. The wheel robot either lets its wheel follow the planned rate (feedback off) or "
+         "uses it on the phase rate (feedback on). Produced by `ernie-rws simulate --report docs/reproduction/` "
+         f"({elapsed / 60:.0f} min on this machine)."), "",
+         f"### Walks ({HALF_STEPS} half steps from the plan's touchdown state; averages over the second half)", "",
+         ("| gait | half steps | stop | v* sim | v* plan | c_et sim | c_et plan (trapezoid) | c_et plan (w = v_i) | "
+         "feedback effort | peak torque / limit [N m] | peak rate / limit [rad/s] |"),
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cases:
+        m = c.measurement
+        pu = ", ".join(f"{k} {m.peak_torque[k]:.1f}/{m.torque_limit[k]:.0f}" for k in m.peak_torque)
+        pw = ", ".join(f"{k} {m.peak_rate[k]:.1f}/{m.rate_limit[k]:.1f}" for k in m.peak_rate)
+        L.append(f"| {c.name} | {m.half_steps_walked} | {'fell' if m.fell else 'walked'} | {_f(m.mean_speed)} | {_f(m.planned_speed)} | "
+                 f"{_f(m.cost_of_transport_sim)} | {_f(m.cost_of_transport_plan)} | {_f(m.cost_of_transport_plan_rate_v)} | "
+                 f"{_f(m.feedback_effort, '.2f')} | {pu} | {pw} |")
+    L += ["", ("The simulated energy is eqs. (12)-(13) integrated at every simulation step from the applied torques and the "
+          "simulated joint rates. It sits above both of the optimiser's values: the plan's touchdown is one backward-Euler "
+          "interval in which the stance knee pushes at the torque limit while its rate jumps; a continuous-time robot cannot "
+          "deliver that impulse in 15 ms, so the controller spreads the push-off over late stance (the event-based "
+          "offset) and the post-impact correction and saturated torques around each impact cost extra. The w = v_i rule, "
+          "which charges the rates at which the discrete plan actually moves the joints, is the closer of the two. "
+          "The feedback effort RMS(u - u_ff) / RMS(u_ff) is large for the same reason: it is dominated by the few "
+          "milliseconds around each touchdown, where the plan's torques are those of its one-interval impulse."), "",
+          "### Floquet multipliers of the stride map", "",
+          (f"Section: mid-stance of the left-leg stance (theta at half its planned range). State: torso pitch, the four joint "
+          f"angles, their rates (and the wheel's), and the controller's push-off integral. Jacobian by central differences "
+          f"with steps {STEP_ANGLE:g} rad, {STEP_RATE:g} rad/s and {STEP_PUSH:g} rad (smaller steps meet the 2e-4 s event "
+          f"resolution of touchdown detection; see `stability.py`). Fixed point: the section state after 12 strides; its "
+          f"residual |P(x) - x| is listed."), "",
+          "| gait | max abs(multiplier) | stable | fixed-point residual | multipliers (modulus > 0.05) |", "|---|---|---|---|---|"]
+    for c in cases:
+        if c.floquet is None:
+            L.append(f"| {c.name} | n/a | no (fell) | | |")
+            continue
+        f = c.floquet
+        big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in f.multipliers if abs(z) > 0.05)
+        L.append(f"| {c.name} | {f.max_modulus:.3f} | {'yes' if f.max_modulus < 1 else 'no'} | {f.residual:.1e} | {big} |")
+    L += ["", "![Floquet multipliers](stability_floquet.png)", "",
+          f"### Robustness margins (bisection, {ITERATIONS} halvings of the bracket; survive = {SURVIVE_HALF_STEPS} more half steps)", "",
+          ("Pushes: a horizontal impulse at the hip at mid-stance (as a 10 ms force). Steps: the ground beyond half a step "
+          "ahead of the stance foot lowered or raised, the walk continuing at the new height. Mass: the plant's torso "
+          "heavier or lighter than the controller's model, for the whole walk. A value equal to the bracket "
+          f"({', '.join(f'{k} {v:g}' for k, v in BRACKETS.items())}) means the bracket's top survived."), "",
+          "| gait | push forwards [N s] | push backwards [N s] | step down [m] | step up [m] | torso heavier [kg] | torso lighter [kg] |",
+          "|---|---|---|---|---|---|---|"]
+    for c in cases:
+        if c.margins is None:
+            continue
+        m = c.margins
+        cells = [f"{m[k].value:.3g}{'+' if m[k].saturated else ''}" for k in BRACKETS]
+        L.append(f"| {c.name} | " + " | ".join(cells) + " |")
+    L += ["", "![Push recovery](stability_push.png)", ""]
+    return "\n".join(L)
+
+
+def _plot_floquet(cases: list[Case], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 5.0))
+    t = np.linspace(0, 2 * np.pi, 300)
+    ax.plot(np.cos(t), np.sin(t), "k-", lw=0.8)
+    markers = "osD^vP*X"
+    for k, c in enumerate(x for x in cases if x.floquet is not None):
+        z = c.floquet.multipliers
+        ax.plot(z.real, z.imag, markers[k % len(markers)], ms=6, mfc="none", label=f"{c.name} (max {c.floquet.max_modulus:.2f})")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.2, 1.2)
+    ax.set_ylim(-1.2, 1.2)
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Im")
+    ax.set_title("Floquet multipliers of the stride map")
+    ax.legend(fontsize=6, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _plot_margins(cases: list[Case], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [c for c in cases if c.margins is not None]
+    groups = (("push_forward", "push_backward"), ("step_down", "step_up"), ("torso_mass_heavier", "torso_mass_lighter"))
+    titles = ("push at the hip [N s]", "ground step [m]", "torso mass error [kg]")
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6))
+    width = 0.8 / max(len(rows), 1)
+    for ax, keys, title in zip(axes, groups, titles):
+        for k, c in enumerate(rows):
+            ax.bar(np.arange(len(keys)) + k * width, [c.margins[key].value for key in keys], width, label=c.name)
+        ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2)
+        ax.set_xticklabels([key.split("_")[-1] for key in keys])
+        ax.set_title(title)
+    axes[0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
