@@ -51,3 +51,8 @@ class SolveError(ErnieError, RuntimeError):
 
 class StoreError(ErnieError, RuntimeError):
     """A results store is unreadable or was asked for something it cannot do."""
+
+
+class SimulationError(ErnieError, RuntimeError):
+    """A simulation could not do what was asked (the walk fell before a Poincare section, a bisection's
+    undisturbed walk failed); the message says where and why."""

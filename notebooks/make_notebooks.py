@@ -78,6 +78,40 @@ NOTEBOOKS = {
         ("code", "again = run_chains(study.chains(), store, solve_chain=continuation_chain, workers=1, progress=False)\n"
                  "print(again.n_solved, 'points solved on the second run')\nassert again.n_solved == 0"),
     ],
+    "04_simulation.ipynb": [
+        ("md", "# 04 - The optimal gait walked in MuJoCo\n\nThe 10 kg reaction-wheel gait at its optimal speed, walked in an "
+               "independent engine with soft contact (MuJoCo, built from the same URDF text) under a hybrid-zero-dynamics "
+               "controller: virtual constraints indexed by the hip's position over the stance foot, computed torque, a "
+               "post-impact correction and an event-based push-off. See `ernie_rws/simulate/controller.py` for why this "
+               "controller, and `docs/reproduction/stability.md` for the full tables."),
+        ("code", QUICK + "\nHALF_STEPS = 20 if QUICK else 50"),
+        ("code", "from ernie_rws import ProblemConfig\nfrom ernie_rws.solve import solve_gait\n"
+                 "gait = solve_gait(ProblemConfig(robot='wheel', added_mass=10.0, eta_neg_wheel=1.0, speed=None))\n"
+                 "assert gait.is_optimal(), gait.status\nprint(gait.summary()['speed'], gait.cost_of_transport)"),
+        ("md", "## The model equals Pinocchio's\nMass matrix and bias at a random state, MuJoCo against the optimiser's model:"),
+        ("code", "import numpy as np, pinocchio as pin\nfrom ernie_rws.model import build_model\nfrom ernie_rws.simulate.model import build_mujoco\n"
+                 "robot = build_model(gait.urdf); sim = build_mujoco(robot)\nrng = np.random.default_rng(0)\n"
+                 "q, v = rng.uniform(-1, 1, robot.nv), rng.uniform(-2, 2, robot.nv)\nsim.set_state(q, v)\n"
+                 "data = robot.model.createData(); qp = robot.to_pinocchio_q(q)\n"
+                 "M = pin.crba(robot.model, data, qp); M = np.triu(M) + np.triu(M, 1).T\n"
+                 "print('max |M_mujoco - M_pinocchio| =', np.abs(sim.mass_matrix() - M).max())\n"
+                 "print('max |bias difference|       =', np.abs(sim.bias() - pin.nonLinearEffects(robot.model, data, qp, v)).max())\n"
+                 "assert np.allclose(sim.mass_matrix(), M, atol=1e-8)"),
+        ("md", "## Walk it: the measurement table\nSpeed, the energy of eqs. (12)-(14) from the simulated torques and rates "
+               "(beside the optimiser's value with both rate rules), peaks against Table I's limits, feedback effort."),
+        ("code", "from ernie_rws.simulate.measure import simulate_gait\n"
+                 "m, walker, log = simulate_gait(gait, HALF_STEPS)\nprint(m.table())\n"
+                 "assert not m.fell and abs(m.mean_speed / m.planned_speed - 1) < 0.05"),
+        ("md", "## The wheel's help\nThe same gait with the wheel only following its planned rate:"),
+        ("code", "m_off, _, _ = simulate_gait(gait, HALF_STEPS, wheel_feedback=False)\nprint(m_off.table())"),
+        ("md", "## Playback: the simulated walk in front, the plan behind"),
+        ("code", "from ernie_rws.playback import show_gaits\nfrom ernie_rws.simulate.playback import simulation_results\n"
+                 "show_gaits(simulation_results(gait, walker, log), steps=1, labels=['simulated (MuJoCo)', 'plan'])"),
+        ("md", "## Floquet multipliers of the stride map (full mode only: about a minute)"),
+        ("code", "if not QUICK:\n    from ernie_rws.simulate.stability import floquet_multipliers\n"
+                 "    f = floquet_multipliers(gait)\n    print('max |multiplier| =', f.max_modulus, ' residual', f.residual)\n"
+                 "    print(np.round(f.multipliers, 3))"),
+    ],
 }
 
 

@@ -13,8 +13,8 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 
 
 def test_every_notebook_is_listed():
-    """The three notebooks of the README exist."""
-    assert [p.name for p in NOTEBOOKS] == ["01_model.ipynb", "02_one_gait.ipynb", "03_studies.ipynb"]
+    """The four notebooks of the README exist."""
+    assert [p.name for p in NOTEBOOKS] == ["01_model.ipynb", "02_one_gait.ipynb", "03_studies.ipynb", "04_simulation.ipynb"]
 
 
 @pytest.mark.slow

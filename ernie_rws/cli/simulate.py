@@ -23,7 +23,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..errors import ConfigError
+    from ..errors import ConfigError, SimulationError
     from ..result import load_gait
     from ..simulate.measure import simulate_gait
     from ..simulate.run import Push
@@ -42,7 +42,7 @@ def run(args) -> int:
     if not gait.is_optimal():
         reasons.append(f"the gait is not an optimum (status {gait.status!r}, complementarity residual "
                        f"{gait.complementarity_residual:.2e}); only optimal gaits are simulated")
-    payload = {"half_steps_walked": 0, "fell": None, "stop_reason": "not simulated", "mean_speed": None, "planned_speed": gait.speed,
+    payload = {"half_steps_walked": 0, "fell": False, "stop_reason": "not simulated (the gait is not an optimum)", "mean_speed": None, "planned_speed": gait.speed,
                "cost_of_transport_sim": None, "cost_of_transport_plan": gait.cost_of_transport, "feedback_effort": None,
                "max_floquet_modulus": None}
     if not reasons:
@@ -52,7 +52,10 @@ def run(args) -> int:
         if args.floquet and not m.fell:
             from ..simulate.stability import floquet_multipliers
 
-            m.max_floquet_modulus = float(floquet_multipliers(gait, **options).max_modulus)
+            try:
+                m.max_floquet_modulus = float(floquet_multipliers(gait, **options).max_modulus)
+            except SimulationError as exc:
+                reasons.append(f"no Floquet multipliers: {exc}")
         print(m.table())
         payload.update({k: _finite(v) for k, v in m.to_json().items()})
         if m.fell:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from ..errors import SimulationError
 from ..result import GaitResult
 from .model import SimOptions
 from .run import Push, TerrainStep, Walker
@@ -50,7 +51,7 @@ class _Trials:
         self.walker.reset_to_plan()
         log = self.walker.run(SETTLE_HALF_STEPS + 1, record=False, stop_at_section=SETTLE_HALF_STEPS)
         if log.stop_reason != "section":
-            raise RuntimeError(f"the undisturbed walk did not reach half step {SETTLE_HALF_STEPS}: {log.stop_reason}")
+            raise SimulationError(f"the undisturbed walk did not reach half step {SETTLE_HALF_STEPS}: {log.stop_reason}")
         self.section = log.mid_stance[-1]
 
     def survives(self, name: str, magnitude: float) -> bool:

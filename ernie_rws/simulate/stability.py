@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
+from ..errors import SimulationError
 from ..result import GaitResult
 from .run import Snapshot, Walker
 
@@ -104,7 +105,7 @@ class StrideMap:
         self.w.restore(snap)
         log = self.w.run(snap.step + 3, record=False, stop_at_section=snap.step + 2)
         if log.stop_reason != "section":
-            raise RuntimeError(f"the stride from the perturbed section state did not return to the section: {log.stop_reason}")
+            raise SimulationError(f"the stride from the perturbed section state did not return to the section: {log.stop_reason}")
         return self.state(log.mid_stance[-1])
 
 
@@ -114,7 +115,7 @@ def floquet_multipliers(gait: GaitResult, scale: float = 1.0, **walker_options) 
     walker.reset_to_plan()
     log = walker.run(2 * SETTLE_STRIDES + 1, record=False, stop_at_section=2 * SETTLE_STRIDES)
     if log.stop_reason != "section":
-        raise RuntimeError(f"the controller did not walk {2 * SETTLE_STRIDES} half steps: {log.stop_reason}")
+        raise SimulationError(f"the controller did not walk {2 * SETTLE_STRIDES} half steps: {log.stop_reason}")
     P = StrideMap(walker, log.mid_stance[-1])
     x0 = P.state(log.mid_stance[-1])
     x1 = P(x0)
