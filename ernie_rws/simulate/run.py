@@ -7,10 +7,11 @@ the hybrid state: which leg is in stance. The controller works in the gait file'
 
 Events (checked at every simulation step of ``SimOptions.timestep``):
 
-- touchdown: the swing foot's sphere touches the ground after half the planned phase range; the
-  legs swap roles;
+- touchdown: the swing foot's sphere touches the ground after half the planned phase range, having
+  left it since the stance began; the legs swap roles;
 - fall: hip below ``FALL_HIP_HEIGHT``, torso pitch beyond ``FALL_PITCH``, a half step longer than
-  ``MAX_STEP_FACTOR`` times the plan's, or the wheel beyond ``WHEEL_RATE_FACTOR`` times its limit;
+  ``MAX_STEP_FACTOR`` times the plan's or shorter than ``MIN_STEP_FRACTION`` of its length, or the
+  wheel beyond ``WHEEL_RATE_FACTOR`` times its limit;
 - mid-stance: the phase crosses ``MID_STANCE`` of its range (pushes and Poincare sections).
 """
 
@@ -35,6 +36,7 @@ FALL_HIP_HEIGHT = 0.35  # [m]
 FALL_PITCH = 0.6  # [rad]
 MAX_STEP_FACTOR = 3.0  # [-] a half step this many times the planned duration is a stall
 WHEEL_RATE_FACTOR = 2.0  # [-] the wheel beyond twice its rate limit has run away
+MIN_STEP_FRACTION = 0.5  # [-] a half step shorter than this share of the planned step length is a shuffle: a fall
 PUSH_DURATION = 0.01  # [s] a push of impulse p [N s] is a force p / PUSH_DURATION on x_h for this long
 
 
@@ -138,6 +140,7 @@ class Walker:
         self.step_t0 = 0.0
         self.step_x0 = 0.0
         self.after_touchdown = True  # the current stance began with a touchdown (not a restored snapshot)
+        self.swing_lifted = False  # the swing foot has left the ground since the stance began
 
     # -- state --------------------------------------------------------------------------------
     def reset_to_plan(self) -> None:
@@ -150,6 +153,7 @@ class Walker:
         self.step_t0, self.step_x0, self.after_touchdown = 0.0, float(q[self.ix]), True
         self.controller.clear_step()
         self.controller.push_off = self.controller.push_int = 0.0
+        self.swing_lifted = False
 
     def snapshot(self) -> Snapshot:
         return Snapshot(float(self.data.time), self.data.qpos.copy(), self.data.qvel.copy(), self.stance, self.step,
@@ -172,6 +176,7 @@ class Walker:
         self.after_touchdown = True  # mid-stance: the post-impact window (IMPACT_WINDOW) is long past
         self.controller.clear_step()  # and the post-impact correction has faded out (MID_STANCE > blend)
         self.controller.push_int = self.controller.push_off = snap.push_off
+        self.swing_lifted = True  # at mid-stance the swing foot is in the air
         self._at_section()  # a snapshot is taken at the section, before its event
 
     def canonical(self, x: np.ndarray) -> np.ndarray:
@@ -269,13 +274,20 @@ class Walker:
             if d.time - self.step_t0 > MAX_STEP_FACTOR * T:
                 log.fell, log.stop_reason = True, f"stalled in half step {self.step + 1}: no touchdown after {MAX_STEP_FACTOR:g} T"
                 return log
-            if s > TOUCHDOWN_ARM and self.swing_contact():
+            contact = self.swing_contact()
+            self.swing_lifted = self.swing_lifted or not contact
+            if s > TOUCHDOWN_ARM and contact and self.swing_lifted:
                 x = float(d.qpos[sim.qpos_index[self.ix]])
+                if x - self.step_x0 < MIN_STEP_FRACTION * self.ref.step_length:
+                    log.fell, log.stop_reason = True, (f"shuffled in half step {self.step + 1}: a step of {x - self.step_x0:.3f} m "
+                                                       f"(plan {self.ref.step_length:.3f} m)")
+                    return log
                 log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
                                                peak_u.copy(), peak_w.copy()))
                 energy[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
                 self.stance, self.step = 1 - self.stance, self.step + 1
                 self.step_t0, self.step_x0, self.after_touchdown = float(d.time), x, True
+                self.swing_lifted = False
                 k = 0  # the new stance's torques from this step on, not up to a control period late
                 prev_s = self.progress()
         log.stop_reason = f"walked {self.step} half steps"
