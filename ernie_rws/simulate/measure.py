@@ -21,6 +21,7 @@ from ..result import GaitResult
 from ..transcription.energy import motor_power
 from .run import Walker, WalkLog
 
+TRANSITION = 0.1  # [-] share of a half step's duration at each end counted as the touchdown transition
 SETTLE_FRACTION = 0.5  # [-] share of the walk's half steps left out of the averages
 
 
@@ -38,6 +39,7 @@ class SimMeasurement:
     cost_of_transport_plan: float
     cost_of_transport_plan_rate_v: float
     feedback_effort: float
+    feedback_effort_mid_stance: float
     peak_torque: dict
     torque_limit: dict
     peak_rate: dict
@@ -58,6 +60,7 @@ class SimMeasurement:
             f"c_et plan, trapezoid     {self.cost_of_transport_plan:.4f}   (eq. 14, the optimiser's)",
             f"c_et plan, w = v_i       {self.cost_of_transport_plan_rate_v:.4f}",
             f"feedback effort          {self.feedback_effort:.3f}   RMS(u - u_ff) / RMS(u_ff)",
+            f"  in mid-stance          {self.feedback_effort_mid_stance:.3f}   (leaving out the first and last {100 * TRANSITION:.0f} % of each half step)",
             "motor         peak |u| / limit [N m]   peak |w| / limit [rad/s]",
         ]
         for name in self.peak_torque:
@@ -103,7 +106,13 @@ def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasu
     t = np.asarray(log.t)
     keep = t >= t_from
     u, uff = np.asarray(log.u)[keep], np.asarray(log.u_ff)[keep]
-    effort = float(np.sqrt(np.mean((u - uff) ** 2)) / np.sqrt(np.mean(uff**2))) if len(u) else float("nan")
+    effort = _effort(u, uff)
+    # the share of the walk's time in the middle of its half steps (TRANSITION away from either touchdown)
+    mid = np.zeros(len(t), dtype=bool)
+    for hs in steps:
+        span = hs.t1 - hs.t0
+        mid |= (t >= hs.t0 + TRANSITION * span) & (t <= hs.t1 - TRANSITION * span)
+    effort_mid = _effort(np.asarray(log.u)[mid], np.asarray(log.u_ff)[mid])
     all_steps = log.half_steps
     peak_u = np.max([s.peak_torque for s in all_steps], axis=0) if all_steps else np.abs(np.asarray(log.u)).max(axis=0)
     peak_w = np.max([s.peak_rate for s in all_steps], axis=0) if all_steps else np.zeros(len(names))
@@ -112,9 +121,16 @@ def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasu
         half_steps_walked=len(log.half_steps), fell=bool(log.fell), stop_reason=log.stop_reason,
         mean_speed=float(speed), planned_speed=float(gait.speed), cost_of_transport_sim=float(cet),
         cost_of_transport_plan=float(gait.cost_of_transport), cost_of_transport_plan_rate_v=plan_cost_of_transport_rate_v(gait),
-        feedback_effort=effort, peak_torque=dict(zip(names, map(float, peak_u))), torque_limit=dict(zip(names, map(float, walker.limits))),
+        feedback_effort=effort, feedback_effort_mid_stance=effort_mid, peak_torque=dict(zip(names, map(float, peak_u))), torque_limit=dict(zip(names, map(float, walker.limits))),
         peak_rate=dict(zip(names, map(float, peak_w))), rate_limit=dict(zip(names, map(float, rate_lim))),
     )
+
+
+def _effort(u: np.ndarray, uff: np.ndarray) -> float:
+    """RMS(u - u_ff) / RMS(u_ff) over all motors and samples [-]."""
+    if not len(u):
+        return float("nan")
+    return float(np.sqrt(np.mean((u - uff) ** 2)) / np.sqrt(np.mean(uff**2)))
 
 
 def simulate_gait(gait: GaitResult, half_steps: int = 50, pushes=(), terrain=(), **walker_options

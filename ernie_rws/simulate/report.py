@@ -9,14 +9,15 @@ speed and at v* 0.18) with the current solver. ``ernie-rws simulate --report DIR
 
 from __future__ import annotations
 
+import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..result import GaitResult
+from ..result import GaitResult, json_default
 from .measure import SimMeasurement, simulate_gait
 from .robustness import BRACKETS, ITERATIONS, SURVIVE_HALF_STEPS, Margin, robustness_margins
 from .stability import STEP_ANGLE, STEP_PUSH, STEP_RATE, FloquetResult, floquet_multipliers
@@ -96,7 +97,18 @@ def write_stability_report(out_dir: str | Path, gaits: dict[str, GaitResult] | N
     _plot_margins(cases, out / "stability_push.png")
     path = out / "stability.md"
     path.write_text(_markdown(cases, time.time() - t_start))
+    (out / "stability.json").write_text(json.dumps([_case_json(c) for c in cases], indent=1, default=json_default))
     return path
+
+
+def _case_json(c: Case) -> dict:
+    """Everything measured for one case, JSON-ready (multipliers as [re, im] pairs)."""
+    f = c.floquet
+    return {"case": c.name, "wheel_feedback": c.wheel_feedback, "config": c.gait.config.to_dict(),
+            "measurement": c.measurement.to_json() if c.measurement else None,
+            "floquet": None if f is None else {"multipliers": [[z.real, z.imag] for z in f.multipliers], "max_modulus": f.max_modulus,
+                                               "residual": f.residual, "steps": f.steps, "coordinates": list(f.coordinates)},
+            "margins": None if c.margins is None else {k: asdict(m) for k, m in c.margins.items()}}
 
 
 def _markdown(cases: list[Case], elapsed: float) -> str:
@@ -111,23 +123,24 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
          f"({elapsed / 60:.0f} min on this machine)."), "",
          f"### Walks ({HALF_STEPS} half steps from the plan's touchdown state; averages over the second half)", "",
          ("| gait | half steps | stop | v* sim | v* plan | c_et sim | c_et plan (trapezoid) | c_et plan (w = v_i) | "
-         "feedback effort | peak torque / limit [N m] | peak rate / limit [rad/s] |"),
-         "|---|---|---|---|---|---|---|---|---|---|---|"]
+         "feedback effort | in mid-stance | peak torque / limit [N m] | peak rate / limit [rad/s] |"),
+         "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in cases:
         m = c.measurement
         pu = ", ".join(f"{k} {m.peak_torque[k]:.1f}/{m.torque_limit[k]:.0f}" for k in m.peak_torque)
         pw = ", ".join(f"{k} {m.peak_rate[k]:.1f}/{m.rate_limit[k]:.1f}" for k in m.peak_rate)
         L.append(f"| {c.name} | {m.half_steps_walked} | {'fell' if m.fell else 'walked'} | {_f(m.mean_speed)} | {_f(m.planned_speed)} | "
                  f"{_f(m.cost_of_transport_sim)} | {_f(m.cost_of_transport_plan)} | {_f(m.cost_of_transport_plan_rate_v)} | "
-                 f"{_f(m.feedback_effort, '.2f')} | {pu} | {pw} |")
+                 f"{_f(m.feedback_effort, '.2f')} | {_f(m.feedback_effort_mid_stance, '.2f')} | {pu} | {pw} |")
     L += ["", ("The simulated energy is eqs. (12)-(13) integrated at every simulation step from the applied torques and the "
           "simulated joint rates. It sits above both of the optimiser's values: the plan's touchdown is one backward-Euler "
           "interval in which the stance knee pushes at the torque limit while its rate jumps; a continuous-time robot cannot "
           "deliver that impulse in 15 ms, so the controller spreads the push-off over late stance (the event-based "
           "offset) and the post-impact correction and saturated torques around each impact cost extra. The w = v_i rule, "
           "which charges the rates at which the discrete plan actually moves the joints, is the closer of the two. "
-          "The feedback effort RMS(u - u_ff) / RMS(u_ff) is large for the same reason: it is dominated by the few "
-          "milliseconds around each touchdown, where the plan's torques are those of its one-interval impulse."), "",
+          "The feedback effort RMS(u - u_ff) / RMS(u_ff) is listed over the whole walk and over mid-stance only (the first "
+          "and last 10 % of each half step left out): the difference between the two columns is what the touchdowns "
+          "cost, where the plan's torques are those of its one-interval impulse."), "",
           "### Floquet multipliers of the stride map", "",
           (f"Section: mid-stance of the left-leg stance (theta at half its planned range). State: torso pitch, the four joint "
           f"angles, their rates (and the wheel's), and the controller's push-off integral. Jacobian by central differences "
@@ -147,14 +160,15 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
           ("Pushes: a horizontal impulse at the hip at mid-stance (as a 10 ms force). Steps: the ground beyond half a step "
           "ahead of the stance foot lowered or raised, the walk continuing at the new height. Mass: the plant's torso "
           "heavier or lighter than the controller's model, for the whole walk. A value equal to the bracket "
-          f"({', '.join(f'{k} {v:g}' for k, v in BRACKETS.items())}) means the bracket's top survived."), "",
+          f"({', '.join(f'{k} {v:g}' for k, v in BRACKETS.items())}) means the bracket's top survived; '< x' that not even the "
+          "resolution x (the bracket / 2^halvings) did."), "",
           "| gait | push forwards [N s] | push backwards [N s] | step down [m] | step up [m] | torso heavier [kg] | torso lighter [kg] |",
           "|---|---|---|---|---|---|---|"]
     for c in cases:
         if c.margins is None:
             continue
         m = c.margins
-        cells = [f"{m[k].value:.3g}{'+' if m[k].saturated else ''}" for k in BRACKETS]
+        cells = [m[k].text() for k in BRACKETS]
         L.append(f"| {c.name} | " + " | ".join(cells) + " |")
     L += ["", "![Push recovery](stability_push.png)", ""]
     return "\n".join(L)

@@ -27,21 +27,31 @@ from .run import Push, TerrainStep, Walker
 SETTLE_HALF_STEPS = 10
 SURVIVE_HALF_STEPS = 20
 ITERATIONS = 4
-BRACKETS = {"push_forward": 40.0, "push_backward": 40.0, "step_down": 0.10, "step_up": 0.10,
-            "torso_mass_heavier": 20.0, "torso_mass_lighter": 10.0}  # [N s], [m], [kg]
+BRACKETS = {"push_forward": 20.0, "push_backward": 20.0, "step_down": 0.04, "step_up": 0.04,
+            "torso_mass_heavier": 8.0, "torso_mass_lighter": 8.0}  # [N s], [m], [kg]
 UNITS = {"push_forward": "N s", "push_backward": "N s", "step_down": "m", "step_up": "m",
          "torso_mass_heavier": "kg", "torso_mass_lighter": "kg"}
 
 
 @dataclass
 class Margin:
-    """The largest magnitude survived (in ``unit``), the bracket searched, and whether even the bracket's top survived."""
+    """The largest magnitude survived (in ``unit``), the bracket searched, and whether even the bracket's top survived.
+
+    ``value`` 0 means that not even ``resolution`` survived."""
 
     name: str
     value: float
     bracket: float
     unit: str
     saturated: bool
+    resolution: float = 0.0
+
+    def text(self) -> str:
+        if self.saturated:
+            return f">= {self.value:.3g}"
+        if self.value == 0.0:
+            return f"< {self.resolution:.2g}"
+        return f"{self.value:.3g}"
 
 
 class _Trials:
@@ -85,7 +95,7 @@ def robustness_margins(gait: GaitResult, names: tuple[str, ...] = tuple(BRACKETS
     for name in names:
         hi = BRACKETS[name]
         if trials.survives(name, hi):
-            out[name] = Margin(name, hi, hi, UNITS[name], True)
+            out[name] = Margin(name, hi, hi, UNITS[name], True, hi / 2**iterations)
             continue
         lo, top = 0.0, hi
         for _ in range(iterations):
@@ -94,5 +104,5 @@ def robustness_margins(gait: GaitResult, names: tuple[str, ...] = tuple(BRACKETS
                 lo = mid
             else:
                 hi = mid
-        out[name] = Margin(name, lo, top, UNITS[name], False)
+        out[name] = Margin(name, lo, top, UNITS[name], False, top / 2**iterations)
     return out
