@@ -56,12 +56,15 @@ def test_halved_feedforward_needs_more_feedback():
 
 
 @pytest.mark.slow
-def test_simulated_energy_is_above_the_plans_and_the_gap_is_at_the_transitions():
-    """The simulated c_et is at least the optimiser's w = v_i value, which is above the trapezoid value
-    (eq. 14 understates the touchdown's cost); the walk that the physics allows costs more than the plan."""
+def test_simulated_energy_against_both_rate_rules():
+    """The two rate rules of eq. (14) differ almost only near touchdown (first/last 10 % of the phase), and the
+    simulated walk, measured with the applied torques and simulated rates, costs more than the optimiser's value."""
     m, _, _ = walk("point_mass_optimal")
-    assert m.cost_of_transport_plan_rate_v > m.cost_of_transport_plan
-    assert m.cost_of_transport_sim > 0.95 * m.cost_of_transport_plan_rate_v
+    rule_gap = m.energy_per_step_plan_rate_v - m.energy_per_step_plan
+    assert rule_gap > 0
+    assert m.energy_edge_per_step_plan_rate_v - m.energy_edge_per_step_plan > 0.8 * rule_gap
+    assert m.cost_of_transport_sim > m.cost_of_transport_plan
+    assert 0 < m.energy_edge_per_step_sim < m.energy_per_step_sim
 
 
 @pytest.mark.slow

@@ -38,6 +38,12 @@ class SimMeasurement:
     cost_of_transport_sim: float
     cost_of_transport_plan: float
     cost_of_transport_plan_rate_v: float
+    energy_per_step_sim: float
+    energy_edge_per_step_sim: float
+    energy_per_step_plan: float
+    energy_edge_per_step_plan: float
+    energy_per_step_plan_rate_v: float
+    energy_edge_per_step_plan_rate_v: float
     feedback_effort: float
     feedback_effort_mid_stance: float
     peak_torque: dict
@@ -59,6 +65,9 @@ class SimMeasurement:
             f"c_et simulated           {self.cost_of_transport_sim:.4f}",
             f"c_et plan, trapezoid     {self.cost_of_transport_plan:.4f}   (eq. 14, the optimiser's)",
             f"c_et plan, w = v_i       {self.cost_of_transport_plan_rate_v:.4f}",
+            (f"energy per half step [J] sim {self.energy_per_step_sim:.2f} (near touchdown {self.energy_edge_per_step_sim:.2f}), "
+            f"plan trapezoid {self.energy_per_step_plan:.2f} ({self.energy_edge_per_step_plan:.2f}), "
+            f"plan w = v_i {self.energy_per_step_plan_rate_v:.2f} ({self.energy_edge_per_step_plan_rate_v:.2f})"),
             f"feedback effort          {self.feedback_effort:.3f}   RMS(u - u_ff) / RMS(u_ff)",
             f"  in mid-stance          {self.feedback_effort_mid_stance:.3f}   (leaving out the first and last {100 * TRANSITION:.0f} % of each half step)",
             "motor         peak |u| / limit [N m]   peak |w| / limit [rad/s]",
@@ -69,6 +78,30 @@ class SimMeasurement:
         if self.max_floquet_modulus is not None:
             lines.append(f"max |Floquet multiplier| {self.max_floquet_modulus:.3f}")
         return "\n".join(lines)
+
+
+def plan_energy_split(gait: GaitResult) -> dict[str, float]:
+    """The plan's energy per half step [J], with both rate rules of eq. (14), and the part of each spent in the
+    intervals whose end waypoint lies within ``run.EDGE`` of either end of the phase range (near touchdown)."""
+    from ..model import build_model
+    from .reference import build_reference
+    from .run import EDGE
+
+    cfg = gait.config
+    robot = build_model(gait.urdf)
+    order = [gait.coordinate_names.index(n) for n in robot.coordinate_names]
+    v = gait.v[:, order]
+    u = gait.u[:, [gait.actuator_names.index(n) for n in robot.actuator_names]]
+    resistive = cfg.ra_over_kt2 / robot.reductions**2
+    eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in robot.actuator_names])
+    ref = build_reference(gait, robot)
+    s = np.array([ref.progress(th) for th in ref.theta])[1:]
+    edge = (s < EDGE) | (s > 1.0 - EDGE)
+    out = {}
+    for key, w in (("trapezoid", 0.5 * (v[:-1] + v[1:]) @ robot.B), ("rate_v", v[1:] @ robot.B)):
+        per_interval = gait.h * motor_power(u[1:], w, resistive, cfg.eta_pos, eta_neg, None).sum(axis=1)
+        out[key], out[f"{key}_edge"] = float(per_interval.sum()), float(per_interval[edge].sum())
+    return out
 
 
 def plan_cost_of_transport_rate_v(gait: GaitResult) -> float:
@@ -98,10 +131,11 @@ def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasu
         dur = sum(s.t1 - s.t0 for s in steps)
         speed = dist / dur / math.sqrt(GRAVITY * LEG_LENGTH)
         energy = sum(float(s.energy.sum()) for s in steps)
+        energy_edge = sum(float(s.energy_edge.sum()) for s in steps)
         cet = energy / (walker.sim.total_mass * GRAVITY * dist)
         t_from = steps[0].t0
     else:
-        speed = cet = float("nan")
+        speed = cet = energy = energy_edge = float("nan")
         t_from = 0.0
     t = np.asarray(log.t)
     keep = t >= t_from
@@ -113,6 +147,7 @@ def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasu
         span = hs.t1 - hs.t0
         mid |= (t >= hs.t0 + TRANSITION * span) & (t <= hs.t1 - TRANSITION * span)
     effort_mid = _effort(np.asarray(log.u)[mid], np.asarray(log.u_ff)[mid])
+    split = plan_energy_split(gait)
     all_steps = log.half_steps
     peak_u = np.max([s.peak_torque for s in all_steps], axis=0) if all_steps else np.abs(np.asarray(log.u)).max(axis=0)
     peak_w = np.max([s.peak_rate for s in all_steps], axis=0) if all_steps else np.zeros(len(names))
@@ -121,6 +156,9 @@ def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasu
         half_steps_walked=len(log.half_steps), fell=bool(log.fell), stop_reason=log.stop_reason,
         mean_speed=float(speed), planned_speed=float(gait.speed), cost_of_transport_sim=float(cet),
         cost_of_transport_plan=float(gait.cost_of_transport), cost_of_transport_plan_rate_v=plan_cost_of_transport_rate_v(gait),
+        energy_per_step_sim=energy / max(len(steps), 1), energy_edge_per_step_sim=energy_edge / max(len(steps), 1),
+        energy_per_step_plan=split["trapezoid"], energy_edge_per_step_plan=split["trapezoid_edge"],
+        energy_per_step_plan_rate_v=split["rate_v"], energy_edge_per_step_plan_rate_v=split["rate_v_edge"],
         feedback_effort=effort, feedback_effort_mid_stance=effort_mid, peak_torque=dict(zip(names, map(float, peak_u))), torque_limit=dict(zip(names, map(float, walker.limits))),
         peak_rate=dict(zip(names, map(float, peak_w))), rate_limit=dict(zip(names, map(float, rate_lim))),
     )

@@ -132,15 +132,35 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
         L.append(f"| {c.name} | {m.half_steps_walked} | {'fell' if m.fell else 'walked'} | {_f(m.mean_speed)} | {_f(m.planned_speed)} | "
                  f"{_f(m.cost_of_transport_sim)} | {_f(m.cost_of_transport_plan)} | {_f(m.cost_of_transport_plan_rate_v)} | "
                  f"{_f(m.feedback_effort, '.2f')} | {_f(m.feedback_effort_mid_stance, '.2f')} | {pu} | {pw} |")
+    L += ["", "Energy per half step [J], and in brackets the part spent near touchdown (phase progress within 10 % of either end):", "",
+          "| gait | simulated | plan, trapezoid | plan, w = v_i |", "|---|---|---|---|"]
+    for c in cases:
+        m = c.measurement
+        L.append(f"| {c.name} | {_f(m.energy_per_step_sim, '.2f')} ({_f(m.energy_edge_per_step_sim, '.2f')}) | "
+                 f"{_f(m.energy_per_step_plan, '.2f')} ({_f(m.energy_edge_per_step_plan, '.2f')}) | "
+                 f"{_f(m.energy_per_step_plan_rate_v, '.2f')} ({_f(m.energy_edge_per_step_plan_rate_v, '.2f')}) |")
+    ms = [c.measurement for c in cases if c.measurement and not c.measurement.fell]
+    mid = lambda tot, edge: float(np.mean([t - e for t, e in zip(tot, edge)]))
+    sim_edge = float(np.mean([m.energy_edge_per_step_sim for m in ms]))
+    sim_mid = mid([m.energy_per_step_sim for m in ms], [m.energy_edge_per_step_sim for m in ms])
+    trap_edge = float(np.mean([m.energy_edge_per_step_plan for m in ms]))
+    trap_mid = mid([m.energy_per_step_plan for m in ms], [m.energy_edge_per_step_plan for m in ms])
+    v_edge = float(np.mean([m.energy_edge_per_step_plan_rate_v for m in ms]))
+    v_mid = mid([m.energy_per_step_plan_rate_v for m in ms], [m.energy_edge_per_step_plan_rate_v for m in ms])
     L += ["", ("The simulated energy is eqs. (12)-(13) integrated at every simulation step from the applied torques and the "
-          "simulated joint rates. It sits above both of the optimiser's values: the plan's touchdown is one backward-Euler "
-          "interval in which the stance knee pushes at the torque limit while its rate jumps; a continuous-time robot cannot "
-          "deliver that impulse in 15 ms, so the controller spreads the push-off over late stance (the event-based "
-          "offset) and the post-impact correction and saturated torques around each impact cost extra. The w = v_i rule, "
-          "which charges the rates at which the discrete plan actually moves the joints, is the closer of the two. "
-          "The feedback effort RMS(u - u_ff) / RMS(u_ff) is listed over the whole walk and over mid-stance only (the first "
-          "and last 10 % of each half step left out): the difference between the two columns is what the touchdowns "
-          "cost, where the plan's torques are those of its one-interval impulse."), "",
+               "simulated joint rates; it is above both of the optimiser's values, so the 20 % agreement asked for is not met. "
+               f"Averaged over the walks, near touchdown the simulation spends {sim_edge:.2f} J per half step against the plan's "
+               f"{trap_edge:.2f} J (trapezoid) and {v_edge:.2f} J (w = v_i): the two rate rules differ almost entirely there, as the "
+               f"issue found, and the simulation sides with neither. The excess is in the rest of the stance: {sim_mid:.2f} J "
+               f"against {trap_mid:.2f} J and {v_mid:.2f} J. There the controller's torques differ from the plan's by the mid-stance "
+               "feedback effort of the first table (RMS about a quarter of the plan's): the event-based push-off offset of the "
+               "stance knee (which replaces the plan's one-interval push at the torque limit before touchdown, a push a "
+               "continuous-time robot cannot deliver in 15 ms) and the fading post-impact correction of the swing leg work "
+               "against the plan's motion, and with eta_neg = 0 on the limbs every joule of negative work they add is lost. "
+               "Which of the two dominates was not measured."),
+          ("The feedback effort RMS(u - u_ff) / RMS(u_ff) is listed over the whole walk and over mid-stance only (the first "
+           "and last 10 % of each half step left out): the difference between the two columns is what the touchdowns "
+           "cost, where the plan's torques are those of its one-interval impulse and the controller's saturate."), "",
           "### Floquet multipliers of the stride map", "",
           (f"Section: mid-stance of the left-leg stance (theta at half its planned range). State: torso pitch, the four joint "
           f"angles, their rates (and the wheel's), and the controller's push-off integral. Jacobian by central differences "

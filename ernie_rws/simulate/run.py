@@ -31,6 +31,7 @@ from .reference import Reference, build_reference
 CONTROL_PERIOD = 5  # simulation steps per control update (1 kHz at the default 2e-4 s step)
 IMPACT_WINDOW = 0.01  # [s] after a touchdown the post-impact correction follows the state (the soft impact's duration)
 TOUCHDOWN_ARM = 0.5  # [-] phase progress before which a swing-foot contact is a scuff, not a touchdown
+EDGE = 0.1  # [-] phase progress near either touchdown (s < EDGE or s > 1 - EDGE) whose energy is also booked apart
 MID_STANCE = 0.5  # [-] phase progress of the Poincare section and of the pushes
 FALL_HIP_HEIGHT = 0.35  # [m]
 FALL_PITCH = 0.6  # [rad]
@@ -81,6 +82,7 @@ class HalfStep:
     x1: float
     stance: int
     energy: np.ndarray  # [J] per motor (toolkit actuator order), eq. (12) integrated over the simulation steps
+    energy_edge: np.ndarray  # [J] per motor, the part spent within EDGE of either end of the phase range
     peak_torque: np.ndarray  # [N m] per motor
     peak_rate: np.ndarray  # [rad/s] per motor (joint rate; the wheel's relative to the torso)
 
@@ -219,7 +221,8 @@ class Walker:
             sim.set_terrain(float(d.xpos[sim.foot_bodies[self.stance]][0]) + 0.5 * self.ref.step_length, terrain[0].height)
         prev_s = self.progress()
         u = np.zeros(self.robot.nu)
-        energy, peak_u, peak_w = np.zeros(self.robot.nu), np.zeros(self.robot.nu), np.zeros(self.robot.nu)
+        energy, energy_edge = np.zeros(self.robot.nu), np.zeros(self.robot.nu)
+        peak_u, peak_w = np.zeros(self.robot.nu), np.zeros(self.robot.nu)
         k = 0
         rate_limit = self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR
         while self.step < half_steps:
@@ -243,10 +246,13 @@ class Walker:
             k += 1
             w = d.qvel[self.act_dofs]
             mech = u * w
-            energy += dt * (self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech)  # eqs. (12)-(13)
+            power = self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech  # eqs. (12)-(13) [W]
+            energy += dt * power
             np.maximum(peak_u, np.abs(u), out=peak_u)
             np.maximum(peak_w, np.abs(w), out=peak_w)
             s = self.progress()
+            if s < EDGE or s > 1.0 - EDGE:
+                energy_edge += dt * power
             if prev_s < MID_STANCE <= s:
                 log.mid_stance.append(self.snapshot())
                 self._at_section()
@@ -283,8 +289,8 @@ class Walker:
                                                        f"(plan {self.ref.step_length:.3f} m)")
                     return log
                 log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
-                                               peak_u.copy(), peak_w.copy()))
-                energy[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
+                                               energy_edge.copy(), peak_u.copy(), peak_w.copy()))
+                energy[:], energy_edge[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0, 0.0
                 self.stance, self.step = 1 - self.stance, self.step + 1
                 self.step_t0, self.step_x0, self.after_touchdown = float(d.time), x, True
                 self.swing_lifted = False
