@@ -85,8 +85,10 @@ def table(rows: list[dict]) -> str:
 
 def time_cli(workdir: str) -> tuple[float, int]:
     exe = os.path.join(os.path.dirname(sys.executable), "ernie-rws")
+    env = {k: v for k, v in os.environ.items() if k != "ERNIE_RWS_COMPILE"}
     t0 = time.perf_counter()
-    proc = subprocess.run([exe, *CLI, "--out", os.path.join(workdir, "cli.npz")], capture_output=True, text=True, check=False)
+    proc = subprocess.run([exe, *CLI, "--out", os.path.join(workdir, "cli.npz")], capture_output=True, text=True, check=False,
+                          env=env)
     return time.perf_counter() - t0, proc.returncode
 
 
@@ -99,6 +101,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as workdir:
         if not args.keep_cache:
             os.environ["ERNIE_RWS_CACHE"] = os.path.join(workdir, "cache")
+        os.environ["ERNIE_RWS_COMPILE"] = "wait"  # the cold-cache build includes the compilation
         for name in args.cases:
             rows.append(run(name, CASES[name], workdir))
         cli_s, cli_rc = time_cli(workdir)

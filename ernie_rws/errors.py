@@ -100,3 +100,8 @@ class ChainError(ErnieError, RuntimeError):
             parts.append(f"{report.n_missing} of {report.n_points} points did not reach the store")
         parts.append(f"{report.n_stored} of {report.n_points} points are stored; re-run to resume")
         super().__init__("\n".join(parts))
+
+
+class SimulationError(ErnieError, RuntimeError):
+    """A simulation could not do what was asked (the walk fell before a Poincare section, a bisection's
+    undisturbed walk failed); the message says where and why."""

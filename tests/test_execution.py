@@ -132,6 +132,14 @@ def test_run_chains_refuses_two_executors_at_once(tmp_path):
         run_chains(fake.study_chains(1, 1), tmp_path / "store", workers=0)
 
 
+def _start_script(tmp_path, code: str, **popen) -> subprocess.Popen:
+    """Run ``code`` as a script in its own Python process, with the tests' helpers importable."""
+    script = tmp_path / "study.py"
+    script.write_text(code)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
+    return subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, **popen)
+
+
 def test_a_study_killed_by_sigkill_resumes_with_nothing_lost_or_corrupted(tmp_path):
     """SIGKILL of a running study (parent and workers) loses only points in flight; the re-run solves just those."""
     root, log = tmp_path / "store", tmp_path / "killed.log"
@@ -140,11 +148,7 @@ def test_a_study_killed_by_sigkill_resumes_with_nothing_lost_or_corrupted(tmp_pa
     code = ("import sys, _fake_solve\n"
             "if __name__ == '__main__':\n"
             f"    _fake_solve.run_study({str(root)!r}, {str(log)!r}, {n_chains}, {n_points}, delay=0.15)\n")
-    script = tmp_path / "study.py"
-    script.write_text(code)
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, str(script)], env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = _start_script(tmp_path, code, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
         while _n_stored(root) < 5:
@@ -254,10 +258,7 @@ def test_a_killed_client_of_a_local_dask_cluster_leaves_no_process_behind(tmp_pa
     code = ("import _fake_solve\n"
             "if __name__ == '__main__':\n"
             f"    _fake_solve.run_study_on_local_cluster({str(tmp_path / 'store')!r}, {str(log)!r}, 2, 20, delay=0.3)\n")
-    script = tmp_path / "study.py"
-    script.write_text(code)
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = _start_script(tmp_path, code)
     _kill_and_assert_nothing_remains(proc, log, 40)
 
 

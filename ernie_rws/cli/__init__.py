@@ -9,7 +9,8 @@ import sys
 from ..errors import ErnieError
 
 # subcommand modules, in the order of the pipeline
-COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "figures", "reproduce", "convergence", "store", "play", "plot")
+COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "figures", "reproduce", "convergence", "store", "simulate", "play",
+            "plot")
 
 
 def build_parser() -> argparse.ArgumentParser:
