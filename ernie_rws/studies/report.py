@@ -363,6 +363,10 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
         else:
             why = "no converged gait at v* = 0.18" if name == "fig6" else "no point of its study in the store"
             lines += [f"*{caption}: not drawn ({why}).*", ""]
+    if (out_dir / "stability.md").is_file():
+        lines += ["## Stability and robustness (beyond the paper)", "",
+                  "The optimal gaits walked in MuJoCo under a feedback controller, their Floquet multipliers and "
+                  "robustness margins: [stability.md](stability.md) (`ernie-rws simulate --report DIR`).", ""]
     lines += ["## Counts", "", counts_table(store, every), ""]
     wins = seed_wins(store, every)
     lines += ["Seed of the kept result, wheel points:", "",
