@@ -17,6 +17,7 @@ line on stderr says so). Both give the same iterates; the virtual machine is abo
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shutil
@@ -34,6 +35,15 @@ from .processes import die_with_parent
 CFLAGS = ("-O1", "-fPIC", "-shared")  # measured: -O1 compiles ~3x faster than -O2 for the same evaluation speed
 _warned = False
 _BACKGROUND: list = []  # background compilations of this process (subprocess.Popen)
+
+
+@atexit.register
+def _stop_background() -> None:
+    """At exit, stop unfinished background compilations (they would die with this process anyway) and reap them."""
+    for proc in _BACKGROUND:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def cache_dir() -> Path:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..model import GRAVITY, LEG_LENGTH
 from ..result import GaitResult
-from ..transcription.energy import motor_power
+from ..transcription.energy import motor_constants, motor_power, motor_rates
 from .run import Walker, WalkLog
 
 TRANSITION = 0.1  # [-] share of a half step's duration at each end counted as the touchdown transition
@@ -80,6 +80,16 @@ class SimMeasurement:
         return "\n".join(lines)
 
 
+def _plan_interval_energy(gait: GaitResult, robot, rule: str) -> np.ndarray:
+    """The plan's energy of each interval i = 2..N [J], eqs. (12)-(14) with the rate ``rule``."""
+    order = [gait.coordinate_names.index(n) for n in robot.coordinate_names]
+    v = gait.v[:, order]
+    u = gait.u[:, [gait.actuator_names.index(n) for n in robot.actuator_names]]
+    m = motor_constants(gait.config, robot)
+    w = motor_rates(v, robot.B, rule)
+    return gait.h * motor_power(u[1:], w, m.resistive, m.eta_pos, m.eta_neg, None).sum(axis=1)
+
+
 def plan_energy_split(gait: GaitResult) -> dict[str, float]:
     """The plan's energy per half step [J], with both rate rules of eq. (14), and the part of each spent in the
     intervals whose end waypoint lies within ``run.EDGE`` of either end of the phase range (near touchdown)."""
@@ -87,36 +97,22 @@ def plan_energy_split(gait: GaitResult) -> dict[str, float]:
     from .reference import build_reference
     from .run import EDGE
 
-    cfg = gait.config
     robot = build_model(gait.urdf)
-    order = [gait.coordinate_names.index(n) for n in robot.coordinate_names]
-    v = gait.v[:, order]
-    u = gait.u[:, [gait.actuator_names.index(n) for n in robot.actuator_names]]
-    resistive = cfg.ra_over_kt2 / robot.reductions**2
-    eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in robot.actuator_names])
     ref = build_reference(gait, robot)
     s = np.array([ref.progress(th) for th in ref.theta])[1:]
     edge = (s < EDGE) | (s > 1.0 - EDGE)
     out = {}
-    for key, w in (("trapezoid", 0.5 * (v[:-1] + v[1:]) @ robot.B), ("rate_v", v[1:] @ robot.B)):
-        per_interval = gait.h * motor_power(u[1:], w, resistive, cfg.eta_pos, eta_neg, None).sum(axis=1)
+    for key, rule in (("trapezoid", "trapezoid"), ("rate_v", "backward-euler")):
+        per_interval = _plan_interval_energy(gait, robot, rule)
         out[key], out[f"{key}_edge"] = float(per_interval.sum()), float(per_interval[edge].sum())
     return out
 
 
 def plan_cost_of_transport_rate_v(gait: GaitResult) -> float:
     """The optimiser's c_et re-evaluated with w_i = B^T v_i instead of the trapezoid rule [-]."""
-    cfg = gait.config
     from ..model import build_model
 
-    robot = build_model(gait.urdf)
-    order = [gait.coordinate_names.index(n) for n in robot.coordinate_names]
-    v = gait.v[:, order]
-    u = gait.u[:, [gait.actuator_names.index(n) for n in robot.actuator_names]]
-    resistive = cfg.ra_over_kt2 / robot.reductions**2
-    eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in robot.actuator_names])
-    power = motor_power(u[1:], v[1:] @ robot.B, resistive, cfg.eta_pos, eta_neg, None)
-    energy = gait.h * float(power.sum())
+    energy = float(_plan_interval_energy(gait, build_model(gait.urdf), "backward-euler").sum())
     return energy / (gait.total_mass * GRAVITY * gait.step_length)
 
 

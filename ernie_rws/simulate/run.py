@@ -24,6 +24,7 @@ import numpy as np
 
 from ..model import ErnieModel, build_model
 from ..result import GaitResult
+from ..transcription.energy import motor_constants
 from .controller import ControllerGains, WalkingController
 from .model import MujocoRobot, SimOptions, build_mujoco
 from .reference import Reference, build_reference
@@ -130,9 +131,10 @@ class Walker:
         swap = {"left_hip": "right_hip", "right_hip": "left_hip", "left_knee": "right_knee", "right_knee": "left_knee"}
         self.Pu = np.eye(len(names))[[names.index(swap.get(n, n)) for n in names]]
         self.act_dofs = self.sim.dof_index[[self.robot.index(n) for n in names]]
-        self.resistive = cfg.ra_over_kt2 / self.robot.reductions**2  # R_a / (k_t N_r)^2 [W/(N m)^2], eq. (12)
-        self.eta_pos = np.full(len(names), cfg.eta_pos)
-        self.eta_neg = np.array([cfg.eta_neg_wheel if n == "wheel" else cfg.eta_neg_limbs for n in names])
+        motors = motor_constants(cfg, self.robot)  # eqs. (12)-(13), per actuator
+        self.resistive = motors.resistive  # R_a / (k_t N_r)^2 [W/(N m)^2]
+        self.eta_pos = np.full(len(names), motors.eta_pos)
+        self.eta_neg = motors.eta_neg
         self.ix, self.ipitch = self.robot.index("x_h"), self.robot.index("pitch")
         self.iz = self.robot.index("z_h")
         self.iw = self.robot.index("wheel") if self.robot.has_wheel else None
