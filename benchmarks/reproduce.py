@@ -19,7 +19,6 @@ from pathlib import Path
 
 from ernie_rws.studies.report import all_points, count_points
 from ernie_rws.studies.reproduce import STORE_DIR, reproduce, reproduction_plan
-from ernie_rws.studies.sensitivity import sensitivity_studies
 from ernie_rws.studies.store import ResultStore
 
 
@@ -28,8 +27,7 @@ def run_once(workers: int, quick: bool, out: Path, progress: bool) -> dict:
     t0 = time.perf_counter()
     report = reproduce(out, workers=workers, quick=quick, progress=progress)
     wall = time.perf_counter() - t0
-    studies, variants = reproduction_plan(quick)
-    counts = count_points(all_points(ResultStore(out / STORE_DIR), studies + sensitivity_studies(variants)))
+    counts = count_points(all_points(ResultStore(out / STORE_DIR), reproduction_plan(quick).runs()))
     return {"workers": workers, "solved": counts.solved, "infeasible": counts.infeasible, "retries": counts.retries,
             "attempts": counts.attempts, "wall": wall, "report": report}
 

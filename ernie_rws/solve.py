@@ -50,12 +50,16 @@ PLANS = {  # eps of the homotopy stages before the final one, by start
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
 MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
-# [s] IPOPT's max_wall_time for each stage unless config.ipopt sets its own. A normal stage takes
+# [s] IPOPT's max_cpu_time for each stage unless config.ipopt sets its own limit. A normal stage takes
 # 1-60 s here (N = 60); measured: a neighbour start of the Fig. 4 point-mass chain (K_flex 0, no
 # clearance, 0 -> 5 kg) ran one first stage for over 35 min (barrier parameter driven up to 1e4.5,
-# regularization 1e7.6, ~2 s per iteration). A capped stage ends as Maximum_WallTime_Exceeded: the
-# solve is reported as not converged and a sweep goes on to its next seed.
-STAGE_WALL_TIME = 300.0
+# regularization 1e7.6, ~2 s per iteration). A capped stage ends as Maximum_CpuTime_Exceeded: the
+# solve is reported as not converged and a sweep goes on to its next seed. CPU time, not wall time:
+# a single-threaded solve's CPU time hardly depends on the machine's load, so the same study run
+# with 1 or 2 workers, or beside other work, caps the same stages and keeps the same results.
+STAGE_CPU_TIME = 300.0
+# [s] a hang guard only, far above any stage STAGE_CPU_TIME lets finish: wall time depends on the load
+STAGE_WALL_TIME = 3600.0
 
 # IPOPT options of the kinds of stage (on top of config.ipopt_options())
 ADAPTIVE = {"mu_strategy": "adaptive"}  # measured: ~20 % fewer iterations than the monotone default, in every stage
@@ -307,7 +311,7 @@ class GaitSolver:
 
 def _user_capped(config: ProblemConfig) -> bool:
     """Whether the configuration caps IPOPT's iterations itself (then a failure is reported, not retried)."""
-    return "max_iter" in dict(config.ipopt) or "max_wall_time" in dict(config.ipopt) or "max_cpu_time" in dict(config.ipopt)
+    return any(name in dict(config.ipopt) for name in ("max_iter", "max_wall_time", "max_cpu_time"))
 
 
 def structure_key(config: ProblemConfig) -> tuple:
@@ -324,9 +328,10 @@ _MAX_CACHED = 6
 
 
 def _ipopt_options(config: ProblemConfig, **extra) -> dict:
-    """IPOPT options: the stage wall-time cap, the defaults, then the stage's ``extra``, then the
-    configuration's own (which win)."""
-    merged = {"max_wall_time": STAGE_WALL_TIME, **config.ipopt_options(), **extra, **dict(config.ipopt)}
+    """IPOPT options: the stage caps (CPU time, and wall time as a hang guard), the defaults, then the
+    stage's ``extra``, then the configuration's own (which win)."""
+    caps = {"max_cpu_time": STAGE_CPU_TIME, "max_wall_time": STAGE_WALL_TIME}
+    merged = {**caps, **config.ipopt_options(), **extra, **dict(config.ipopt)}
     opts = {f"ipopt.{k}": v for k, v in merged.items()}
     opts["print_time"] = False
     return opts
@@ -369,12 +374,15 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
 
 
 def solve_gait(config: ProblemConfig, seed: GaitResult | Seed | None = None, *, raise_on_failure: bool = False,
-               progress=None) -> GaitResult:
+               progress=None, wait: bool | None = None) -> GaitResult:
     """The energy-optimal half step of ``config``.
 
     Returns a :class:`GaitResult`; ``result.success`` is False (and ``status`` says why) when
     IPOPT did not converge - the last iterate is kept, never reported as an optimum. With
     ``raise_on_failure`` a :class:`SolveError` carrying that result is raised instead.
+    ``wait``: on a cold compile cache, compile the NLP's library before solving instead of solving on
+    the virtual machine meanwhile (:func:`build_solver`); the studies wait, so that every solve of a
+    study runs on the same compiled code (the virtual machine agrees to ~1e-9, not bit for bit).
     """
-    solver = build_solver(config)
+    solver = build_solver(config, wait=wait)
     return solver.solve(config, seed, raise_on_failure=raise_on_failure, progress=progress)

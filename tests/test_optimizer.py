@@ -128,17 +128,20 @@ def test_unconverged_solve_is_reported_as_such():
     assert info.value.result is not None and not info.value.result.success
 
 
-def test_stage_wall_time_cap_ends_a_solve_as_not_converged():
-    """Every IPOPT stage carries the wall-time cap (a configuration's own wins); a capped solve is a failure."""
+def test_stage_cpu_time_cap_ends_a_solve_as_not_converged():
+    """Every IPOPT stage carries the CPU-time cap and the wall-time hang guard (a configuration's own
+    limit wins); a capped solve is a failure, its last iterate kept."""
     from ernie_rws import solve as _solve
 
     for extra in _solve.STAGE_OPTIONS.values():
-        assert _solve._ipopt_options(CASES["base"], **extra)["ipopt.max_wall_time"] == _solve.STAGE_WALL_TIME
-    cfg = CASES["base"].replace(ipopt=(("max_wall_time", 0.05),))
-    assert _solve._ipopt_options(cfg, **_solve.STAGE_OPTIONS["cold"])["ipopt.max_wall_time"] == 0.05
+        opts = _solve._ipopt_options(CASES["base"], **extra)
+        assert opts["ipopt.max_cpu_time"] == _solve.STAGE_CPU_TIME
+        assert opts["ipopt.max_wall_time"] == _solve.STAGE_WALL_TIME > _solve.STAGE_CPU_TIME
+    cfg = CASES["base"].replace(ipopt=(("max_cpu_time", 0.05),))
+    assert _solve._ipopt_options(cfg, **_solve.STAGE_OPTIONS["cold"])["ipopt.max_cpu_time"] == 0.05
     r = _solve.solve_gait(cfg)
     assert not r.success and not r.is_optimal()
-    assert "WallTime" in r.status, r.status
+    assert "CpuTime" in r.status, r.status
     assert r.q.shape == (cfg.N, 7)  # the last iterate is kept
 
 

@@ -28,21 +28,27 @@ CLAIMS = ("at the optimal gait, eta_neg 1", "over speed, 10 kg RWS, eta_neg 1 ",
 
 
 def claims_rows(report: str) -> list[list[str]]:
-    """The rows (claim, paper, this toolkit) of the report's claims table."""
-    section = report[report.index("## Claims"):]
-    section = section[:section.index("\n## ", 1)]
+    """The rows (claim, paper, this toolkit [, this toolkit under the other rate rule]) of the report's claims table."""
+    section = claims_section(report)
     rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| claim |")]
     return [[cell.strip().replace("\\|", "|") for cell in re.split(r"(?<!\\)\|", row)[1:-1]] for row in rows]
 
 
-def assert_every_claim_measured(report: str, allow_not_computed: bool = False) -> None:
+def claims_section(report: str) -> str:
+    section = report[report.index("## Claims"):]
+    return section[:section.index("\n## ", 1)]
+
+
+def assert_every_claim_measured(report: str, allow_not_computed: bool = False, columns: int = 1) -> None:
+    """Every claim has one row; its first ``columns`` measured cells hold a number or 'infeasible'."""
     rows = claims_rows(report)
     for claim in CLAIMS:
         assert sum(claim in row[0] for row in rows) == 1, f"claim row {claim!r} missing or repeated"
-    for claim, paper, measured in rows:
-        assert paper and measured, f"blank cell in row {claim!r}"
-        ok = NUMBER.match(measured) or measured.startswith("infeasible") or (allow_not_computed and measured.startswith(NOT_COMPUTED))
-        assert ok, f"row {claim!r}: {measured!r} is neither a number nor 'infeasible'"
+    for claim, paper, *measured in rows:
+        assert paper and all(measured), f"blank cell in row {claim!r}"
+        for cell in measured[:columns]:
+            ok = NUMBER.match(cell) or cell.startswith("infeasible") or (allow_not_computed and cell.startswith(NOT_COMPUTED))
+            assert ok, f"row {claim!r}: {cell!r} is neither a number nor 'infeasible'"
 
 
 @pytest.fixture(scope="module")
@@ -56,15 +62,30 @@ def quick_store(tmp_path_factory) -> ResultStore:
 
 @pytest.fixture(scope="module")
 def quick_report(quick_store, tmp_path_factory) -> str:
-    studies, variants = reproduction_plan(quick=True)
+    plan = reproduction_plan(quick=True)
+    studies, variants = plan.studies, plan.variants
     out = tmp_path_factory.mktemp("report")
     draw_figures(quick_store, out, studies)
-    return write_report(quick_store, out, studies, variants).read_text()
+    return write_report(quick_store, out, studies, variants, rule_studies=plan.rule_studies).read_text()
 
 
 def test_every_claim_row_holds_a_number_or_infeasible(quick_report):
     """Each claim of Section III has one row, and its measured cell starts with a number or 'infeasible'."""
     assert_every_claim_measured(quick_report)
+
+
+def test_claims_table_has_a_column_per_rate_rule(quick_report):
+    """The claims table holds a column per rate rule; the headline studies repeated under w_i = v_i (the
+    optimal gait, Fig. 5) give numbers there, the others say 'not computed'."""
+    from ernie_rws.studies.report import RULE_COLUMNS
+
+    header = claims_section(quick_report).splitlines()[2]
+    assert all(label in header for label in RULE_COLUMNS.values())
+    rows = {r[0]: r for r in claims_rows(quick_report)}
+    for claim, row in rows.items():
+        headline = "at the optimal gait" in claim or "(Fig. 5)" in claim
+        assert bool(NUMBER.match(row[3])) == headline, (claim, row[3])
+        assert headline or row[3].startswith(NOT_COMPUTED), (claim, row[3])
 
 
 def test_report_links_each_figure(quick_report):
@@ -116,7 +137,8 @@ def test_claims_say_infeasible_where_nothing_converged(tmp_path):
 
 def test_empty_store_gives_not_computed_never_a_blank(tmp_path):
     """A report from an empty store says 'not computed' in every claim row and draws no figure."""
-    studies, variants = reproduction_plan(quick=True)
+    plan = reproduction_plan(quick=True)
+    studies, variants = plan.studies, plan.variants
     store = ResultStore(tmp_path / "store")
     assert draw_figures(store, tmp_path, studies) == []
     text = write_report(store, tmp_path, studies, variants).read_text()
@@ -161,27 +183,44 @@ def test_quick_sensitivity_recomputes_the_optimal_claim_once_per_parameter():
 
 def test_counts_add_up_attempts_and_retries(quick_store):
     """Unique points: every wheel point took 2 attempts (1 retry), every other 1; infeasible ones are counted apart."""
-    studies, variants = reproduction_plan(quick=True)
+    plan = reproduction_plan(quick=True)
+    studies, variants = plan.studies, plan.variants
     every = studies + sensitivity_studies(variants)
     points = {p.config.key(): p for p in all_points(quick_store, every)}.values()
     wheels = sum(p.config.has_wheel and p.solved for p in points)
     counts = count_points(list(points))
     assert (counts.points, counts.solved, counts.infeasible, counts.missing) == (46, 44, 2, 0)
     assert counts.retries == wheels and counts.attempts == counts.points + wheels
-    assert seed_wins(quick_store, every) == {"wheel-kick:pendulum": wheels}
+    assert seed_wins(quick_store, every) == {"wheel-kick": wheels}
+
+
+def _ordering_section(report: str) -> str:
+    section = report[report.index("## Orderings"):]
+    return section[:section.index("\n## ", 1)]
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3600)
-def test_quick_reproduction_reports_every_claim(tmp_path, capsys):
-    """``ernie-rws reproduce --quick --workers 2`` solves for real and reports every claim with a
-    number or 'infeasible'; the ten figure files are written."""
+@pytest.mark.timeout(5400)
+def test_quick_reproduction_reports_every_claim_and_two_runs_agree(tmp_path, capsys):
+    """``ernie-rws reproduce --quick --workers 2`` solves for real and reports every claim with a number or
+    'infeasible' under the paper's rate rule, and the headline claims under w_i = v_i; the ten figure
+    files are written; the orderings physics guarantees hold at every point; and a second run of the same
+    commit with 1 worker gives the same claims table, cell for cell."""
+    from ernie_rws.studies.reproduce import reproduce
+
     t0 = time.perf_counter()
-    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--workers", "2", "--no-progress"]) == 0
+    assert main(["reproduce", "--quick", "--out", str(tmp_path / "two"), "--workers", "2", "--no-progress"]) == 0
     elapsed = time.perf_counter() - t0
-    report = (tmp_path / "report.md").read_text()
+    report = (tmp_path / "two" / "report.md").read_text()
     assert_every_claim_measured(report)
     assert "## Claims" in capsys.readouterr().out
+    rows = claims_rows(report)
+    assert all(NUMBER.match(r[3]) for r in rows if "at the optimal gait" in r[0] or "(Fig. 5)" in r[0]), rows
+    assert _ordering_section(report).strip().endswith("at every axis value of every study."), _ordering_section(report)
     for n in (4, 5, 7, 8):
-        assert (tmp_path / f"fig{n}.png").is_file() and (tmp_path / f"fig{n}.svg").is_file()
-    print(f"quick reproduction: {elapsed:.0f} s")
+        assert (tmp_path / "two" / f"fig{n}.png").is_file() and (tmp_path / "two" / f"fig{n}.svg").is_file()
+    t1 = time.perf_counter()
+    again = reproduce(tmp_path / "one", workers=1, quick=True, progress=False).read_text()
+    print(f"quick reproduction: {elapsed:.0f} s with 2 workers, {time.perf_counter() - t1:.0f} s with 1 worker")
+    assert claims_section(again) == claims_section(report)
+    assert _ordering_section(again) == _ordering_section(report)

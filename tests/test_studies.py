@@ -18,7 +18,6 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.studies.figures import INFEASIBLE, SOLVED, draw_figures, fig5, fig6_result, fig7, kept_seed, study_points
 from ernie_rws.studies.paper import FIG6_SPEED, paper_studies
 from ernie_rws.studies.reproduce import redraw_studies, reproduction_plan, unique_chains
-from ernie_rws.studies.sensitivity import sensitivity_studies
 from ernie_rws.studies.store import ResultStore
 
 import _fake_solve as fake
@@ -86,8 +85,7 @@ def fill_store(store: ResultStore, configs, infeasible=INFEASIBLE_POINTS, satura
 
 
 def plan_configs(quick: bool = True) -> list[ProblemConfig]:
-    studies, variants = reproduction_plan(quick)
-    return [c for s in studies + sensitivity_studies(variants) for chain in s.chains() for c in chain]
+    return [c for s in reproduction_plan(quick).runs() for chain in s.chains() for c in chain]
 
 
 @pytest.fixture(scope="module")
@@ -206,7 +204,7 @@ def test_unique_chains_cover_every_point_once_without_contained_chains():
     """The reproduction's chains hold every planned point, no chain lies inside another, longest first."""
     for quick in (True, False):
         configs = plan_configs(quick)
-        chains = unique_chains(reproduction_plan(quick)[0] + sensitivity_studies(reproduction_plan(quick)[1]))
+        chains = reproduction_plan(quick).chains()
         keys = [frozenset(c.key() for c in chain) for chain in chains]
         assert set().union(*keys) == {c.key() for c in configs}
         assert not any(a <= b for i, a in enumerate(keys) for j, b in enumerate(keys) if i != j)
@@ -214,7 +212,7 @@ def test_unique_chains_cover_every_point_once_without_contained_chains():
     fig8_10kg = _study("fig8").chains()[-1]
     assert fig8_10kg[0].added_mass == 10.0 and all(
         frozenset(c.key() for c in fig8_10kg) != k for k in (frozenset(c.key() for c in ch) for ch in
-                                                              unique_chains(reproduction_plan(True)[0])))
+                                                              unique_chains(reproduction_plan(True).studies)))
 
 
 def test_redraw_studies_follow_the_store(quick_store, tmp_path):

@@ -107,49 +107,81 @@ def test_axes_map_to_configuration_fields():
     assert [len(c) for c in study.chains()] == [2, 2]
 
 
-def test_wheel_point_above_its_point_mass_is_resolved_from_the_idle_wheel(tmp_path):
-    """baseline_chain re-solves a wheel point costing more than its point-mass equivalent from that gait."""
-    from ernie_rws.studies.sweep import baseline_chain, point_mass_equivalent
+def _group_store(tmp_path, costs: dict[float | None, float]):
+    """A store holding a point mass (key None) and wheels (key eta_neg) at v* 0.2 with the given c_et."""
+    from ernie_rws.studies.sweep import point_mass_equivalent
 
     store = ResultStore(tmp_path)
-    wheel = make_config(speed=0.2)
-    pm = point_mass_equivalent(wheel)
-    store.put(make_result(pm))
-    store.put(dataclasses.replace(make_result(wheel), cost_of_transport=make_result(pm).cost_of_transport * 1.2))
-    calls = []
-
-    def solve(config, seed=None):
-        calls.append(seed.label)
-        return dataclasses.replace(make_result(config), cost_of_transport=make_result(pm).cost_of_transport * 0.99, seed=seed.label)
-
-    baseline_chain([wheel], store, solve)
-    assert calls and calls[0].startswith("idle-wheel:")
-    assert store.get(wheel).cost_of_transport == pytest.approx(make_result(pm).cost_of_transport * 0.99)
-    assert any(a["seed"].startswith("idle-wheel") for a in store.record(wheel)["attempts"])
-    baseline_chain([wheel], store, solve)  # a re-run does not try again
-    assert len(calls) == 1
+    wheels = {e: make_config(speed=0.2, eta_neg_wheel=e) for e in (0.0, 0.5, 1.0)}
+    configs = {None: point_mass_equivalent(wheels[1.0]), **wheels}
+    for k, cost in costs.items():
+        store.put(dataclasses.replace(make_result(configs[k]), cost_of_transport=cost))
+    return store, configs
 
 
-def test_wheel_point_above_its_lower_regeneration_is_resolved_from_it(tmp_path):
-    """With more regeneration a gait can only cost less: an eta_neg 0.5 point above its eta_neg 0 twin (and
-    not above its point mass) is re-solved from the eta_neg 0 gait, and a re-run does not try again."""
-    from ernie_rws.studies.sweep import baseline_chain, point_mass_equivalent
+class CrossSolve:
+    """A fake optimiser that, from another case's optimum, lands at ``factor`` times that optimum's c_et."""
 
-    store = ResultStore(tmp_path)
-    half, zero = make_config(speed=0.2, eta_neg_wheel=0.5), make_config(speed=0.2, eta_neg_wheel=0.0)
-    c0 = make_result(zero).cost_of_transport
-    store.put(dataclasses.replace(make_result(point_mass_equivalent(half)), cost_of_transport=2 * c0))
-    store.put(make_result(zero))
-    store.put(dataclasses.replace(make_result(half), cost_of_transport=1.1 * c0))
-    calls = []
+    def __init__(self, factor=1.0):
+        self.factor, self.calls = factor, []
 
-    def solve(config, seed=None):
-        calls.append(seed.config.key() if hasattr(seed, "config") else seed.label)
-        return dataclasses.replace(make_result(config), cost_of_transport=0.98 * c0)
+    def __call__(self, config, seed=None):
+        source = getattr(seed, "config", None)
+        label = getattr(seed, "label", "")
+        if source is None:  # an idle-wheel Seed: the point mass's key is in its label
+            source_key = label.split(":")[1]
+        else:
+            source_key = source.key()
+        self.calls.append((config.key(), source_key))
+        cost = self.costs[source_key] * self.factor
+        return dataclasses.replace(make_result(config), cost_of_transport=cost, seed=label)
 
-    baseline_chain([half], store, solve)
-    assert calls == [zero.key()]  # seeded from the eta_neg 0 optimum itself
-    assert store.get(half).cost_of_transport == pytest.approx(0.98 * c0)
-    assert any(a["seed"] == f"lower-regen:{zero.key()}" for a in store.record(half)["attempts"])
-    baseline_chain([half], store, solve)
-    assert len(calls) == 1
+
+def test_ordering_pass_makes_both_orderings_hold_and_never_repeats_an_attempt(tmp_path):
+    """A wheel above its point mass and a wheel above its lower-regeneration twin are both re-solved from
+    their bounds in the group's order (point mass, then eta_neg rising); afterwards no ordering is broken,
+    and a re-run tries nothing."""
+    from ernie_rws.studies.sweep import Case, Study, ordering_groups, ordering_pass, ordering_violations
+
+    pm_cost = 0.10
+    store, configs = _group_store(tmp_path, {None: pm_cost, 0.0: 0.12, 0.5: 0.095, 1.0: 0.099})
+    study = Study("s", "speed", (0.2,), (Case("pm", configs[None]),) + tuple(
+        Case(f"w{e}", configs[e].replace(speed=None), "pm") for e in (0.0, 0.5, 1.0)))
+    assert len(ordering_violations(store, [study])) == 2  # eta 0 above the point mass; eta 1 above eta 0.5
+    groups = ordering_groups([study])
+    assert [[c.key() for c in g] for g in groups] == [[configs[k].key() for k in (None, 0.0, 0.5, 1.0)]]
+
+    solve = CrossSolve(0.999)
+
+    def costs():
+        return {c.key(): store.get(c).cost_of_transport for c in configs.values()}
+
+    solve.costs = costs()
+    original = solve.__call__
+
+    def tracking(config, seed=None):  # the fake reads the store's current optima, as seeds would be
+        solve.costs = costs()
+        return original(config, seed)
+
+    ordering_pass(groups[0], store, tracking)
+    assert ordering_violations(store, [study]) == []
+    order = [k for k, _ in solve.calls]
+    assert order == sorted(order, key=[configs[k].key() for k in (None, 0.0, 0.5, 1.0)].index)  # targets in order
+    assert len(solve.calls) == 4 * 3  # every member from every other member
+    pm_seeded = [a["seed"] for a in store.record(configs[0.0])["attempts"] if a["seed"].startswith("idle-wheel:")]
+    assert pm_seeded == [f"idle-wheel:{configs[None].key()}"]
+    n = len(solve.calls)
+    ordering_pass(groups[0], store, tracking)  # a re-run tries no (point, source) pair again
+    assert len(solve.calls) == n
+
+
+def test_ordering_violations_name_the_broken_bound(tmp_path):
+    """A wheel 1 % above its point mass is reported with its bound; one below is not."""
+    from ernie_rws.studies.sweep import Case, Study, ordering_violations
+
+    store, configs = _group_store(tmp_path, {None: 0.10, 0.0: 0.101, 0.5: 0.0999, 1.0: 0.0998})
+    study = Study("s", "speed", (0.2,), (Case("pm", configs[None]),) + tuple(
+        Case(f"w{e}", configs[e], "pm") for e in (0.0, 0.5, 1.0)))
+    (v,) = ordering_violations(store, [study])
+    assert v.point.key() == configs[0.0].key() and v.bound.key() == configs[None].key()
+    assert v.rule == "wheel above its point mass" and v.cost == pytest.approx(0.101)

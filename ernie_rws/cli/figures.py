@@ -34,5 +34,6 @@ def run(args) -> int:
         from ..studies.paper import QUICK_N
 
         quick = studies[0].cases[0].config.N == QUICK_N  # a store of a quick run
-        print(write_report(store, args.out, studies, reproduction_plan(quick)[1]))
+        plan = reproduction_plan(quick)
+        print(write_report(store, args.out, studies, plan.variants, rule_studies=plan.rule_studies))
     return 0

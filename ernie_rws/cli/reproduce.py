@@ -18,8 +18,7 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
-    from ..studies.reproduce import STORE_DIR, reproduce, reproduction_plan, unique_chains
-    from ..studies.sensitivity import sensitivity_studies
+    from ..studies.reproduce import STORE_DIR, reproduce, reproduction_plan
     from ..studies.store import ResultStore
 
     path = reproduce(args.out, workers=args.workers, scheduler=args.scheduler, quick=args.quick,
@@ -28,9 +27,8 @@ def run(args) -> int:
     start = text.index("## Claims")
     print(text[start:text.index("\n## ", start + 1)].strip())
     print(f"\nreport: {path}")
-    studies, variants = reproduction_plan(args.quick)
     store = ResultStore(Path(args.out) / STORE_DIR)
-    keys = {c.key() for chain in unique_chains(studies + sensitivity_studies(variants)) for c in chain}
+    keys = {c.key() for chain in reproduction_plan(args.quick).chains() for c in chain}
     missing = sum(not store.has(key) for key in keys)
     if missing:
         print(f"ernie-rws reproduce: error: {missing} of {len(keys)} points did not reach the store {store.root}; "

@@ -46,6 +46,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
+import functools
 import json
 import multiprocessing
 import os
@@ -102,10 +103,16 @@ class RunReport:
 
 
 def default_solve() -> Solve:
-    """The optimiser, imported on first use (so that workers import it, and tests can do without)."""
+    """The optimiser, imported on first use (so that workers import it, and tests can do without).
+
+    It waits for the compiled library of a new problem structure rather than solving on CasADi's
+    virtual machine meanwhile: the two agree to about 1e-9, not bit for bit, and over a study's
+    hundreds of solves such a difference can tip a solve into another local optimum - the kept
+    results would then depend on which worker happened to solve first.
+    """
     from ..solve import solve_gait
 
-    return solve_gait
+    return functools.partial(solve_gait, wait=True)
 
 
 def seed_label(seed: GaitResult | None) -> str:

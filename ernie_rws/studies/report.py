@@ -18,7 +18,7 @@ from pathlib import Path
 from .figures import INFEASIBLE, MISSING, SOLVED, Point, Reduction, figure_paths, study_points, study_reductions, wheel_case
 from .sensitivity import LONG_STEP, NAMES, Variant, optimal_reduction, sensitivity_rows, step_reduction
 from .store import ResultStore
-from .sweep import Study
+from .sweep import ORDERING_RTOL, Study, ordering_violations
 
 NOT_COMPUTED = "not computed"
 SATURATION = 0.999  # |wheel rate| / wheel_rate_max at or above which the wheel is saturated
@@ -217,8 +217,31 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def claims_table(rows: list[Claim]) -> str:
-    return markdown_table(["claim", "paper", "this toolkit"], [[c.claim, c.paper, c.measured] for c in rows])
+RULE_COLUMNS = {"trapezoid": "this toolkit (optimised under eq. 14's trapezoid rates, as the paper)",
+                "backward-euler": "this toolkit (optimised under w_i = v_i)"}
+
+
+def claims_table(rows: list[Claim], other: list[Claim] | None = None) -> str:
+    """The claims table; with ``other`` (the same claims from the studies optimised under w_i = v_i)
+    a column for each rate rule."""
+    if other is None:
+        return markdown_table(["claim", "paper", "this toolkit"], [[c.claim, c.paper, c.measured] for c in rows])
+    by_claim = {c.claim: c.measured for c in other}  # a study not run under the other rule: "not computed"
+    return markdown_table(["claim", "paper", RULE_COLUMNS["trapezoid"], RULE_COLUMNS["backward-euler"]],
+                          [[c.claim, c.paper, c.measured, by_claim.get(c.claim, NOT_COMPUTED)] for c in rows])
+
+
+def ordering_table(store: ResultStore, studies: list[Study]) -> str:
+    """The points where an ordering physics guarantees fails (wheel above its point mass, or above the
+    same wheel with less regeneration), or a sentence saying there is none."""
+    found = ordering_violations(store, studies)
+    if not found:
+        return (f"Every wheel point costs no more than its point mass and no more than the same wheel with less "
+                f"regeneration (to a relative {ORDERING_RTOL:g}), at every axis value of every study.")
+    rows = [[v.study, f"{AXIS_SYMBOLS.get(next((s.axis for s in studies if s.name == v.study), ''), '')} {v.value:g}",
+             v.rule, f"{v.cost:.5f}", f"{v.bound_cost:.5f}", f"{100 * (v.cost / v.bound_cost - 1):.2f} %",
+             v.point.rate_rule] for v in found]
+    return markdown_table(["study", "point", "ordering", "c_et", "bound's c_et", "excess", "rate rule"], rows)
 
 
 def _state_text(p: Point) -> str:
@@ -287,7 +310,7 @@ def counts_table(store: ResultStore, studies: list[Study]) -> str:
 def seed_wins(store: ResultStore, studies: list[Study]) -> Counter:
     """How often each seed label produced the kept result of a wheel point (unique configurations)."""
     unique = {p.config.key(): p for p in all_points(store, studies) if p.config.has_wheel and p.solved}
-    return Counter(p.seed or "unknown" for p in unique.values())
+    return Counter((p.seed or "unknown").split(":")[0] for p in unique.values())  # the kind, not the source
 
 
 def study_table(store: ResultStore, study: Study) -> str:
@@ -329,18 +352,19 @@ def sensitivity_table(store: ResultStore, variants: list[Variant], studies: list
 
 
 def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: list[Study],
-                 sensitivity: list[Variant] | None = None, *, run=None) -> Path:
+                 sensitivity: list[Variant] | None = None, *, run=None, rule_studies: list[Study] | None = None) -> Path:
     """Write ``out_dir/report.md`` from ``store``; figures already drawn into ``out_dir`` are linked.
 
     studies: the paper's studies (by name: optimal, fig4, fig5, fig7, fig8); sensitivity: the
-    variants whose studies were run (None: no sensitivity table); run: the
+    variants whose studies were run (None: no sensitivity table); rule_studies: the paper's studies
+    optimised under w_i = v_i (a second column of the claims table); run: the
     :class:`~ernie_rws.studies.execution.RunReport` of the run, if any, for its timing.
     """
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     by_name = {s.name: s for s in studies}
-    every = list(studies) + [s for v in (sensitivity or []) for s in v.studies]
+    every = list(studies) + [s for v in (sensitivity or []) for s in v.studies] + list(rule_studies or [])
     intro = ("Energy-optimal gaits of ERNIE with and without a reaction wheel stabilizer (RWS), against the claims of "
              "Section III of the paper. Reductions are 100 (c_baseline - c_RWS) / c_baseline at the same axis value; "
              "an infeasible point (no converged gait) is never counted as a cost.")
@@ -349,7 +373,14 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
     if run is not None:
         lines += ["", (f"Run: {run.n_points} points, {run.n_done_before} done before, {run.n_solved} solved and "
                        f"{run.n_infeasible} infeasible in this run, {run.elapsed:.0f} s wall time.")]
-    lines += ["", "## Claims", "", claims_table(claims(store, studies)), "",
+    other = claims(store, rule_studies) if rule_studies else None
+    rule_note = ("Eq. (14) takes each motor's rate by the trapezoid rule, w_i = (v_{i-1} + v_i) / 2, while the "
+                 "backward-Euler dynamics move the joints at v_i over interval i; the second column repeats every "
+                 "study optimised under w_i = v_i (`rate_rule='backward-euler'`). Every gait's energy under both "
+                 "rules is in the data tables' studies' gait files and in the optimal-gait table.")
+    lines += ["", "## Claims", "", claims_table(claims(store, studies), other), "",
+              *([rule_note, ""] if other is not None else []),
+              "## Orderings that physics guarantees", "", ordering_table(store, every), "",
               "## Optimal gaits (speed and step length free)", "", optimal_table(store, by_name.get("optimal")), ""]
     if sensitivity is not None:
         note = ("Each variant changes one number the paper leaves open (PROBLEM.md); the default row is the paper's "
@@ -374,7 +405,8 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
               else f"*{NOT_COMPUTED}*", ""]
     lines += ["## Data", ""]
     for s in every:
-        lines += [f"### {s.name}: {s.title}", "", study_table(store, s), ""]
+        rule = "" if s.cases[0].config.rate_rule == "trapezoid" else f" [optimised under {s.cases[0].config.rate_rule}]"
+        lines += [f"### {s.name}{rule}: {s.title}", "", study_table(store, s), ""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path

@@ -6,6 +6,7 @@ Re-running :func:`reproduce` on the same folder resumes: the store skips every p
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..config import ProblemConfig
@@ -15,27 +16,46 @@ from .paper import paper_studies
 from .report import write_report
 from .sensitivity import Variant, sensitivity_studies, sensitivity_variants
 from .store import ResultStore
-from .sweep import Study, baseline_chain, continuation_chain
+from .sweep import Study, continuation_chain, ordering_groups, ordering_pass, without_covered
 
 STORE_DIR = "store"
+OTHER_RULE = "backward-euler"  # the rate rule the studies are also optimised under (w_i = v_i)
+QUICK_RULE_STUDIES = ("optimal", "fig5")  # in quick mode only the headline studies are repeated under it
 
 
 def unique_chains(studies: list[Study]) -> list[list[ProblemConfig]]:
     """Every study's chains, without a chain whose points another chain holds (e.g. Fig. 8's 10 kg
     chains are Fig. 5's), longest first so that the longest work starts first."""
-    chains = [chain for s in studies for chain in s.chains()]
-    keys = [frozenset(c.key() for c in chain) for chain in chains]
-    kept = []
-    for i, chain in enumerate(chains):
-        covered = any((keys[i] < keys[j]) or (keys[i] == keys[j] and j < i) for j in range(len(chains)) if j != i)
-        if not covered:
-            kept.append(chain)
-    return sorted(kept, key=len, reverse=True)
+    return sorted(without_covered([chain for s in studies for chain in s.chains()]), key=len, reverse=True)
 
 
-def reproduction_plan(quick: bool = False) -> tuple[list[Study], list[Variant]]:
-    """The paper's studies and the sensitivity variants of a (quick) reproduction."""
-    return paper_studies(quick), sensitivity_variants(quick, long_step=not quick)
+def rule_studies(quick: bool = False, rule: str = OTHER_RULE) -> list[Study]:
+    """The paper's studies optimised under another rate rule of eq. (14), with the same names (their
+    configurations, hence keys, differ in ``rate_rule``); quick mode: the headline studies only."""
+    studies = paper_studies(quick, rate_rule=rule)
+    return [s for s in studies if s.name in QUICK_RULE_STUDIES] if quick else studies
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a reproduction runs: the paper's studies (the paper's trapezoid rule), the sensitivity
+    variants, and the paper's studies again under w_i = v_i (``rule_studies``)."""
+
+    studies: list[Study]
+    variants: list[Variant]
+    rule_studies: list[Study]
+
+    def runs(self) -> list[Study]:
+        """Every study to solve."""
+        return self.studies + sensitivity_studies(self.variants) + self.rule_studies
+
+    def chains(self) -> list[list[ProblemConfig]]:
+        return unique_chains(self.runs())
+
+
+def reproduction_plan(quick: bool = False) -> Plan:
+    """The studies of a (quick) reproduction."""
+    return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick), rule_studies(quick))
 
 
 def redraw_studies(store: ResultStore | None = None) -> list[Study]:
@@ -59,26 +79,27 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
     ``out_dir/report.md``; returns the report's path.
 
+    Two passes: every chain with continuation (:func:`continuation_chain`), then the ordering pass
+    (:func:`ordering_pass`) over every group of cases at one axis value. Each chain and each group is
+    one task whose seeds depend only on its own points and on the first pass's results, so the kept
+    results do not depend on the number of workers or on which task ran first.
+
     workers: local worker processes (default: one per CPU); scheduler: a Dask scheduler address
     instead; quick: the coarse grids (CI); solve: the optimiser (default ``solve_gait``).
     Raises :class:`ChainError` after writing the report if a chain raised (a bug or a dead worker);
     re-run to resume.
     """
     out_dir = Path(out_dir)
-    studies, variants = reproduction_plan(quick)
+    plan = reproduction_plan(quick)
     store = ResultStore(out_dir / STORE_DIR)
-    chains = unique_chains(studies + sensitivity_studies(variants))
-    run = run_chains(chains, store, solve=solve, solve_chain=continuation_chain, workers=workers, scheduler=scheduler,
-                     progress=progress, raise_on_error=False)
-    # second pass: a wheel point above its point-mass equivalent is re-solved from it (wheel idling)
-    wheel_chains = [chain for chain in chains if chain[0].has_wheel]
-    second = run_chains(wheel_chains, store, solve=solve, solve_chain=baseline_chain, workers=workers, scheduler=scheduler,
-                        progress=progress, raise_on_error=False, skip_stored=False)
+    run = run_chains(plan.chains(), store, solve=solve, solve_chain=continuation_chain, workers=workers,
+                     scheduler=scheduler, progress=progress, raise_on_error=False)
+    second = run_chains(ordering_groups(plan.runs()), store, solve=solve, solve_chain=ordering_pass, workers=workers,
+                        scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
     run.errors += second.errors
     run.elapsed += second.elapsed
-    draw_figures(store, out_dir, studies)
-    path = write_report(store, out_dir, studies, variants, run=run)
+    draw_figures(store, out_dir, plan.studies)
+    path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies)
     if run.errors:
         raise ChainError(run)
     return path
-

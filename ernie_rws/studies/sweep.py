@@ -217,52 +217,125 @@ def point_mass_equivalent(config: ProblemConfig) -> ProblemConfig:
     return replace(config, robot="point-mass", eta_neg_wheel=default.eta_neg_wheel, wheel_radius=default.wheel_radius)
 
 
-REGENERATIONS = (0.0, 0.5, 1.0)  # eta_neg of the wheel motor whose optima bound each other (Figs. 5 and 7)
+def without_covered(groups: Sequence[Sequence[ProblemConfig]]) -> list[list[ProblemConfig]]:
+    """``groups`` without any whose points another group holds (for equal ones, the later), in order."""
+    keys = [frozenset(c.key() for c in g) for g in groups]
+    return [list(g) for i, g in enumerate(groups)
+            if not any(keys[i] < keys[j] or (keys[i] == keys[j] and j < i) for j in range(len(groups)) if j != i)]
 
 
-def baseline_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
-    """Second pass over a wheel chain: make the orderings that physics guarantees hold at every point.
+def _ordering_rank(config: ProblemConfig) -> tuple:
+    return (config.has_wheel, config.eta_neg_wheel if config.has_wheel else 0.0)
 
-    - A wheel point must not cost more than its point-mass equivalent: the point-mass gait with the wheel
-      idling (:func:`idle_wheel_seed`) is a feasible wheel gait of exactly its cost.
-    - A wheel point must not cost more than the same point with less regeneration (eta_neg lower):
-      that gait is feasible here and its regenerated energy only grows with eta_neg.
 
-    A point above either bound sat in a worse local optimum and is re-solved from the bounding gait.
-    Every attempt is recorded; the cheapest converged result is kept. Candidates are tried in a fixed
-    order (point mass, then each lower regeneration), so the result does not depend on scheduling.
+def ordering_groups(studies: Sequence[Study]) -> list[list[ProblemConfig]]:
+    """The points the ordering pass visits together: at each axis value of each study, a baseline case
+    and the wheel cases measured against it, the point mass first, then the wheels by eta_neg rising.
+
+    Groups whose points another group holds are left out (Fig. 8's 10 kg pair is Fig. 5's), so no
+    point belongs to two groups and the groups can run in any order, in parallel.
+    """
+    groups = []
+    for study in studies:
+        for base in dict.fromkeys(c.baseline for c in study.cases if c.baseline is not None):
+            members = [study.case(base)] + [c for c in study.cases if c.baseline == base and c.config.has_wheel]
+            if len(members) < 2:
+                continue
+            for value in study.values:
+                groups.append(sorted((study.config(c, value) for c in members), key=_ordering_rank))
+    return without_covered(groups)
+
+
+def _cross_seed(source: GaitResult, target: ProblemConfig) -> tuple[object, str]:
+    """The seed ``source`` (another case's optimum at the same axis value) gives ``target``, and its label.
+
+    A point-mass gait becomes a wheel gait with the wheel idling (:func:`idle_wheel_seed`: a feasible
+    wheel gait of exactly its cost); any other gait seeds as it is (a wheel is dropped or kept).
+    """
+    if target.has_wheel and not source.config.has_wheel:
+        return idle_wheel_seed(source, target), f"idle-wheel:{source.config.key()}"
+    return source, f"cross:{source.config.key()}"
+
+
+def ordering_pass(group: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
+    """The final pass over one group (:func:`ordering_groups`): make the orderings physics guarantees hold.
+
+    - A wheel point costs no more than its point mass: the point-mass gait with the wheel idling is a
+      feasible wheel gait of exactly its cost.
+    - A wheel point costs no more with more regeneration (eta_neg higher): the gait is feasible there
+      and its regenerated energy only grows with eta_neg.
+
+    Every point of the group is re-solved from every other member's current optimum, in the group's
+    order (the point mass first, from the wheel gaits with the wheel dropped; then each wheel from the
+    point mass and the other wheels), and the cheapest converged result is kept; a wheel is so seeded
+    from every bound of its orderings after that bound's own pass. Every attempt is recorded; a
+    (point, source) pair tried in an earlier run is not tried again, so a resumed pass finishes the
+    same way as an uninterrupted one. The group is visited in a fixed order by one task, so the result
+    does not depend on scheduling.
     """
     outcomes = []
-    for config in chain:
-        if not config.has_wheel:
-            continue
-        record = store.record(config) or {}
+    for target in group:
+        record = store.record(target) or {}
         attempts = list(record.get("attempts", []))
         tried = {str(a.get("seed", "")) for a in attempts}
-        current = store.get(config)
-        bounds = [("idle-wheel", point_mass_equivalent(config))] + [
-            ("lower-regen", replace(config, eta_neg_wheel=e)) for e in REGENERATIONS if e < config.eta_neg_wheel]
-        for kind, other in bounds:
-            base = store.get(other)
-            if base is None or (current is not None and current.cost_of_transport <= base.cost_of_transport * (1 + 1e-9)):
+        current = store.get(target)
+        for other in group:
+            if other is target:
                 continue
-            if kind == "idle-wheel":
-                seed = idle_wheel_seed(base, config)
-                label = seed.label
-            else:
-                seed, label = base, f"lower-regen:{other.key()}"
+            source = store.get(other)
+            if source is None:
+                continue
+            seed, label = _cross_seed(source, target)
             if label in tried:
-                continue  # tried in an earlier run
-            candidate = solve(config, seed=seed)
+                continue
+            tried.add(label)
+            candidate = solve(target, seed=seed)
             attempts.append(attempt_record(candidate, seed=label))
             if candidate.success and _cost(candidate) < _cost(current):
                 current = candidate
-                outcomes.append({"key": config.key(), "outcome": "improved", "status": candidate.status, "seed": label})
+                outcomes.append({"key": target.key(), "outcome": "improved", "status": candidate.status, "seed": label})
         if len(attempts) == len(record.get("attempts", [])):
             continue  # nothing tried
         if current is not None:
             store.put(current, attempts=attempts)
         else:
-            last = store.get(config, infeasible=True)
-            store.put_infeasible(config, record.get("status", "not converged"), last_iterate=last, attempts=attempts)
+            last = store.get(target, infeasible=True)
+            store.put_infeasible(target, record.get("status", "not converged"), last_iterate=last, attempts=attempts)
     return outcomes
+
+
+ORDERING_RTOL = 1e-5  # [-] a bound counts as broken above this relative excess (final relaxation ~1e-6; claims print 0.1 %)
+
+
+@dataclass(frozen=True)
+class OrderingViolation:
+    """A point where an ordering physics guarantees does not hold in the store."""
+
+    study: str
+    value: float  # on the study's axis
+    point: ProblemConfig
+    bound: ProblemConfig  # the point whose cost bounds it
+    cost: float  # c_et of ``point`` [-]
+    bound_cost: float  # c_et of ``bound`` [-]
+    rule: str  # "wheel above its point mass" or "more regeneration costs more"
+
+
+def ordering_violations(store: ResultStore, studies: Sequence[Study], rtol: float = ORDERING_RTOL) -> list[OrderingViolation]:
+    """Every wheel point costing more than its point mass, or than the same wheel with less regeneration."""
+    found = []
+    for study in studies:
+        for base in dict.fromkeys(c.baseline for c in study.cases if c.baseline is not None):
+            wheels = sorted((c for c in study.cases if c.baseline == base and c.config.has_wheel),
+                            key=lambda c: c.config.eta_neg_wheel)
+            for value in study.values:
+                pm = study.config(study.case(base), value)
+                configs = [study.config(c, value) for c in wheels]
+                costs = {c.key(): _cost(store.get(c)) for c in [pm, *configs]}
+                for k, w in enumerate(configs):
+                    bounds = [(pm, "wheel above its point mass")] + [
+                        (lo, "more regeneration costs more") for lo in configs[:k] if lo.eta_neg_wheel < w.eta_neg_wheel]
+                    for bound, rule in bounds:
+                        c, b = costs[w.key()], costs[bound.key()]
+                        if math.isfinite(c) and math.isfinite(b) and c > b * (1 + rtol):
+                            found.append(OrderingViolation(study.name, value, w, bound, c, b, rule))
+    return found
