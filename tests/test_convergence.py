@@ -69,3 +69,37 @@ def test_point_config_is_the_headline_configuration():
     c = point_config("v* 0.18", "wheel", "backward-euler", 60)
     assert (c.robot, c.added_mass, c.eta_neg_wheel, c.speed, c.rate_rule, c.N) == ("wheel", 10.0, 1.0, 0.18, "backward-euler", 60)
     assert point_config("optimal gait", "point mass", "trapezoid", 30).speed is None
+
+
+def test_second_pass_tries_the_built_in_seed_and_the_other_optima_once(tmp_path):
+    """At each (case, N) every point is re-solved from the built-in seed and from the other three
+    optima, the cheapest kept (so the wheel ends at or below its point mass); a re-run solves nothing."""
+    import dataclasses
+
+    from ernie_rws.studies.convergence import convergence_groups, convergence_pass
+
+    from _fake_solve import make_result
+
+    (group, *_) = convergence_groups(grids=(5,))
+    store = ResultStore(tmp_path)
+    costs = {c.key(): 0.1 + 0.01 * k for k, c in enumerate(group)}  # the wheel starts above the point mass
+    for c in group:
+        store.put(dataclasses.replace(make_result(c), cost_of_transport=costs[c.key()]))
+    calls = []
+
+    def solve(config, seed=None):
+        calls.append((config.key(), getattr(seed, "label", None) if seed is not None else "built-in"))
+        source = getattr(seed, "config", None)
+        base = 0.2 if seed is None else (costs[source.key()] if source is not None else 0.1)
+        return dataclasses.replace(make_result(config), cost_of_transport=base * 0.999)
+
+    convergence_pass(group, store, solve)
+    assert len(calls) == len(group) * len(group)  # built-in + the other three, per point
+    assert sum(label == "built-in" for _, label in calls) == len(group)
+    pm = [c for c in group if not c.has_wheel]
+    wheels = [c for c in group if c.has_wheel]
+    for w in wheels:
+        same_rule_pm = next(p for p in pm if p.rate_rule == w.rate_rule)
+        assert store.get(w).cost_of_transport <= store.get(same_rule_pm).cost_of_transport
+    convergence_pass(group, store, solve)
+    assert len(calls) == len(group) * len(group)

@@ -3,8 +3,10 @@
 The 10 kg point mass and the 10 kg wheel (eta_neg 1), at v* = 0.18 and at the optimal gait (speed and
 step free), optimised under each rate rule of eq. (14) at N = 30, 60, 120 and 240 waypoints. Each
 (case, rule) is one continuation chain along N: every grid is seeded from the converged coarser one
-(resampled), so a chain follows one optimum as it refines. Every optimum carries its energy under
-both rules, so the table shows what the other rule makes of it.
+(resampled), so a chain follows one optimum as it refines; a second pass re-solves every point from
+the built-in seed at its own N and from the other rule's and the other robot's optima at that N
+(:func:`convergence_pass`), and keeps the cheapest. Every optimum carries its energy under both
+rules, so the table shows what the other rule makes of it.
 
 ``ernie-rws convergence --out DIR`` runs it into ``DIR/store`` (resumable) and writes
 ``DIR/convergence.md`` and ``DIR/convergence.png``.
@@ -36,6 +38,39 @@ def point_config(case: str, robot: str, rule: str, N: int) -> ProblemConfig:
 def convergence_chains(grids=GRIDS, rules=RATE_RULES) -> list[list[ProblemConfig]]:
     """One chain along N per (case, robot, rate rule), coarse to fine."""
     return [[point_config(case, robot, rule, N) for N in grids] for case in CASES for robot in ROBOTS for rule in rules]
+
+
+def convergence_groups(grids=GRIDS, rules=RATE_RULES) -> list[list[ProblemConfig]]:
+    """The points of one (case, N) under every robot and rule: the point mass first (each rule), then the
+    wheel - the group :func:`convergence_pass` re-solves from each other's optima."""
+    return [[point_config(case, robot, rule, N) for robot in ROBOTS for rule in rules] for case in CASES for N in grids]
+
+
+def convergence_pass(group, store: ResultStore, solve) -> list[dict]:
+    """The second pass over one (case, N): every point also from the built-in seed at this N (a chain
+    along N follows one optimum; a finer grid can hold a better one), then from every other member's
+    optimum (the other rule's optimum is feasible under this rule; the point mass, with the wheel
+    idling, bounds the wheel) - :func:`~ernie_rws.studies.sweep.ordering_pass`. The cheapest
+    converged attempt is kept."""
+    from .store import attempt_record
+    from .sweep import ordering_pass
+
+    outcomes = []
+    for config in group:
+        record = store.record(config) or {}
+        attempts = list(record.get("attempts", []))
+        if any(a.get("seed") == "built-in" for a in attempts):
+            continue
+        current, candidate = store.get(config), solve(config, seed=None)
+        attempts.append(attempt_record(candidate, seed="built-in"))
+        better = candidate.success and (current is None or candidate.cost_of_transport < current.cost_of_transport)
+        if better or current is not None:
+            store.put(candidate if better else current, attempts=attempts)
+        else:
+            store.put_infeasible(config, candidate.status, last_iterate=candidate, attempts=attempts)
+        if better:
+            outcomes.append({"key": config.key(), "outcome": "improved", "seed": "built-in"})
+    return outcomes + ordering_pass(group, store, solve)
 
 
 @dataclass(frozen=True)
@@ -134,12 +169,15 @@ def run_convergence(out_dir: str | Path, workers: int | None = None, scheduler: 
                     progress: bool = True, solve=None) -> Path:
     """Solve every chain into ``out_dir/store``, then write ``convergence.md`` and ``convergence.png``."""
     from .execution import run_chains
+    from .sweep import continuation_chain
 
     out_dir = Path(out_dir)
     grids = QUICK_GRIDS if quick else GRIDS
     store = ResultStore(out_dir / "store")
-    run_chains(convergence_chains(grids), store, solve=solve, workers=workers, scheduler=scheduler, progress=progress,
-               raise_on_error=False)
+    run_chains(convergence_chains(grids), store, solve=solve, solve_chain=continuation_chain, workers=workers,
+               scheduler=scheduler, progress=progress, raise_on_error=False)
+    run_chains(convergence_groups(grids), store, solve=solve, solve_chain=convergence_pass, workers=workers,
+               scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
     fig = plot_convergence(store, grids)
     fig.savefig(out_dir / "convergence.png", dpi=120)
     path = out_dir / "convergence.md"

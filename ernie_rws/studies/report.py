@@ -352,12 +352,14 @@ def sensitivity_table(store: ResultStore, variants: list[Variant], studies: list
 
 
 def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: list[Study],
-                 sensitivity: list[Variant] | None = None, *, run=None, rule_studies: list[Study] | None = None) -> Path:
+                 sensitivity: list[Variant] | None = None, *, run=None, rule_studies: list[Study] | None = None,
+                 sections: list[tuple[str, str]] = ()) -> Path:
     """Write ``out_dir/report.md`` from ``store``; figures already drawn into ``out_dir`` are linked.
 
     studies: the paper's studies (by name: optimal, fig4, fig5, fig7, fig8); sensitivity: the
     variants whose studies were run (None: no sensitivity table); rule_studies: the paper's studies
-    optimised under w_i = v_i (a second column of the claims table); run: the
+    optimised under w_i = v_i (a second column of the claims table); sections: further (title,
+    markdown) sections, written before the figures; run: the
     :class:`~ernie_rws.studies.execution.RunReport` of the run, if any, for its timing.
     """
     store = store if isinstance(store, ResultStore) else ResultStore(store)
@@ -386,6 +388,8 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
         note = ("Each variant changes one number the paper leaves open (PROBLEM.md); the default row is the paper's "
                 "studies above. 'not computed' at d_s/l 1.0: that run recomputed the optimal-gait claim only.")
         lines += ["## Sensitivity of the headline claims", "", note, "", sensitivity_table(store, sensitivity, studies), ""]
+    for title, body in sections:
+        lines += [f"## {title}", "", body, ""]
     lines += ["## Figures", ""]
     for name, caption in CAPTIONS.items():
         png, svg = figure_paths(out_dir, name)

@@ -10,6 +10,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..config import ProblemConfig
+from .convergence import (
+    GRIDS,
+    QUICK_GRIDS,
+    convergence_chains,
+    convergence_groups,
+    convergence_pass,
+    convergence_report,
+    plot_convergence,
+)
 from .execution import ChainError, run_chains
 from .figures import draw_figures
 from .paper import paper_studies
@@ -39,11 +48,13 @@ def rule_studies(quick: bool = False, rule: str = OTHER_RULE) -> list[Study]:
 @dataclass(frozen=True)
 class Plan:
     """What a reproduction runs: the paper's studies (the paper's trapezoid rule), the sensitivity
-    variants, and the paper's studies again under w_i = v_i (``rule_studies``)."""
+    variants, the paper's studies again under w_i = v_i (``rule_studies``) and the grid convergence
+    of the headline configurations (``grids``)."""
 
     studies: list[Study]
     variants: list[Variant]
     rule_studies: list[Study]
+    grids: tuple[int, ...]
 
     def runs(self) -> list[Study]:
         """Every study to solve."""
@@ -52,10 +63,30 @@ class Plan:
     def chains(self) -> list[list[ProblemConfig]]:
         return unique_chains(self.runs())
 
+    def convergence_groups(self) -> list[list[ProblemConfig]]:
+        """The convergence study's second-pass groups, without those whose points the studies hold (their
+        N = 60 points are the paper's; the ordering pass of the studies takes care of them)."""
+        studied = {c.key() for chain in self.chains() for c in chain}
+        return [g for g in convergence_groups(self.grids) if not any(c.key() in studied for c in g)]
+
 
 def reproduction_plan(quick: bool = False) -> Plan:
     """The studies of a (quick) reproduction."""
-    return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick), rule_studies(quick))
+    return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick), rule_studies(quick),
+                QUICK_GRIDS if quick else GRIDS)
+
+
+def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[str, str]]:
+    """The report's sections beyond the paper's claims: (title, markdown), figures drawn into ``out_dir``."""
+    fig = plot_convergence(store, plan.grids)
+    fig.savefig(out_dir / "convergence.png", dpi=120)
+    fig.savefig(out_dir / "convergence.svg")
+    convergence = (f"c_et of the 10 kg point mass and the 10 kg wheel (eta_neg 1) at N = {', '.join(map(str, plan.grids))}, "
+                   "optimised under each rate rule, both energies of each optimum, and the N from which each figure is "
+                   "within 0.5 % of the finest grid (the reduction: within 0.5 point). `ernie-rws convergence --out DIR` "
+                   "runs this study alone.\n\n" + convergence_report(store, plan.grids) +
+                   "\n\n![Grid convergence](convergence.png)")
+    return [("Grid convergence", convergence)]
 
 
 def redraw_studies(store: ResultStore | None = None) -> list[Study]:
@@ -79,10 +110,12 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
     ``out_dir/report.md``; returns the report's path.
 
-    Two passes: every chain with continuation (:func:`continuation_chain`), then the ordering pass
-    (:func:`ordering_pass`) over every group of cases at one axis value. Each chain and each group is
-    one task whose seeds depend only on its own points and on the first pass's results, so the kept
-    results do not depend on the number of workers or on which task ran first.
+    Passes: every chain with continuation (:func:`continuation_chain`), then the ordering pass
+    (:func:`ordering_pass`) over every group of cases at one axis value; then the grid convergence's
+    chains along N and its second pass (:func:`convergence_pass`). Each chain and each group is one
+    task whose seeds depend only on its own points and on the earlier passes' results, and no point
+    belongs to two tasks of a pass, so the kept results do not depend on the number of workers or
+    on which task ran first.
 
     workers: local worker processes (default: one per CPU); scheduler: a Dask scheduler address
     instead; quick: the coarse grids (CI); solve: the optimiser (default ``solve_gait``).
@@ -96,10 +129,17 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
                      scheduler=scheduler, progress=progress, raise_on_error=False)
     second = run_chains(ordering_groups(plan.runs()), store, solve=solve, solve_chain=ordering_pass, workers=workers,
                         scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
-    run.errors += second.errors
-    run.elapsed += second.elapsed
+    # the grid convergence, after the studies: its N = 60 points are theirs, already stored
+    third = run_chains(convergence_chains(plan.grids), store, solve=solve, solve_chain=continuation_chain,
+                       workers=workers, scheduler=scheduler, progress=progress, raise_on_error=False)
+    fourth = run_chains(plan.convergence_groups(), store, solve=solve, solve_chain=convergence_pass, workers=workers,
+                        scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
+    for later in (second, third, fourth):
+        run.errors += later.errors
+        run.elapsed += later.elapsed
     draw_figures(store, out_dir, plan.studies)
-    path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies)
+    path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
+                        sections=extra_sections(store, out_dir, plan))
     if run.errors:
         raise ChainError(run)
     return path
