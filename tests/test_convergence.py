@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 
+from ernie_rws.config import ProblemConfig
 from ernie_rws.model import GRAVITY
 from ernie_rws.studies import ResultStore
 from ernie_rws.studies.convergence import (
@@ -69,6 +70,16 @@ def test_point_config_is_the_headline_configuration():
     c = point_config("v* 0.18", "wheel", "backward-euler", 60)
     assert (c.robot, c.added_mass, c.eta_neg_wheel, c.speed, c.rate_rule, c.N) == ("wheel", 10.0, 1.0, 0.18, "backward-euler", 60)
     assert point_config("optimal gait", "point mass", "trapezoid", 30).speed is None
+    assert point_config("v* 0.18", "wheel", "trapezoid", 60) == ProblemConfig(added_mass=10.0, speed=0.18)  # the paper's
+
+
+def test_time_step_bounds_keep_the_half_step_duration_bounds_on_every_grid():
+    """(N - 1) h_min and (N - 1) h_max are the same on every grid (Table I's at N = 60)."""
+    default = ProblemConfig()
+    for N in (20, 30, 60, 120, 240):
+        c = point_config("v* 0.18", "point mass", "trapezoid", N)
+        assert (N - 1) * c.h_min == pytest.approx(59 * default.h_min, rel=1e-10)
+        assert (N - 1) * c.h_max == pytest.approx(59 * default.h_max, rel=1e-10)
 
 
 def test_second_pass_tries_the_built_in_seed_and_the_other_optima_once(tmp_path):

@@ -31,8 +31,23 @@ ROBOTS = {"point mass": {"robot": "point-mass"}, "wheel": {"robot": "wheel", "et
 MASS = 10.0  # [kg] the headline configurations' added mass
 
 
+REFERENCE_N = 60  # waypoints at which Table I's time-step bounds h_min, h_max apply
+
+
+def time_step_bounds(N: int) -> dict[str, float]:
+    """h_min and h_max [s] at N waypoints: Table I's values at N = 60, scaled by 59 / (N - 1), so that the
+    half step's duration T = (N - 1) h keeps the same bounds on every grid. Unscaled, h_min = 5 ms
+    forces T >= 1.195 s at N = 240 (measured: every N = 240 optimum of the headline configurations sat
+    on that bound, at c_et 25 % above N = 120), which is a different problem, not a finer grid."""
+    default = ProblemConfig()
+    if N == REFERENCE_N:
+        return {"h_min": default.h_min, "h_max": default.h_max}
+    scale = (REFERENCE_N - 1) / (N - 1)
+    return {"h_min": float(f"{default.h_min * scale:.12g}"), "h_max": float(f"{default.h_max * scale:.12g}")}
+
+
 def point_config(case: str, robot: str, rule: str, N: int) -> ProblemConfig:
-    return ProblemConfig(added_mass=MASS, N=N, rate_rule=rule, **CASES[case], **ROBOTS[robot])
+    return ProblemConfig(added_mass=MASS, N=N, rate_rule=rule, **time_step_bounds(N), **CASES[case], **ROBOTS[robot])
 
 
 def convergence_chains(grids=GRIDS, rules=RATE_RULES) -> list[list[ProblemConfig]]:
