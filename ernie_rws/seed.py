@@ -121,8 +121,18 @@ def _pendulum_angles(theta0: float, radius: float, duration: float, N: int) -> n
     return np.interp(np.linspace(0.0, t[-1], N), t, theta)
 
 
-def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None = None, speed: float | None = None) -> Seed:
-    """The built-in seed: an inverted-pendulum walk at the problem's speed or step length."""
+def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None = None, speed: float | None = None, *,
+                  hip_drop: float = 0.0, pitch: float = 0.0, timing: float = 0.0) -> Seed:
+    """The built-in seed: an inverted-pendulum walk at the problem's speed or step length.
+
+    ``step`` [m] and ``speed`` [-] replace the seed's defaults where the problem leaves them free.
+    The perturbations of a multi-start search (all zero: the built-in seed, bit for bit):
+    ``hip_drop`` [m] lowers the hip path by up to this much at mid-step (a bump 4 s (1 - s)), the
+    legs following by inverse kinematics; ``pitch`` [rad] tilts the torso by a constant angle (the
+    hip joints, relative to the torso, compensate so that the thighs keep their absolute angles);
+    ``timing`` [-] in (-1, 1) warps the phase, s -> s + timing s (1 - s): positive values move
+    mid-stance earlier (and the swing foot's progression with it).
+    """
     N = config.N
     vel_scale = math.sqrt(GRAVITY * LEG_LENGTH)
     if config.step_length is not None:
@@ -137,8 +147,14 @@ def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None =
     s = np.linspace(0.0, 1.0, N)
     stance_x = d_s / 2  # the hip goes from x = 0 to d_s over the stance foot at d_s / 2 ...
     theta = _pendulum_angles(math.asin(min(stance_x / reach, 0.99)), reach, (N - 1) * h, N)
+    if timing:
+        s = s + timing * s * (1.0 - s)  # monotone for |timing| < 1; the ends stay put
+        theta = np.interp(s, np.linspace(0.0, 1.0, N), theta)
     x_h = stance_x + reach * np.sin(theta)
-    z_h = np.clip(reach * np.cos(theta), config.hip_height_min + 0.005, config.hip_height_max - 0.005)
+    z_h = reach * np.cos(theta)
+    if hip_drop:
+        z_h = z_h - hip_drop * 4 * s * (1 - s)
+    z_h = np.clip(z_h, config.hip_height_min + 0.005, config.hip_height_max - 0.005)
     smooth = s * s * (3 - 2 * s)
     swing_x = -d_s / 2 + smooth * 2 * d_s  # ... while the swing foot goes from -d_s/2 to 3 d_s/2
     lift = clearance(s, config.clearance_max, config.clearance_scale) if config.clearance else 0.05 * 4 * s * (1 - s)
@@ -153,6 +169,10 @@ def pendulum_seed(config: ProblemConfig, robot: ErnieModel, step: float | None =
     q[:, robot.index("left_knee")] = np.maximum(k1, k_stance)
     q[:, robot.index("right_hip")] = th2
     q[:, robot.index("right_knee")] = np.maximum(k2, k_stance)
+    if pitch:
+        q[:, robot.index("pitch")] = pitch
+        q[:, robot.index("left_hip")] -= pitch
+        q[:, robot.index("right_hip")] -= pitch
     q = _make_periodic(robot, q)
     v = np.zeros_like(q)
     v[1:] = (q[1:] - q[:-1]) / h

@@ -8,6 +8,11 @@ Layout of a store folder::
     index.csv           one row per configuration: flattened config, summary() figures, status, attempts
     .lock               the lock every writer holds (filelock)
     damaged/<stamp>/    files :meth:`ResultStore.repair_damage` moved aside (never deleted)
+    search/<key>/<i>.npz, <i>.json
+                        a multi-start search of one configuration (:mod:`ernie_rws.studies.search`):
+                        every seed's result (converged or not) and its record (seed index, label and
+                        parameters, status, cost, SHA-256 of the gait file); the best converged one is
+                        also the key's main gait above when it is the cheapest the store knows
 
 ``<key>`` is :meth:`ProblemConfig.key`. The gait and record files are the truth; ``index.csv`` is
 derived from them and rebuilt by :meth:`ResultStore.reindex` whenever it misses one (a writer killed
@@ -49,7 +54,7 @@ from ..result import json_default as _json_default
 
 INDEX_NAME = "index.csv"
 LOCK_NAME = ".lock"
-GAITS_DIR, RECORDS_DIR, DAMAGED_DIR = "gaits", "records", "damaged"
+GAITS_DIR, RECORDS_DIR, DAMAGED_DIR, SEARCH_DIR = "gaits", "records", "damaged", "search"
 LOCK_TIMEOUT = 300.0  # [s] a put holds the lock for milliseconds; this only guards against a hung writer
 STALE_TEMP_AGE = 3600.0  # [s] temporary files older than this are leftovers of a killed writer
 _KEY = re.compile(r"^[0-9a-f]{20}$")
@@ -357,6 +362,75 @@ class ResultStore:
                 path.unlink()
             self._write_record(record)
             self._write_index_row(record)
+
+    # -- multi-start searches ---------------------------------------------------------------------
+    def search_dir(self, config: ProblemConfig | str) -> Path:
+        """The folder of a configuration's multi-start search (``search/<key>/``)."""
+        return self.root / SEARCH_DIR / _key(config)
+
+    def put_search(self, result: GaitResult, index: int, seed: dict) -> Path:
+        """Store one seed's result of a multi-start search, converged or not; returns its record's path.
+
+        ``index`` is the seed's place in the search (>= 0), ``seed`` its label and parameters (JSON-able:
+        ``{"label": str, "params": {...}}``). A last iterate holding NaN or inf keeps only its record.
+        Atomic like :meth:`put`; the key's main gait is not touched (see :meth:`offer`).
+        """
+        if not (isinstance(index, int) and index >= 0):
+            raise StoreError(f"search index {index!r} is not allowed; allowed: an integer >= 0")
+        folder = self.search_dir(result.config)
+        finite = all(np.all(np.isfinite(getattr(result, k))) for k in ARRAYS)
+        summary = result.summary()
+        record = {
+            "key": result.config.key(), "index": index, "seed": seed, "config": result.config.to_dict(),
+            "status": str(result.status), "success": bool(result.success), "has_gait": bool(finite),
+            "cost_of_transport": float(result.cost_of_transport) if result.success else None,
+            "timestamp": datetime.now(timezone.utc).isoformat(),
+            "figures": summary if result.success else {k: summary[k] for k in DIAGNOSTICS}, "gait_sha256": None,
+        }
+        with self._locked():
+            gait = folder / f"{index}.npz"
+            if finite:
+                save_gait(result, gait)
+                record["gait_sha256"] = file_sha256(gait)
+            elif gait.is_file():
+                gait.unlink()
+            text = json.dumps(record, indent=1, default=_json_default)
+            return atomic_write(folder / f"{index}.json", lambda fh: fh.write(text))
+
+    def search_records(self, config: ProblemConfig | str) -> list[dict]:
+        """The records of a configuration's search, by seed index (an empty list if there is none)."""
+        folder = self.search_dir(config)
+        out = []
+        for path in folder.glob("*.json") if folder.is_dir() else ():
+            if path.stem.isdigit():
+                try:
+                    out.append(json.loads(path.read_text(encoding="utf-8")))
+                except json.JSONDecodeError as exc:
+                    raise StoreError(f"{path}: not a readable search record ({exc})") from None
+        return sorted(out, key=lambda r: r["index"])
+
+    def search_result(self, config: ProblemConfig | str, index: int) -> GaitResult | None:
+        """The gait of seed ``index`` of a configuration's search (converged or not), or None."""
+        path = self.search_dir(config) / f"{int(index)}.npz"
+        return load_gait(path) if path.is_file() else None
+
+    def offer(self, result: GaitResult, attempt: dict) -> bool:
+        """Make a converged ``result`` the key's main gait if the store holds none cheaper; True if it did.
+
+        ``attempt`` (see :func:`attempt_record`) is appended to the point's attempts either way.
+        """
+        with self._locked():
+            record = self.record(result.config) or {}
+            attempts = [*record.get("attempts", []), attempt]
+            current = self.get(result.config)
+            better = result.success and (current is None or result.cost_of_transport < current.cost_of_transport)
+            if better:
+                self.put(result, attempts=attempts)
+            elif record:
+                record["attempts"] = attempts
+                self._write_record(record)
+                self._write_index_row(record)
+            return better
 
     def _stored(self, record: dict) -> None:
         """Called after every put with the point's record (a hook: a worker's store sends the point on)."""
