@@ -9,7 +9,7 @@ import sys
 from ..errors import ErnieError
 
 # subcommand modules, in the order of the pipeline
-COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "figures", "reproduce", "convergence", "store", "simulate", "play",
+COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "search", "figures", "reproduce", "convergence", "store", "simulate", "play",
             "plot")
 
 
