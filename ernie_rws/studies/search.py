@@ -308,8 +308,8 @@ def run_search(config: ProblemConfig, K: int, store: ResultStore | str | Path, s
                     continue
                 _store_seed(store, by_index[index], result)
                 n_converged += bool(result.success)
-                bar.update(1)
                 bar.set_postfix(converged=n_converged, refresh=False)
+                bar.update(1)
     finally:
         bar.close()
     return SearchRun(config.key(), len(seeds), len(todo) - len(errors), len(seeds) - len(todo), n_converged,
@@ -344,13 +344,12 @@ def _pool(workers, scheduler, executor, n_tasks):
 
 COST_TOLERANCE = 1e-3  # [-] relative c_et difference below which two results may be one optimum
 # [rad] RMS distance of the joint angles (torso pitch, hips, knees) over a common phase grid below
-# which two results are one optimum. Two solves that reach the same optimum from different seeds
-# agree to IPOPT's tolerances: their joint paths differ by well under 1e-3 rad. Distinct optima of
-# this problem differ in how the knees and the torso move (tenths of a radian over part of the
-# step); a one-waypoint shift of the touchdown timing at N = 30 moves a knee path by ~0.05 rad RMS.
-# 0.02 rad (1.1 deg) sits between the two: above solver noise by more than an order of magnitude,
-# below any difference that changes what the robot does.
-TRAJECTORY_TOLERANCE = 0.02
+# which two results are one optimum. Measured (wheel, v* 0.18): seeds that reach the same optimum
+# agree to 1e-11 rad (N = 20, three seeds; N = 30, two seeds), while the closest two distinct optima
+# of the K = 4 smoke search at N = 30 are 0.0155 rad apart (and 0.11 % in c_et), the others 0.057 rad.
+# 5e-3 rad (0.3 deg) sits between: eight orders above the solver's agreement, a third of the
+# smallest distance between distinct optima seen.
+TRAJECTORY_TOLERANCE = 5e-3
 JOINTS = ("pitch", "left_hip", "left_knee", "right_hip", "right_knee")  # compared in trajectory_distance
 PHASE_POINTS = 101  # points of the common normalised phase grid
 

@@ -22,7 +22,16 @@ from ..result import GaitResult
 from .figures import reduction_percent
 from .paper import FIG6_SPEED, QUICK_N, REGENS, point_mass, wheel
 from .report import markdown_table
-from .search import SEARCH_SEEDS, SearchRun, SearchSummary, run_search, search_results, search_summary
+from .search import (
+    COST_TOLERANCE,
+    SEARCH_SEEDS,
+    TRAJECTORY_TOLERANCE,
+    SearchRun,
+    SearchSummary,
+    run_search,
+    search_results,
+    search_summary,
+)
 from .store import ResultStore
 
 QUICK_SEEDS = 4  # seeds per configuration in quick mode
@@ -114,7 +123,8 @@ def search_section(store: ResultStore | str | Path, quick: bool = False) -> str:
     lines = ["## Multi-start search of the headline configurations", "",
              "Each configuration is solved from K seeds (the built-in seed, the best optima of the variants "
              "before it in the table, perturbed pendulum seeds and random wheel kicks; `ernie-rws search`). "
-             "Results within 0.1 % in c_et and 0.02 rad RMS in the joint paths count as one local optimum. "
+             f"Results within {100 * COST_TOLERANCE:g} % in c_et and {TRAJECTORY_TOLERANCE:g} rad RMS in the joint paths "
+             "count as one local optimum. "
              "Reductions against the point mass, three ways: best wheel against best point mass (the claim), "
              "best wheel against the point mass's median local optimum, and median against median.", ""]
     for case, items in _by_case(quick).items():

@@ -1,0 +1,192 @@
+"""The multi-start search: reproducible seeds, every result kept and resumed, local optima told apart."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from ernie_rws.cli import main
+from ernie_rws.config import ProblemConfig
+from ernie_rws.errors import ConfigError, StoreError
+from ernie_rws.seed import pendulum_seed
+from ernie_rws.studies.search import (
+    TRAJECTORY_TOLERANCE,
+    _robot,
+    cluster_optima,
+    run_search,
+    search_seeds,
+    search_summary,
+    trajectory_distance,
+)
+from ernie_rws.studies.search_report import (
+    IDLE,
+    KICK,
+    OTHER,
+    headline_search_configs,
+    plot_search_histograms,
+    search_section,
+    wheel_strategy,
+)
+from ernie_rws.studies.store import ResultStore
+
+CONFIG = ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=0.18, N=20)
+K = 3
+
+
+class CountingSolve:
+    """The optimiser, counting its calls (run in a thread pool, so the count is this process's)."""
+
+    def __init__(self):
+        self.calls = 0
+        self._lock = threading.Lock()
+
+    def __call__(self, config, seed=None):
+        from ernie_rws.solve import solve_gait
+
+        with self._lock:
+            self.calls += 1
+        return solve_gait(config, seed)
+
+
+def _search(store, solve, **kw):
+    with ThreadPoolExecutor(1) as pool:
+        return run_search(CONFIG, K, store, executor=pool, solve=solve, progress=False, **kw)
+
+
+@pytest.fixture(scope="module")
+def searched(tmp_path_factory):
+    """A K = 3 search of the N = 20 wheel at v* 0.18 into a fresh store, and the solve calls it made."""
+    store = ResultStore(tmp_path_factory.mktemp("search"))
+    solve = CountingSolve()
+    run = _search(store, solve)
+    return store, run, solve.calls
+
+
+@pytest.fixture(scope="module")
+def gait(searched):
+    store, _, _ = searched
+    return store.search_result(CONFIG, 0)
+
+
+def test_seeds_are_reproducible_and_differ_across_rng_seeds():
+    """The same (config, K, seed) gives identical seeds; another seed= gives other random seeds."""
+    a, b, c = search_seeds(CONFIG, 5, 0), search_seeds(CONFIG, 5, 0), search_seeds(CONFIG, 5, 1)
+    assert [s.params for s in a] == [s.params for s in b]
+    assert all(np.array_equal(x.seed.q, y.seed.q) and np.array_equal(x.seed.u, y.seed.u) for x, y in zip(a, b))
+    assert all(not np.array_equal(x.seed.q, y.seed.q) for x, y in zip(a[1:], c[1:]))
+    assert {s.params["kind"] for s in a} == {"built-in", "pendulum", "wheel-kick"}
+    json.dumps([s.record() for s in a])  # the parameters are JSON-able
+
+
+def test_first_seed_is_the_unperturbed_pendulum_seed():
+    """Seed 0 is pendulum_seed's output, bit for bit."""
+    first = search_seeds(CONFIG, 2, 7)[0].seed
+    built_in = pendulum_seed(CONFIG, _robot(CONFIG))
+    assert all(np.array_equal(getattr(first, k), getattr(built_in, k)) for k in ("q", "v", "u", "lam"))
+    assert first.h == built_in.h
+
+
+def test_other_optima_come_first_and_leave_the_random_draws_alone(gait):
+    """Other variants' optima follow the built-in seed; the j-th random seed does not depend on them."""
+    plain, seeded = search_seeds(CONFIG, 4, 0), search_seeds(CONFIG, 5, 0, others=[gait])
+    assert seeded[1].params["kind"] == "result" and seeded[1].params["source"] == CONFIG.key()
+    assert [s.params for s in seeded[2:]] == [s.params for s in plain[1:]]
+
+
+def test_bad_counts_are_refused_naming_the_field():
+    """K = 0 is refused with a ConfigError naming K."""
+    with pytest.raises(ConfigError, match="K=0"):
+        search_seeds(CONFIG, 0)
+
+
+def test_search_stores_every_seed(searched):
+    """A K = 3 search solves 3 seeds and keeps all 3 results with their seeds' labels and parameters."""
+    store, run, calls = searched
+    records = store.search_records(CONFIG)
+    assert calls == K and run.n_solved == K
+    assert [r["index"] for r in records] == list(range(K))
+    assert [r["seed"]["label"] for r in records] == [s.label for s in search_seeds(CONFIG, K)]
+    assert all(store.search_result(CONFIG, r["index"]) is not None for r in records)
+
+
+def test_search_resumes_without_solving(searched):
+    """A re-run of a finished search solves nothing."""
+    store, _, _ = searched
+    solve = CountingSolve()
+    run = _search(store, solve)
+    assert solve.calls == 0 and run.n_done_before == K and run.n_solved == 0
+
+
+def test_search_with_other_seeds_is_refused_on_resume(searched, gait):
+    """Resuming with other seeds at stored indices raises StoreError rather than mixing two searches."""
+    store, _, _ = searched
+    with pytest.raises(StoreError, match="seed 1"):
+        _search(store, CountingSolve(), others=[gait])
+
+
+def test_summary_best_is_the_cheapest_stored_converged_result(searched):
+    """search_summary's best c_et equals the minimum over the stored converged results, and the key's
+    main gait is that result."""
+    store, _, _ = searched
+    summary = search_summary(store, CONFIG)
+    costs = [r["cost_of_transport"] for r in store.search_records(CONFIG) if r["success"]]
+    assert summary.n_seeds == K and summary.n_converged == len(costs) > 0
+    assert summary.best_cost == pytest.approx(min(costs), rel=1e-12)
+    assert summary.spread[0] == summary.best_cost and summary.spread[2] == pytest.approx(max(costs))
+    assert store.get(CONFIG).cost_of_transport == pytest.approx(min(costs), rel=1e-12)
+    assert sum(o.count for o in summary.optima) == summary.n_converged
+
+
+def _perturbed(result, dq: float, cost_factor: float):
+    q = result.q.copy()
+    for name in ("left_knee", "right_hip"):
+        q[:, result.coordinate_names.index(name)] += dq
+    return dataclasses.replace(result, q=q, cost_of_transport=result.cost_of_transport * cost_factor)
+
+
+def test_clustering_merges_one_optimum_and_separates_others(gait):
+    """Copies within solver noise are one optimum; a 0.1 rad shift or a 1 % cost change is another."""
+    near = _perturbed(gait, 1e-4, 1 + 1e-5)
+    shifted = _perturbed(gait, 0.1, 1.0)  # same cost, other joint paths
+    dearer = _perturbed(gait, 0.0, 1.01)  # same paths, other cost
+    assert trajectory_distance(gait, near) < TRAJECTORY_TOLERANCE < trajectory_distance(gait, shifted)
+    optima = cluster_optima([(0, gait), (1, near), (2, shifted), (3, dearer)])
+    assert sorted(o.indices for o in optima) == sorted([(0, 1), (2,), (3,)])
+    assert optima[-1].indices == (3,)  # cheapest first
+
+
+def test_wheel_strategy_classifies_torque_shapes(gait):
+    """A strong positive torque in the last 20 % of the step is a kick; zero torque is an idle wheel."""
+    s = (gait.t - gait.t[0]) / (gait.t[-1] - gait.t[0])
+    k = gait.actuator_names.index("wheel")
+
+    def with_torque(u_w):
+        u = gait.u.copy()
+        u[:, k] = u_w
+        return dataclasses.replace(gait, u=u)
+
+    assert wheel_strategy(with_torque(np.exp(-((s - 0.9) / 0.05) ** 2) - 0.3 * np.exp(-((s - 0.4) / 0.1) ** 2))) == KICK
+    assert wheel_strategy(with_torque(-np.exp(-((s - 0.9) / 0.05) ** 2))) == OTHER
+    assert wheel_strategy(with_torque(np.zeros_like(s))) == IDLE
+
+
+def test_headline_plan_and_section_of_an_empty_store(tmp_path):
+    """The quick plan is 2 cases x 4 variants at N = 30; its section and histograms render without results."""
+    plan = headline_search_configs(quick=True)
+    assert len(plan) == 8 and {p.config.N for p in plan} == {30}
+    assert len(headline_search_configs()) == 16
+    text = search_section(ResultStore(tmp_path), quick=True)
+    assert "### optimal" in text and "### v* 0.18" in text
+    assert len([ax for ax in plot_search_histograms(ResultStore(tmp_path), quick=True).axes if ax.get_visible()]) == 2
+
+
+def test_cli_refuses_zero_seeds_naming_the_option(tmp_path, capsys):
+    """`ernie-rws search --seeds 0` exits with status 2 and a message naming --seeds."""
+    assert main(["search", "--robot", "wheel", "--seeds", "0", "--store", str(tmp_path / "s")]) == 2
+    assert "--seeds" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
