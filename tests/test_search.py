@@ -190,3 +190,24 @@ def test_cli_refuses_zero_seeds_naming_the_option(tmp_path, capsys):
     assert main(["search", "--robot", "wheel", "--seeds", "0", "--store", str(tmp_path / "s")]) == 2
     assert "--seeds" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+def test_search_on_a_process_pool_and_on_dask_stores_the_same_seeds(tmp_path):
+    """run_search with the fake optimiser on a spawn pool and on a Dask LocalCluster keeps the same
+    seeds with the same labels and statuses, and a re-run on either solves nothing."""
+    import _fake_solve as fake
+
+    distributed = pytest.importorskip("distributed")
+    config = dataclasses.replace(CONFIG, N=fake.N)
+    pool = run_search(config, 3, tmp_path / "pool", workers=1, solve=fake.fake_solve, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        dask = run_search(config, 3, tmp_path / "dask", scheduler=cluster.scheduler_address, solve=fake.fake_solve,
+                          progress=False)
+        again = run_search(config, 3, tmp_path / "dask", scheduler=cluster.scheduler_address, solve=fake.fake_solve,
+                           progress=False)
+    assert pool.errors == dask.errors == () and pool.n_solved == dask.n_solved == 3 and again.n_solved == 0
+
+    def seen(root):
+        return [(r["index"], r["seed"]["label"], r["status"]) for r in ResultStore(root).search_records(config)]
+
+    assert seen(tmp_path / "pool") == seen(tmp_path / "dask") and len(seen(tmp_path / "pool")) == 3

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ..config import ProblemConfig
 from ..result import GaitResult
@@ -183,6 +184,7 @@ def plot_search_histograms(store: ResultStore | str | Path, quick: bool = False)
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("c_et of a local optimum [-]")
         ax.set_ylabel("local optima")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     return fig
 
 
