@@ -27,6 +27,7 @@ from ernie_rws.studies.search_report import (
     IDLE,
     KICK,
     OTHER,
+    REVERSED,
     headline_search_configs,
     plot_search_histograms,
     search_section,
@@ -161,7 +162,7 @@ def test_clustering_merges_one_optimum_and_separates_others(gait):
 
 
 def test_wheel_strategy_classifies_torque_shapes(gait):
-    """A strong positive torque in the last 20 % of the step is a kick; zero torque is an idle wheel."""
+    """A strong positive torque in the last 20 % of the step is a kick, a negative one a reversed kick; zero torque idles."""
     s = (gait.t - gait.t[0]) / (gait.t[-1] - gait.t[0])
     k = gait.actuator_names.index("wheel")
 
@@ -171,7 +172,8 @@ def test_wheel_strategy_classifies_torque_shapes(gait):
         return dataclasses.replace(gait, u=u)
 
     assert wheel_strategy(with_torque(np.exp(-((s - 0.9) / 0.05) ** 2) - 0.3 * np.exp(-((s - 0.4) / 0.1) ** 2))) == KICK
-    assert wheel_strategy(with_torque(-np.exp(-((s - 0.9) / 0.05) ** 2))) == OTHER
+    assert wheel_strategy(with_torque(-np.exp(-((s - 0.9) / 0.05) ** 2))) == REVERSED
+    assert wheel_strategy(with_torque(np.exp(-((s - 0.5) / 0.1) ** 2))) == OTHER  # mid-step, nothing late
     assert wheel_strategy(with_torque(np.zeros_like(s))) == IDLE
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..config import ProblemConfig
 from ..errors import ConfigError
+from ..result import load_gait
 from .optimize import add_problem_arguments, config_from_args
 
 
@@ -23,6 +24,9 @@ def register(sub) -> None:
     fixed.add_argument("--step-length", type=float, metavar="L_OVER_LEG", help="fixed normalized step length d_s / l")
     p.add_argument("--seeds", type=int, default=SEARCH_SEEDS, metavar="K", help=f"number of seeds (default {SEARCH_SEEDS})")
     p.add_argument("--seed", type=int, default=0, metavar="INT", help="seed of numpy.random.default_rng (default 0)")
+    p.add_argument("--other", action="append", default=[], metavar="FILE.npz",
+                   help="another variant's optimum as a seed after the built-in one (repeatable; a point-mass gait "
+                        "seeds a wheel with the wheel idling)")
     p.add_argument("--store", required=True, metavar="DIR", help="results store folder (created if needed)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", help="local worker processes")
@@ -58,11 +62,12 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "a number of worker processes >= 1")
     config = search_config(args)
+    others = [load_gait(path) for path in args.other]
     store = ResultStore(args.store)
     print(f"searching: {config.robot}, eta_neg {config.eta_neg_wheel:g}, speed {config.speed}, step length "
           f"{config.step_length}, N = {config.N}, {args.seeds} seeds (seed {args.seed}), key {config.key()}",
           file=sys.stderr, flush=True)
-    run_ = run_search(config, args.seeds, store, seed=args.seed, workers=args.workers, scheduler=args.scheduler,
+    run_ = run_search(config, args.seeds, store, seed=args.seed, others=others, workers=args.workers, scheduler=args.scheduler,
                       progress=not args.no_progress)
     print(search_summary(store, config).table())
     print(f"{run_.n_solved} seeds solved in this run ({run_.n_converged} converged), {run_.n_done_before} stored before, "

@@ -3,9 +3,11 @@
 ``store`` holds the results (one gait file and one record per problem, an index table);
 ``execution`` runs independent continuation chains on a local process pool or a Dask cluster;
 ``sweep`` and ``paper`` define the studies (cases along an axis) and the continuation;
-``figures``, ``report`` and ``sensitivity`` read a store back as Figs. 4-8, the claims table and
-the sensitivity table; ``reproduce`` runs the lot. The names of the last five modules are
-imported on first use (they pull in matplotlib and the optimiser).
+``search`` runs a multi-start search of one configuration (``search_report``: the headline
+plan, its section and figures); ``figures``, ``report`` and ``sensitivity`` read a store back as
+Figs. 4-8, the claims table and the sensitivity table; ``reproduce`` runs the lot. The names of
+every module but ``store`` and ``execution`` are imported on first use (they pull in matplotlib
+and the optimiser).
 """
 
 from importlib import import_module
@@ -20,6 +22,10 @@ _LAZY = {
     "Claim": ".report", "claims": ".report", "write_report": ".report",
     "Variant": ".sensitivity", "sensitivity_variants": ".sensitivity", "sensitivity_rows": ".sensitivity",
     "reproduce": ".reproduce",
+    "search_seeds": ".search", "run_search": ".search", "search_summary": ".search",
+    "headline_search_configs": ".search_report", "run_headline_search": ".search_report",
+    "search_section": ".search_report", "plot_search_histograms": ".search_report",
+    "plot_wheel_strategies": ".search_report", "wheel_strategy_table": ".search_report",
 }
 
 __all__ = ["ChainError", "ResultStore", "RunReport", "atomic_write", "attempt_record", "run_chains", "seed_label",  # noqa: PLE0604

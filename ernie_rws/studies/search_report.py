@@ -193,7 +193,7 @@ def plot_search_histograms(store: ResultStore | str | Path, quick: bool = False)
 KICK_WINDOW = 0.8  # [-] the kick must peak after this fraction of the step (its last 20 %)
 KICK_FRACTION = 0.5  # [-] ... above this fraction of the profile's max |u_w|
 IDLE_TORQUE = 1e-3  # [-] of the wheel's torque limit: below it everywhere, the wheel idles
-KICK, IDLE, OTHER = "kick before touchdown", "idle", "other"
+KICK, REVERSED, IDLE, OTHER = "kick before touchdown", "reversed kick before touchdown", "idle", "other"
 
 
 def wheel_torque(result: GaitResult) -> tuple[np.ndarray, np.ndarray]:
@@ -203,19 +203,26 @@ def wheel_torque(result: GaitResult) -> tuple[np.ndarray, np.ndarray]:
 
 
 def wheel_strategy(result: GaitResult) -> str:
-    """The shape of a wheel gait's torque profile: ``"kick before touchdown"``, ``"idle"`` or ``"other"``.
+    """The shape of a wheel gait's torque profile: :data:`KICK`, :data:`REVERSED`, :data:`IDLE` or :data:`OTHER`.
 
     The rule (the paper's "strong positive wheel torque shortly before touchdown"): the largest
     positive u_w in the last 20 % of the step (s >= :data:`KICK_WINDOW`, touchdown at s = 1) is at
-    least :data:`KICK_FRACTION` of the profile's max |u_w| over the whole step. A profile below
-    :data:`IDLE_TORQUE` of the torque limit everywhere is ``"idle"`` (the point-mass gait).
+    least :data:`KICK_FRACTION` of the profile's max |u_w| over the whole step. The same with the
+    sign flipped (the largest negative u_w there) is a reversed kick: the paper's sign convention
+    for the wheel torque is not stated, ours is the joint's (torque on the wheel about +y, reacting
+    on the torso). Both at once (a positive and a negative peak late in the step) count as a kick.
+    A profile below :data:`IDLE_TORQUE` of the torque limit everywhere is ``"idle"`` (the point-mass gait).
     """
     s, u_w = wheel_torque(result)
     peak = float(np.max(np.abs(u_w)))
     if peak < IDLE_TORQUE * result.config.wheel_torque_max:
         return IDLE
     late = u_w[s >= KICK_WINDOW]
-    return KICK if late.size and float(late.max()) >= KICK_FRACTION * peak else OTHER
+    if late.size and float(late.max()) >= KICK_FRACTION * peak:
+        return KICK
+    if late.size and float(-late.min()) >= KICK_FRACTION * peak:
+        return REVERSED
+    return OTHER
 
 
 STRATEGY_CASES = (f"v* {FIG6_SPEED}", "d_s/l 1.0")  # where the paper describes the wheel's strategy
@@ -240,6 +247,7 @@ class StrategyCase:
     kick: GaitResult | None
     kick_index: int | None
     n_kick: int  # converged results of the kick shape
+    n_reversed: int = 0  # converged results of the reversed kick shape
 
 
 def wheel_strategies(store: ResultStore | str | Path, quick: bool = False,
@@ -256,8 +264,9 @@ def wheel_strategies(store: ResultStore | str | Path, quick: bool = False,
         kicks = [(i, g) for i, g in converged if wheel_strategy(g) == KICK]
         best = converged[0] if converged else (None, None)
         kick = kicks[0] if kicks else (None, None)
+        n_reversed = sum(wheel_strategy(g) == REVERSED for _, g in converged)
         out.append(StrategyCase(case, config, best[1], best[0], wheel_strategy(best[1]) if best[1] is not None else None,
-                                kick[1], kick[0], len(kicks)))
+                                kick[1], kick[0], len(kicks), n_reversed))
     return out
 
 
@@ -269,12 +278,13 @@ def wheel_strategy_table(store: ResultStore | str | Path, quick: bool = False) -
         best = sc.best.cost_of_transport if sc.best is not None else math.nan
         kick = sc.kick.cost_of_transport if sc.kick is not None else math.nan
         extra = f"{100 * (kick - best) / best:+.1f} %" if math.isfinite(kick) and math.isfinite(best) else "-"
-        rows.append([sc.case, _fmt(best), sc.best_strategy or "-", _fmt(kick), str(sc.n_kick), extra])
+        rows.append([sc.case, _fmt(best), sc.best_strategy or "-", _fmt(kick), str(sc.n_kick), extra, str(sc.n_reversed)])
     rule = (f"A profile counts as a kick before touchdown when its largest positive wheel torque in the last "
             f"{int(round(100 * (1 - KICK_WINDOW)))} % of the step is at least {int(100 * KICK_FRACTION)} % of its "
             "largest |u_w| over the step (10 kg wheel, eta_neg 1).")
     return "\n".join([rule, "", markdown_table(
-        ["case", "best c_et", "best's shape", "best kick c_et", "kick-shaped optima", "kick vs best"], rows)])
+        ["case", "best c_et", "best's shape", "best kick c_et", "kick-shaped results", "kick vs best",
+         "reversed-kick results"], rows)])
 
 
 def plot_wheel_strategies(store: ResultStore | str | Path, quick: bool = False,
@@ -308,4 +318,5 @@ def summaries(store: ResultStore | str | Path, quick: bool = False) -> dict[tupl
 
 __all__ = ["CASES", "QUICK_SEEDS", "SearchCase", "StrategyCase", "best_search_result", "headline_search_configs",
            "plot_search_histograms", "plot_wheel_strategies", "run_headline_search", "search_section", "summaries",
-           "wheel_strategies", "wheel_strategy", "wheel_strategy_table", "wheel_torque"]
+           "wheel_strategies", "wheel_strategy", "wheel_strategy_table", "wheel_torque", "KICK", "REVERSED", "IDLE",
+           "OTHER"]
