@@ -30,8 +30,11 @@ from ernie_rws.studies.search_report import (
     REVERSED,
     headline_search_configs,
     plot_search_histograms,
+    plot_wheel_strategies,
+    run_headline_search,
     search_section,
     wheel_strategy,
+    wheel_strategy_table,
 )
 from ernie_rws.studies.store import ResultStore
 
@@ -213,3 +216,21 @@ def test_search_on_a_process_pool_and_on_dask_stores_the_same_seeds(tmp_path):
         return [(r["index"], r["seed"]["label"], r["status"]) for r in ResultStore(root).search_records(config)]
 
     assert seen(tmp_path / "pool") == seen(tmp_path / "dask") and len(seen(tmp_path / "pool")) == 3
+
+
+def test_headline_quick_plan_runs_and_its_section_and_figures_render(tmp_path):
+    """The quick headline search (fake optimiser) stores 4 seeds per configuration, seeds each wheel from
+    the variants before it, and its section, strategy table and figures show every case."""
+    import _fake_solve as fake
+
+    store = ResultStore(tmp_path)
+    with ThreadPoolExecutor(1) as pool:
+        runs = run_headline_search(store, quick=True, executor=pool, solve=fake.fake_solve, progress=False)
+    assert [r.n_solved for r in runs] == [4] * 8
+    full_regen = headline_search_configs(quick=True)[3].config
+    kinds = [r["seed"]["params"]["kind"] for r in store.search_records(full_regen)]
+    assert kinds == ["built-in", "idle-wheel", "result", "result"]  # point mass, eta_neg 0 and 0.5 before it
+    text = search_section(store, quick=True)
+    assert "| 10 kg point mass | 0.1" in text and "0.0 %" in text
+    assert "| v* 0.18 |" in wheel_strategy_table(store, quick=True)
+    assert len(plot_wheel_strategies(store, quick=True).axes) == 1  # quick mode: v* 0.18 only (no d_s/l 1.0)

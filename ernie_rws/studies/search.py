@@ -241,7 +241,7 @@ class SearchRun:
     n_done_before: int
     n_converged: int
     elapsed: float
-    errors: tuple[tuple[int, str], ...] = ()
+    errors: tuple[tuple[int, str], ...] = ()  # (seed index, traceback) of the seeds that raised; a re-run retries them
 
 
 def _solve_seed(solve: Solve | None, config_dict: dict, index: int, seed: Seed, version: str) -> tuple[int, GaitResult]:
@@ -299,12 +299,12 @@ def run_search(config: ProblemConfig, K: int, store: ResultStore | str | Path, s
     config_dict = config.to_dict()
     try:
         with _pool(workers, scheduler, executor, len(todo)) as (submit, as_completed):
-            futures = [submit(_solve_seed, solve, config_dict, s.index, s.seed, __version__) for s in todo]
-            for future in as_completed(futures):
+            futures = {submit(_solve_seed, solve, config_dict, s.index, s.seed, __version__): s.index for s in todo}
+            for future in as_completed(list(futures)):
                 try:
                     index, result = future.result()
-                except Exception as exc:  # noqa: BLE001 - one failing seed must not stop the others
-                    errors.append((-1, "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))))
+                except Exception as exc:  # noqa: BLE001 - one failing seed (or a dead worker) must not stop the others
+                    errors.append((futures[future], "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))))
                     continue
                 _store_seed(store, by_index[index], result)
                 n_converged += bool(result.success)

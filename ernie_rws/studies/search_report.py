@@ -83,19 +83,21 @@ def best_search_result(store: ResultStore, config: ProblemConfig) -> GaitResult 
 
 
 def run_headline_search(store: ResultStore | str | Path, quick: bool = False, workers: int | None = None,
-                        scheduler: str | None = None, progress: bool = True, solve=None) -> list[SearchRun]:
+                        scheduler: str | None = None, progress: bool = True, solve=None, executor=None) -> list[SearchRun]:
     """Search every headline configuration into ``store``; re-running resumes.
 
     Within a case each variant is also seeded (after the built-in seed) from the best optimum found
     for each variant before it (the point mass's with the wheel idling, lower regenerations' as they
-    are): the orderings that physics guarantees then hold for the searches' best results.
+    are), so that the orderings physics guarantees (a wheel no dearer than the point mass, no dearer
+    at more regeneration) can hold for the searches' best results. ``solve`` and ``executor`` as in
+    :func:`~ernie_rws.studies.search.run_search`.
     """
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     runs, done = [], {}
     for item in headline_search_configs(quick):
         others = [r for r in (best_search_result(store, c) for c in done.get(item.case, [])) if r is not None]
         runs.append(run_search(item.config, item.seeds, store, others=others, workers=workers, scheduler=scheduler,
-                               progress=progress, solve=solve))
+                               executor=executor, progress=progress, solve=solve))
         done.setdefault(item.case, []).append(item.config)
     return runs
 
