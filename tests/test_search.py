@@ -234,3 +234,22 @@ def test_headline_quick_plan_runs_and_its_section_and_figures_render(tmp_path):
     assert "| 10 kg point mass | 0.1" in text and "0.0 %" in text
     assert "| v* 0.18 |" in wheel_strategy_table(store, quick=True)
     assert len(plot_wheel_strategies(store, quick=True).axes) == 1  # quick mode: v* 0.18 only (no d_s/l 1.0)
+
+
+def test_store_check_finds_a_damaged_search_seed_and_repair_makes_it_solve_again(tmp_path):
+    """A search seed's gait file altered after the fact is listed by check(); repair moves it aside and a
+    re-run solves exactly that seed again."""
+    import _fake_solve as fake
+
+    config = dataclasses.replace(CONFIG, N=fake.N)
+    store = ResultStore(tmp_path)
+    with ThreadPoolExecutor(1) as pool:
+        run_search(config, 3, store, executor=pool, solve=fake.fake_solve, progress=False)
+        assert store.check().ok
+        gait = store.search_dir(config) / "1.npz"
+        gait.write_bytes(gait.read_bytes()[:-10])
+        report = store.check()
+        assert not report.ok and [name for name, _ in report.search_damaged] == [f"{config.key()}/1"]
+        store.repair_damage(report)
+        again = run_search(config, 3, store, executor=pool, solve=fake.fake_solve, progress=False)
+    assert again.n_solved == 1 and store.check().ok

@@ -33,9 +33,12 @@ def run_check(args) -> int:
         print(f"unverified  {key}  record has no SHA-256 (written before hashes); the gait file loads")
     for key in report.rebuilt:
         print(f"no record   {key}  the gait file loads; its record is rebuilt from it")
-    bad = len(report.damaged) + len(report.missing)
+    for name, reason in report.search_damaged:
+        print(f"damaged     search {name}  {reason}")
+    bad = len(report.damaged) + len(report.missing) + len(report.search_damaged)
     print(f"{report.n_points} points checked: {len(report.damaged)} damaged, {len(report.missing)} missing, "
-          f"{len(report.unverified)} unverified (no hash), {len(report.rebuilt)} without a record")
+          f"{len(report.unverified)} unverified (no hash), {len(report.rebuilt)} without a record"
+          + (f"; {len(report.search_damaged)} search seeds damaged" if report.search_damaged else ""))
     if not args.repair:
         return 1 if bad else 0
     moved = store.repair_damage(report)

@@ -133,6 +133,8 @@ class CheckReport:
         checked by loading it instead, and it loads.
     rebuilt: keys of gait files without a record that load (a writer killed between its two writes):
         :meth:`ResultStore.reindex` rebuilds their records, nothing is re-solved.
+    search_damaged: seeds of multi-start searches, as ``("<key>/<index>", what is wrong)``: a record
+        that does not parse, or names a gait file that is missing or whose SHA-256 differs.
     """
 
     n_points: int = 0
@@ -140,11 +142,12 @@ class CheckReport:
     missing: list[tuple[str, str]] = dataclasses.field(default_factory=list)
     unverified: list[str] = dataclasses.field(default_factory=list)
     rebuilt: list[str] = dataclasses.field(default_factory=list)
+    search_damaged: list[tuple[str, str]] = dataclasses.field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         """Nothing damaged or missing (unverified and rebuildable points are fine)."""
-        return not self.damaged and not self.missing
+        return not self.damaged and not self.missing and not self.search_damaged
 
 
 def attempt_record(result: GaitResult, seed: str | None = None) -> dict:
@@ -499,7 +502,31 @@ class ResultStore:
             index_keys = []
         for key in sorted(set(index_keys) - gait_keys - record_keys):
             report.missing.append((key, f"index.csv has a row for {key}, which has neither record nor gait file"))
+        report.search_damaged = self._check_searches()
         return report
+
+    def _check_searches(self) -> list[tuple[str, str]]:
+        """``("<key>/<index>", what is wrong)`` of every damaged seed of the stored searches."""
+        problems = []
+        for folder in sorted((self.root / SEARCH_DIR).glob("*")):
+            if not (folder.is_dir() and _KEY.match(folder.name)):
+                continue
+            for path in sorted(folder.glob("*.json")):
+                if not path.stem.isdigit():
+                    continue
+                name, gait = f"{folder.name}/{path.stem}", path.with_suffix(".npz")
+                try:
+                    record = json.loads(path.read_text(encoding="utf-8"))
+                except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+                    problems.append((name, f"search/{name}.json: not a readable search record ({exc})"))
+                    continue
+                if not record.get("has_gait"):
+                    continue
+                if not gait.is_file():
+                    problems.append((name, f"search/{name}.json names search/{name}.npz, which is missing"))
+                elif file_sha256(gait) != record.get("gait_sha256"):
+                    problems.append((name, f"search/{name}.npz: SHA-256 differs from its record's"))
+        return problems
 
     def repair_damage(self, report: CheckReport | None = None) -> list[Path]:
         """Move every damaged file (and the record of every missing or damaged gait) aside into
@@ -516,6 +543,14 @@ class ResultStore:
                 for path in (self.gait_path(key), self.record_path(key)):
                     if path.is_file():
                         target = self.root / DAMAGED_DIR / stamp / path.parent.name / path.name
+                        target.parent.mkdir(parents=True, exist_ok=True)
+                        os.replace(path, target)
+                        moved.append(target)
+            for name, _ in report.search_damaged:  # "<key>/<index>": a re-run of the search solves the seed again
+                key, index = name.split("/")
+                for path in (self.search_dir(key) / f"{index}.npz", self.search_dir(key) / f"{index}.json"):
+                    if path.is_file():
+                        target = self.root / DAMAGED_DIR / stamp / SEARCH_DIR / key / path.name
                         target.parent.mkdir(parents=True, exist_ok=True)
                         os.replace(path, target)
                         moved.append(target)
