@@ -224,3 +224,19 @@ def test_quick_reproduction_reports_every_claim_and_two_runs_agree(tmp_path, cap
     print(f"quick reproduction: {elapsed:.0f} s with 2 workers, {time.perf_counter() - t1:.0f} s with 1 worker")
     assert claims_section(again) == claims_section(report)
     assert _ordering_section(again) == _ordering_section(report)
+
+
+def test_why_section_states_the_headline_under_both_rules_and_what_reaches_the_papers_sizes(quick_store):
+    """The findings quote the store's headline reductions (10 % in the synthetic store, under both rules),
+    and say which settings reach the paper's 8 % at the optimal gait and its 20 % at d_s/l 1.0."""
+    from ernie_rws.studies.findings import why_section
+
+    plan = reproduction_plan(quick=True)
+    text = why_section(quick_store, plan.studies, plan.rule_studies, plan.grids, quick=True,
+                       variants=[("variant x", 21.0, 25.0), ("variant y", 3.0, None)])
+    assert "saves 10.0 % at the optimal gait and 10.0 % at d_s/l 1.0" in text
+    assert "optimised under w_i = v_i, the rates at which the backward-Euler dynamics move the joints, 10.0 % and -" in text
+    assert ("Of the 4 settings computed, the default formulation, optimised under w_i = v_i, variant x reach the "
+            "paper's 8 % at the optimal gait (largest: 21.0 %)") in text
+    assert "variant x its 20 % at d_s/l 1.0 (largest: 25.0 %)" in text
+    assert "longest feasible step on the Fig. 7 grid: d_s/l 1.00 (infeasible at 1.25)" in text

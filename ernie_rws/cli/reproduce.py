@@ -10,6 +10,8 @@ def register(sub) -> None:
     where.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per CPU)")
     where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--quick", action="store_true", help="coarse grids (minutes, for CI) instead of the paper's resolution")
+    p.add_argument("--search-seeds", type=int, metavar="K", help="seeds per configuration of the multi-start search "
+                   "(default 64; quick mode 4); a later run with more resumes the search")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -18,11 +20,14 @@ def run(args) -> int:
     import sys
     from pathlib import Path
 
+    from ..errors import ConfigError
     from ..studies.reproduce import STORE_DIR, reproduce, reproduction_plan
     from ..studies.store import ResultStore
 
+    if args.search_seeds is not None and args.search_seeds < 1:
+        raise ConfigError("--search-seeds", args.search_seeds, "a number of seeds >= 1")
     path = reproduce(args.out, workers=args.workers, scheduler=args.scheduler, quick=args.quick,
-                     progress=not args.no_progress)
+                     progress=not args.no_progress, search_seeds=args.search_seeds)
     text = path.read_text(encoding="utf-8")
     start = text.index("## Claims")
     print(text[start:text.index("\n## ", start + 1)].strip())

@@ -6,6 +6,7 @@ Re-running :func:`reproduce` on the same folder resumes: the store skips every p
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,8 +22,16 @@ from .convergence import (
 )
 from .execution import ChainError, run_chains
 from .figures import draw_figures
+from .findings import why_section
 from .paper import paper_studies
 from .report import write_report
+from .search_report import (
+    plot_search_histograms,
+    plot_wheel_strategies,
+    run_headline_search,
+    search_section,
+    wheel_strategy_table,
+)
 from .sensitivity import Variant, sensitivity_studies, sensitivity_variants
 from .store import ResultStore
 from .sweep import Study, continuation_chain, ordering_groups, ordering_pass, without_covered
@@ -55,6 +64,8 @@ class Plan:
     variants: list[Variant]
     rule_studies: list[Study]
     grids: tuple[int, ...]
+    quick: bool = False
+    search_seeds: int | None = None  # seeds per searched configuration (None: the search plan's)
 
     def runs(self) -> list[Study]:
         """Every study to solve."""
@@ -73,20 +84,31 @@ class Plan:
 def reproduction_plan(quick: bool = False) -> Plan:
     """The studies of a (quick) reproduction."""
     return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick), rule_studies(quick),
-                QUICK_GRIDS if quick else GRIDS)
+                QUICK_GRIDS if quick else GRIDS, quick)
+
+
+def _save(fig, out_dir: Path, name: str) -> str:
+    fig.savefig(out_dir / f"{name}.png", dpi=120)
+    fig.savefig(out_dir / f"{name}.svg")
+    return f"{name}.png"
 
 
 def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[str, str]]:
     """The report's sections beyond the paper's claims: (title, markdown), figures drawn into ``out_dir``."""
-    fig = plot_convergence(store, plan.grids)
-    fig.savefig(out_dir / "convergence.png", dpi=120)
-    fig.savefig(out_dir / "convergence.svg")
+    search = (search_section(store, plan.quick)
+              + f"\n\n![Local optima]({_save(plot_search_histograms(store, plan.quick), out_dir, 'search')})")
+    strategy = ("The paper describes a strong positive wheel torque shortly before touchdown. Among the searched "
+                "optima of the eta_neg 1 wheel:\n\n" + wheel_strategy_table(store, plan.quick)
+                + f"\n\n![Wheel torque]({_save(plot_wheel_strategies(store, plan.quick), out_dir, 'wheel_strategy')})")
+    _save(plot_convergence(store, plan.grids), out_dir, "convergence")
     convergence = (f"c_et of the 10 kg point mass and the 10 kg wheel (eta_neg 1) at N = {', '.join(map(str, plan.grids))}, "
                    "optimised under each rate rule, both energies of each optimum, and the N from which each figure is "
                    "within 0.5 % of the finest grid (the reduction: within 0.5 point). `ernie-rws convergence --out DIR` "
                    "runs this study alone.\n\n" + convergence_report(store, plan.grids) +
                    "\n\n![Grid convergence](convergence.png)")
-    return [("Grid convergence", convergence)]
+    why = why_section(store, plan.studies, plan.rule_studies, plan.grids, plan.quick)
+    return [("Why these numbers differ from the paper", why), ("Grid convergence", convergence),
+            ("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
 
 
 def redraw_studies(store: ResultStore | None = None) -> list[Study]:
@@ -106,11 +128,13 @@ def redraw_studies(store: ResultStore | None = None) -> list[Study]:
 
 
 def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
-              progress: bool = True, solve=None) -> Path:
+              progress: bool = True, solve=None, search_seeds: int | None = None) -> Path:
     """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
     ``out_dir/report.md``; returns the report's path.
 
-    Passes: every chain with continuation (:func:`continuation_chain`), then the ordering pass
+    Passes: every chain with continuation (:func:`continuation_chain`), the multi-start search of the
+    headline configurations (:func:`run_headline_search`; ``search_seeds`` per configuration, default
+    the search plan's), then the ordering pass
     (:func:`ordering_pass`) over every group of cases at one axis value; then the grid convergence's
     chains along N and its second pass (:func:`convergence_pass`). Each chain and each group is one
     task whose seeds depend only on its own points and on the earlier passes' results, and no point
@@ -123,10 +147,14 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     re-run to resume.
     """
     out_dir = Path(out_dir)
-    plan = reproduction_plan(quick)
+    plan = dataclasses.replace(reproduction_plan(quick), search_seeds=search_seeds)
     store = ResultStore(out_dir / STORE_DIR)
     run = run_chains(plan.chains(), store, solve=solve, solve_chain=continuation_chain, workers=workers,
                      scheduler=scheduler, progress=progress, raise_on_error=False)
+    # the multi-start search of the headline configurations (points of the studies): each point keeps the
+    # cheapest of its chain's result and the search's; the ordering pass then starts from those
+    run_headline_search(store, quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
+                        seeds=search_seeds)
     second = run_chains(ordering_groups(plan.runs()), store, solve=solve, solve_chain=ordering_pass, workers=workers,
                         scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored

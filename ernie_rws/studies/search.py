@@ -40,10 +40,11 @@ CONNECT_TIMEOUT = 30.0  # [s] for the client to reach a Dask scheduler
 
 
 def default_solve() -> Solve:
-    """The optimiser, imported on first use (in the workers)."""
-    from ..solve import solve_gait
+    """The optimiser, imported on first use (in the workers): the studies' (it waits for a new
+    structure's compiled library, :func:`ernie_rws.studies.execution.default_solve`)."""
+    from .execution import default_solve as study_solve
 
-    return solve_gait
+    return study_solve()
 
 KICK_CENTRE, RECHARGE_CENTRE, WIDTH = 0.85, 0.4, 0.15  # [-] fractions of the step
 AMPLITUDE = 0.6  # of the torque and rate limits

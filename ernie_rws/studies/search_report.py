@@ -83,20 +83,22 @@ def best_search_result(store: ResultStore, config: ProblemConfig) -> GaitResult 
 
 
 def run_headline_search(store: ResultStore | str | Path, quick: bool = False, workers: int | None = None,
-                        scheduler: str | None = None, progress: bool = True, solve=None, executor=None) -> list[SearchRun]:
+                        scheduler: str | None = None, progress: bool = True, solve=None, executor=None,
+                        seeds: int | None = None) -> list[SearchRun]:
     """Search every headline configuration into ``store``; re-running resumes.
 
     Within a case each variant is also seeded (after the built-in seed) from the best optimum found
     for each variant before it (the point mass's with the wheel idling, lower regenerations' as they
     are), so that the orderings physics guarantees (a wheel no dearer than the point mass, no dearer
     at more regeneration) can hold for the searches' best results. ``solve`` and ``executor`` as in
-    :func:`~ernie_rws.studies.search.run_search`.
+    :func:`~ernie_rws.studies.search.run_search`; ``seeds``: seeds per configuration instead of the
+    plan's (the first K seeds of a search do not depend on K, so a later run with more resumes it).
     """
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     runs, done = [], {}
     for item in headline_search_configs(quick):
         others = [r for r in (best_search_result(store, c) for c in done.get(item.case, [])) if r is not None]
-        runs.append(run_search(item.config, item.seeds, store, others=others, workers=workers, scheduler=scheduler,
+        runs.append(run_search(item.config, seeds or item.seeds, store, others=others, workers=workers, scheduler=scheduler,
                                executor=executor, progress=progress, solve=solve))
         done.setdefault(item.case, []).append(item.config)
     return runs
@@ -123,8 +125,7 @@ def search_section(store: ResultStore | str | Path, quick: bool = False) -> str:
     """Markdown for the report: per case a table of the point mass and each wheel (best c_et,
     distinct optima, converged/total, median local optimum) and the wheel's reduction three ways."""
     store = store if isinstance(store, ResultStore) else ResultStore(store)
-    lines = ["## Multi-start search of the headline configurations", "",
-             "Each configuration is solved from K seeds (the built-in seed, the best optima of the variants "
+    lines = ["Each configuration is solved from K seeds (the built-in seed, the best optima of the variants "
              "before it in the table, perturbed pendulum seeds and random wheel kicks; `ernie-rws search`). "
              f"Results within {100 * COST_TOLERANCE:g} % in c_et and {TRAJECTORY_TOLERANCE:g} rad RMS in the joint paths "
              "count as one local optimum. "

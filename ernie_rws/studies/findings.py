@@ -1,0 +1,146 @@
+"""The report's answer to "why do these numbers differ from the paper?", computed from the store.
+
+Every sentence of :func:`why_section` is built from numbers the other sections show (the claims under
+both rate rules, the grid convergence, the multi-start search, the feasibility limit, the formulation
+variants) and names the command that recomputes them; a piece whose data is not in the store is left
+out, never guessed. The sentences state measurements; what they mean is for the reader (and the
+closing notes) to argue.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from .convergence import convergence_rows
+from .figures import SOLVED
+from .report import claims
+from .search_report import BASELINE, headline_search_configs, summaries
+from .sensitivity import LONG_STEP, optimal_reduction, step_reduction
+from .store import ResultStore
+from .sweep import Study
+
+PAPER_OPTIMAL = 8.0  # [%] the paper's reduction at the optimal gait (eta_neg 1), "about 8 %"
+PAPER_LONG_STEP = 20.0  # [%] the paper's reduction at long steps, "more than 20 %"
+PAPER_POINT_MASS_LIMIT = 1.25  # [-] d_s/l at which the paper's point mass is infeasible
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.1f} %"
+
+
+def _headline(store: ResultStore, studies: Sequence[Study]) -> tuple[float | None, float | None]:
+    """(reduction at the optimal gait, at d_s/l 1.0) [%] of the 10 kg, eta_neg 1 wheel, or None."""
+    by_name = {s.name: s for s in studies}
+    opt = optimal_reduction(store, by_name.get("optimal"))
+    step = step_reduction(store, by_name.get("fig7"), LONG_STEP)
+    return (opt.percent if opt is not None and opt.state == SOLVED else None,
+            step.percent if step is not None and step.state == SOLVED else None)
+
+
+def rule_sentences(store: ResultStore, studies: Sequence[Study], rule_studies: Sequence[Study]) -> list[str]:
+    """The two headline reductions under each rate rule, and what the trapezoid rule leaves out."""
+    out = []
+    trap, be = _headline(store, studies), _headline(store, rule_studies)
+    if trap[0] is not None or trap[1] is not None:
+        text = (f"Optimised under eq. (14)'s trapezoid rates, as in the paper, the 10 kg wheel (eta_neg 1) saves "
+                f"{_pct(trap[0])} at the optimal gait and {_pct(trap[1])} at d_s/l {LONG_STEP:.1f}")
+        if be[0] is not None or be[1] is not None:
+            text += (f"; optimised under w_i = v_i, the rates at which the backward-Euler dynamics move the joints, "
+                     f"{_pct(be[0])} and {_pct(be[1])}")
+        out.append(text + " (claims table; `ernie-rws reproduce`).")
+    by_name = {s.name: s for s in studies}
+    opt = by_name.get("optimal")
+    if opt is not None:
+        base = opt.case(next(c.baseline for c in opt.cases if c.baseline is not None))
+        result = store.get(opt.config(base, opt.values[0]))
+        if result is not None and result.energy_by_rule.get("trapezoid"):
+            e = result.energy_by_rule
+            hidden = 100.0 * (e["backward-euler"] / e["trapezoid"] - 1.0)
+            out.append(f"The point mass's optimal gait does {e['backward-euler']:.1f} J per half step at w_i = v_i, "
+                       f"{hidden:.0f} % more than the {e['trapezoid']:.1f} J the trapezoid rule books: the optimiser "
+                       "is paid for work it does not count, mostly around touchdown.")
+    return out
+
+
+def convergence_sentences(store: ResultStore, grids: Sequence[int]) -> list[str]:
+    """How far c_et and the reduction at v* 0.18 and at the optimal gait move from N = 60 to the finest grid."""
+    rows = convergence_rows(store, tuple(grids))
+    out = []
+    finest = max(grids)
+    for case in dict.fromkeys(r.case for r in rows):
+        for rule in dict.fromkeys(r.rule for r in rows):
+            sel = {r.N: r for r in rows if r.case == case and r.rule == rule}
+            if 60 not in sel or finest not in sel or finest == 60:
+                continue
+            a, b = sel[60], sel[finest]
+            pm60, pmf = a.cost["point mass", rule], b.cost["point mass", rule]
+            if pm60 is None or pmf is None or a.reduction is None or b.reduction is None:
+                continue
+            out.append(f"{case}, optimised under {rule}: from N = 60 to N = {finest} the point mass's c_et moves "
+                       f"{100 * (pmf / pm60 - 1):+.1f} % ({pm60:.4f} to {pmf:.4f}) and the wheel's reduction from "
+                       f"{a.reduction:.1f} to {b.reduction:.1f} % (grid convergence; `ernie-rws convergence`).")
+    return out
+
+
+def search_sentences(store: ResultStore, quick: bool = False) -> list[str]:
+    """The reduction three ways at each searched case, for the eta_neg 1 wheel."""
+    found = summaries(store, quick)
+    out = []
+    for case in dict.fromkeys(i.case for i in headline_search_configs(quick)):
+        base = found.get((case, BASELINE))
+        wheel = next((s for (c, label), s in found.items() if c == case and label.endswith("100 % regeneration")), None)
+        if base is None or wheel is None or not (base.n_converged and wheel.n_converged):
+            continue
+
+        def red(a: float, b: float) -> float:
+            return 100.0 * (1.0 - a / b)
+
+        out.append(f"{case}: over {base.n_seeds} and {wheel.n_seeds} seeds the point mass has {base.n_optima} and the "
+                   f"eta_neg 1 wheel {wheel.n_optima} distinct local optima; the reduction is "
+                   f"{_pct(red(wheel.best_cost, base.best_cost))} best against best, "
+                   f"{_pct(red(wheel.best_cost, base.median_optimum_cost))} against the point mass's median optimum, "
+                   f"{_pct(red(wheel.median_optimum_cost, base.median_optimum_cost))} median against median "
+                   "(multi-start search; `ernie-rws search`).")
+    return out
+
+
+def paper_sizes_sentence(store: ResultStore, studies: Sequence[Study], rule_studies: Sequence[Study],
+                         variants: Sequence[tuple[str, float | None, float | None]]) -> str:
+    """Whether any computed setting reaches the paper's sizes (8 % at the optimal gait, > 20 % at long
+    steps); ``variants``: (label, reduction at the optimal gait, at d_s/l 1.0) of each formulation variant."""
+    settings = [("the default formulation", *_headline(store, studies))]
+    if rule_studies:
+        settings.append(("optimised under w_i = v_i", *_headline(store, rule_studies)))
+    settings += list(variants)
+    reach_opt = [label for label, o, _ in settings if o is not None and o >= PAPER_OPTIMAL]
+    reach_step = [label for label, _, s in settings if s is not None and s >= PAPER_LONG_STEP]
+    best_opt = max((o for _, o, _ in settings if o is not None), default=None)
+    best_step = max((s for _, _, s in settings if s is not None), default=None)
+    return (f"Of the {len(settings)} settings computed, {', '.join(reach_opt) if reach_opt else 'none'} reach the paper's "
+            f"{PAPER_OPTIMAL:g} % at the optimal gait (largest: {_pct(best_opt)}) and "
+            f"{', '.join(reach_step) if reach_step else 'none'} its {PAPER_LONG_STEP:g} % at d_s/l {LONG_STEP:.1f} "
+            f"(largest: {_pct(best_step)}).")
+
+
+def longest_step_sentence(store: ResultStore, studies: Sequence[Study]) -> str | None:
+    """The point mass's longest feasible step on the Fig. 7 grid against the paper's limit."""
+    row = next((c for c in claims(store, list(studies)) if "longest feasible normalized step, 10 kg point mass" in c.claim), None)
+    if row is None or row.value is None:
+        return None
+    return (f"The 10 kg point mass's longest feasible step on the Fig. 7 grid: d_s/l {row.measured} (the paper's is "
+            f"infeasible at {PAPER_POINT_MASS_LIMIT:g}).")
+
+
+def why_section(store: ResultStore, studies: Sequence[Study], rule_studies: Sequence[Study], grids: Sequence[int],
+                quick: bool = False, variants: Sequence[tuple[str, float | None, float | None]] = (),
+                extra: Sequence[str] = ()) -> str:
+    """Markdown: the findings, one bullet each, from the store (see the module's docstring)."""
+    bullets = [*rule_sentences(store, studies, rule_studies), *convergence_sentences(store, grids),
+               *search_sentences(store, quick)]
+    step = longest_step_sentence(store, studies)
+    if step is not None:
+        bullets.append(step)
+    bullets += list(extra)
+    bullets.append(paper_sizes_sentence(store, studies, rule_studies, variants))
+    return "\n".join(f"- {b}" for b in bullets)
