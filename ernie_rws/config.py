@@ -20,6 +20,10 @@ WHEEL_RATE_MAX = 240 * RPM  # [rad/s] Table I, relative to the torso
 ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
 RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
 
+# Fields added after the store key was defined, with their defaults: ProblemConfig.key leaves each
+# out while it holds its default, so that every stored result keeps its key (the one home of this list).
+KEY_EXEMPT_DEFAULTS: dict[str, object] = {"wheel_reduction": None}
+
 FINAL_EPS_MARGIN = 0.9  # the last homotopy stage at 0.9 complementarity_tol, so that IPOPT's own tolerance keeps the residual <= tol
 DEFAULT_IPOPT: tuple[tuple[str, object], ...] = (
     ("linear_solver", "mumps"),
@@ -41,6 +45,8 @@ class ProblemConfig:
         added_mass: mass of the wheel, or of the point mass at the hip [kg] (ignored for base).
         wheel_radius: radius at which all of the wheel's mass sits [m].
         eta_neg_wheel: regenerative efficiency of the wheel motor, eta_neg in [0, 1] [-].
+        wheel_reduction: gear ratio N_r of the wheel motor in eq. (12) [-], or None for the robot
+            description's (45.5, robots/ernie.urdf); 91 is eq. (14) as printed, one N_r for every motor.
     Transcription
         N: waypoints of the half step [-] (>= 3; 60 in the paper).
         speed: normalized speed v* = d_s / (T sqrt(g l)) [-], or None.
@@ -72,6 +78,7 @@ class ProblemConfig:
     added_mass: float = 10.0
     wheel_radius: float = WHEEL_RADIUS
     eta_neg_wheel: float = 1.0
+    wheel_reduction: float | None = None
 
     N: int = 60
     speed: float | None = 0.18
@@ -141,9 +148,15 @@ class ProblemConfig:
 
     def key(self) -> str:
         """A stable hash of every field and of the solver settings that change results (IPOPT's
-        default options, the final relaxation): the problem's name in a results store."""
+        default options, the final relaxation): the problem's name in a results store.
+
+        A field added after the key was defined (:data:`KEY_EXEMPT_DEFAULTS`) enters the hash only
+        when it differs from its default, so a configuration that leaves it alone keeps the key it had
+        before the field existed and no stored result is orphaned.
+        """
         solver = {"ipopt_defaults": [list(p) for p in DEFAULT_IPOPT], "final_eps_margin": FINAL_EPS_MARGIN}
-        text = json.dumps({**self.to_dict(), "solver": solver}, sort_keys=True, separators=(",", ":"))
+        d = {k: v for k, v in self.to_dict().items() if not (k in KEY_EXEMPT_DEFAULTS and v == KEY_EXEMPT_DEFAULTS[k])}
+        text = json.dumps({**d, "solver": solver}, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     def replace(self, **changes) -> ProblemConfig:
@@ -181,6 +194,8 @@ def validate(cfg: ProblemConfig) -> None:
                  "limb_angle_max", "pitch_max", "joint_rate_max", "wheel_rate_max", "joint_torque_max",
                  "wheel_torque_max", "step_min", "step_max", "ra_over_kt2", "eta_pos", "eta_band", "complementarity_tol"):
         _positive(cfg, name)
+    if cfg.wheel_reduction is not None:
+        _positive(cfg, "wheel_reduction")
     for name in ("lambda_min", "hip_height_min"):
         _positive(cfg, name, strict=False)
     for name in ("eta_neg_wheel", "eta_neg_limbs"):

@@ -102,12 +102,22 @@ class MotorConstants:
     torque_max: np.ndarray  # [N m]
 
 
+def motor_reductions(config, robot) -> np.ndarray:
+    """Gear ratio N_r of each motor of ``robot`` [-]: the robot description's, but the wheel motor's
+    replaced by ``config.wheel_reduction`` when that is set (eq. (14) as printed: 91 on every motor)."""
+    reductions = np.asarray(robot.reductions, dtype=float).copy()
+    if config.wheel_reduction is not None:
+        wheel = np.array([name == WHEEL_JOINT_NAME for name in robot.actuator_names])
+        reductions[wheel] = float(config.wheel_reduction)
+    return reductions
+
+
 def motor_constants(config, robot) -> MotorConstants:
     """The motors of ``robot`` under ``config``: the wheel motor has the wheel's eta_neg and torque
-    limit, every limb motor the limbs'; the gear ratios come from the robot description."""
+    limit, every limb motor the limbs'; the gear ratios from :func:`motor_reductions`."""
     wheel = np.array([name == WHEEL_JOINT_NAME for name in robot.actuator_names])
     return MotorConstants(
-        resistive=config.ra_over_kt2 / np.asarray(robot.reductions, dtype=float) ** 2,
+        resistive=config.ra_over_kt2 / motor_reductions(config, robot) ** 2,
         eta_pos=float(config.eta_pos),
         eta_neg=np.where(wheel, config.eta_neg_wheel, config.eta_neg_limbs).astype(float),
         torque_max=np.where(wheel, config.wheel_torque_max, config.joint_torque_max).astype(float),

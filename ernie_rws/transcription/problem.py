@@ -29,7 +29,7 @@ from ..dynamics import Dynamics
 from ..dynamics.functions import build_mass_dynamics
 from ..model import GRAVITY, LEG_LENGTH, ErnieModel
 from . import constraints as C
-from .energy import WHEEL_JOINT_NAME, eta_blend, motor_constants, motor_rates
+from .energy import WHEEL_JOINT_NAME, eta_blend, motor_constants, motor_rates, motor_reductions
 
 # variable scales: physical = scale * decision variable
 U_SCALE = 0.3  # [N m] measured: ~20 % fewer IPOPT iterations than 10 N m (the blend's curvature in u shrinks)
@@ -244,7 +244,7 @@ def interval_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L
     mom = MOMENTUM_SCALE * C.backward_euler_momentum(M, b, v, v0, h, robot.B, u, RT, lam)
     B = ca.DM(robot.B)
     rate = B.T @ ((v0 + v) / 2.0 if config.rate_rule == "trapezoid" else v)  # eq. (14), or w_i = v_i
-    resistive = ra_over_kt2 / ca.DM(np.asarray(robot.reductions, dtype=float)) ** 2
+    resistive = ra_over_kt2 / ca.DM(motor_reductions(config, robot)) ** 2
     eta_neg = ca.vertcat(*[eta_neg_wheel if name == WHEEL_JOINT_NAME else eta_neg_limbs for name in robot.actuator_names])
     mech = u * rate
     if config.energy == "split":  # eq. (13) exactly: eta_neg u w + (eta_pos - eta_neg) max(u w, 0)
