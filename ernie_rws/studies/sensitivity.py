@@ -7,6 +7,13 @@ point mass (a) at the optimal gait (speed and step length free) and (b) at norma
 or the clearance scale k (``clearance_scale``, default 2) - and carries the small studies (point
 mass and wheel chains only) that recompute the claims; they run into the same store as the paper's
 studies (their configurations, hence keys, differ).
+
+The formulation variants (issue 10, item 7; :func:`formulation_variants`) are Variants too, each
+labelled: (a) one gear ratio for every motor (the wheel's N_r 91 instead of 45.5), (b) R_a / k_t^2
+from 100 to 600 W/(N m)^2, (c) a wheel of larger radius (inertia) at the same mass, (d) no minimum
+normal force, (e) regenerating limb motors, (f) the rate rule w_i = v_i. A variant that changes the
+wheel only (``wheel_only``) keeps the point-mass baseline at the default configuration, whose
+results the paper's studies hold.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from ..config import ProblemConfig
 from .figures import Reduction, pair_reduction, read_point, wheel_case
 from .paper import fig7, optimal_speed
 from .store import ResultStore
@@ -29,24 +37,35 @@ LONG_STEP = 1.0  # normalized step length of claim (b)
 LONG_STEP_CHAIN = (0.6, LONG_STEP)  # continuation towards it (points of the Fig. 7 grid)
 
 
+def _text(value) -> str:
+    return f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+
+
 @dataclass(frozen=True)
 class Variant:
-    """One configuration field set to ``value``; ``studies`` recompute the headline claims.
+    """One configuration field set to ``value`` (a number or a string); ``studies`` recompute the
+    headline claims.
 
     studies: an ``optimal`` study (claim a) and, unless only the optimal claim is recomputed, a
     ``long-step`` study along LONG_STEP_CHAIN (claim b); each with a point-mass and a wheel case.
+    name: a label of its own (the formulation variants), else ``parameter = value``; wheel_only: the
+    point-mass baseline keeps the default configuration (the field concerns the wheel alone).
     """
 
     parameter: str
-    value: float
+    value: float | str
     studies: tuple[Study, ...]
+    name: str = ""
+    wheel_only: bool = False
 
     @property
     def label(self) -> str:
-        return f"{NAMES.get(self.parameter, self.parameter)} = {self.value:g}{UNITS.get(self.parameter, '')}"
+        if self.name:
+            return self.name
+        return f"{NAMES.get(self.parameter, self.parameter)} = {_text(self.value)}{UNITS.get(self.parameter, '')}"
 
     @property
-    def overrides(self) -> dict[str, float]:
+    def overrides(self) -> dict[str, float | str]:
         return {self.parameter: self.value}
 
     def study(self, kind: str) -> Study | None:
@@ -54,22 +73,26 @@ class Variant:
         return next((s for s in self.studies if s.name.split("[")[0] == kind), None)
 
 
-def _headline_cases(study: Study) -> tuple[Case, ...]:
-    """The 10 kg, eta_neg 1 wheel case of a study and its baseline."""
+def _headline_cases(study: Study, default: Study | None = None) -> tuple[Case, ...]:
+    """The 10 kg, eta_neg 1 wheel case of a study and its baseline (from ``default``, if given)."""
     wheel = wheel_case(study, 1.0, 10.0)
-    return (study.case(wheel.baseline), wheel)
+    return ((default or study).case(wheel.baseline), wheel)
 
 
-def variant_studies(parameter: str, value: float, quick: bool = False, long_step: bool = True) -> tuple[Study, ...]:
-    """The studies of one variant: the optimal gait and (``long_step``) the chain to d_s/l = 1.0."""
-    tag = f"[{parameter}={value:g}]"
+def variant_studies(parameter: str, value: float | str, quick: bool = False, long_step: bool = True,
+                    wheel_only: bool = False) -> tuple[Study, ...]:
+    """The studies of one variant: the optimal gait and (``long_step``) the chain to d_s/l = 1.0;
+    ``wheel_only``: the point-mass baseline at the default configuration."""
+    tag = f"[{parameter}={_text(value)}]"
     optimal = optimal_speed(quick, **{parameter: value})
-    studies = [replace(optimal, name=f"optimal{tag}", cases=_headline_cases(optimal),
-                       title=f"{optimal.title}, {parameter} = {value:g}")]
+    studies = [replace(optimal, name=f"optimal{tag}",
+                       cases=_headline_cases(optimal, optimal_speed(quick) if wheel_only else None),
+                       title=f"{optimal.title}, {parameter} = {_text(value)}")]
     if long_step:
         steps = fig7(quick, **{parameter: value})
-        studies.append(Study(f"long-step{tag}", "step-length", LONG_STEP_CHAIN, _headline_cases(steps),
-                             f"c_et towards d_s/l = {LONG_STEP:g}, {parameter} = {value:g}"))
+        studies.append(Study(f"long-step{tag}", "step-length", LONG_STEP_CHAIN,
+                             _headline_cases(steps, fig7(quick) if wheel_only else None),
+                             f"c_et towards d_s/l = {LONG_STEP:g}, {parameter} = {_text(value)}"))
     return tuple(studies)
 
 
@@ -122,7 +145,7 @@ class SensitivityRow:
     """The headline claims under one set of parameters (None: the claim is not part of that run)."""
 
     label: str
-    parameters: dict[str, float]
+    parameters: dict[str, float | str]
     optimal: Reduction | None
     long_step: Reduction | None
 
@@ -137,3 +160,55 @@ def sensitivity_rows(store: ResultStore, variants: list[Variant], studies: list[
         rows.append(SensitivityRow(v.label, {**DEFAULTS, **v.overrides}, optimal_reduction(store, v.study("optimal")),
                                    step_reduction(store, v.study("long-step"))))
     return rows
+
+
+# ----------------------------------------------------------------------------- formulation variants
+
+# (label, field, value, wheel only) of issue 10, item 7; the default of each field is the paper's row
+FORMULATION: tuple[tuple[str, str, float | str, bool], ...] = (
+    ("(a) one N_r for every motor: wheel 91:1", "wheel_reduction", 91.0, True),
+    ("(b) R_a/k_t^2 = 100 W/(N m)^2", "ra_over_kt2", 100.0, False),
+    ("(b) R_a/k_t^2 = 200 W/(N m)^2", "ra_over_kt2", 200.0, False),
+    ("(b) R_a/k_t^2 = 450 W/(N m)^2", "ra_over_kt2", 450.0, False),
+    ("(b) R_a/k_t^2 = 600 W/(N m)^2", "ra_over_kt2", 600.0, False),
+    ("(c) wheel radius 0.15 m (2.25x inertia)", "wheel_radius", 0.15, True),
+    ("(c) wheel radius 0.2 m (4x inertia)", "wheel_radius", 0.2, True),
+    ("(d) no minimum normal force", "lambda_min", 0.0, False),
+    ("(e) limb motors regenerate 50 %", "eta_neg_limbs", 0.5, False),
+    ("(f) rate rule w_i = v_i", "rate_rule", "backward-euler", False),
+)
+QUICK_FORMULATION = ("wheel_reduction", "lambda_min", "rate_rule")  # fields of the quick subset (optimal gait only)
+
+
+def formulation_variants(quick: bool = False) -> list[Variant]:
+    """The labelled formulation variants of issue 10, item 7, each at the optimal gait and at
+    d_s/l 1.0 (eta_neg 1); quick (CI): one variant each of (a), (d) and (f) at N = 30, optimal gait only."""
+    rows = [r for r in FORMULATION if not quick or r[1] in QUICK_FORMULATION]
+    return [Variant(field, value, variant_studies(field, value, quick, long_step=not quick, wheel_only=wheel_only),
+                    name=label, wheel_only=wheel_only) for label, field, value, wheel_only in rows]
+
+
+def _cost_text(red: Reduction | None) -> tuple[str, str, str]:
+    """(reduction, point-mass c_et, wheel c_et) of a claim as table cells."""
+    if red is None:
+        return "not computed", "-", "-"
+    cost = [f"{p.cost:.4f}" if p.solved else p.state for p in (red.baseline, red.point)]
+    return (f"{red.percent:.1f} %" if red.state == "solved" else red.state), cost[0], cost[1]
+
+
+def formulation_table(store: ResultStore, variants: list[Variant], studies: list[Study]) -> str:
+    """Markdown: per formulation variant (and the default, from the paper's ``optimal`` and ``fig7``
+    studies) the wheel's c_et reduction at the optimal gait and at d_s/l 1.0 (eta_neg 1), with the
+    c_et of the point mass and of the wheel beside each."""
+    rows = sensitivity_rows(store, variants, studies)
+    header = ["variant", "reduction, optimal gait", "c_et point mass", "c_et RWS",
+              f"reduction, d_s/l {LONG_STEP:.1f}", "c_et point mass", "c_et RWS"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        lines.append("| " + " | ".join([r.label, *_cost_text(r.optimal), *_cost_text(r.long_step)]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def variant_config(variant: Variant, config: ProblemConfig) -> ProblemConfig:
+    """``config`` with the variant's field set."""
+    return config.replace(**variant.overrides)
