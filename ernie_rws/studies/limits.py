@@ -13,7 +13,7 @@ IPOPT's multipliers (:attr:`GaitResult.duals`) and the groups of the transcripti
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,6 +66,7 @@ class FeasibilityLimit:
     bound: float
     tol: float
     complete: bool = True
+    result: GaitResult | None = field(default=None, repr=False, compare=False)  # the last feasible optimum
 
     def trial_config(self, step: float) -> ProblemConfig:
         return step_config(self.config, step)
@@ -164,7 +165,8 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
         return t.feasible
 
     def done(last, first, complete=True):
-        return FeasibilityLimit(label or config.robot, config, last, first, tuple(trials), cap, float(tol), complete)
+        return FeasibilityLimit(label or config.robot, config, last, first, tuple(trials), cap, float(tol), complete,
+                                feasible.get(last) if last is not None else None)
 
     ok = trial(lo)
     if ok is None:
@@ -303,6 +305,26 @@ def binding_constraints(result: GaitResult, solver=None) -> list[Binding]:
                            len(idx) if equality else int(np.sum(near[idx] & (w > 1e-6))), float(w.max(initial=0.0)),
                            float(np.linalg.norm(lam_x[idx])) / fnorm, float(np.abs(lam_x[idx]).max(initial=0.0))))
     return sorted(out, key=lambda b: (b.kind == "equality", -b.weight))
+
+
+def limit_bindings(limits: list[FeasibilityLimit], solve: Solve | None = None) -> dict[str, list[Binding]]:
+    """:func:`binding_constraints` of each case's last feasible gait, by case label; a gait read from
+    the store carries no multipliers and is re-solved from itself first (``solve``: default
+    :func:`~ernie_rws.solve.solve_gait`)."""
+    out = {}
+    for lim in limits:
+        result = lim.result
+        if lim.last_feasible is None or result is None:
+            continue
+        if result.duals is None:
+            if solve is None:
+                from ..solve import solve_gait
+                solve = solve_gait
+            result = solve(lim.trial_config(lim.last_feasible), seed=result)
+            if not result.success:
+                continue
+        out[lim.label] = binding_constraints(result)
+    return out
 
 
 def binding_summary(bindings: list[Binding], top: int = 3) -> str:

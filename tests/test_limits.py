@@ -1,0 +1,184 @@
+"""The feasibility limit (issue 10, item 6) and the wheel-reduction variant (item 7a): the stored
+results' keys, the resistive constants, the bisection on a fake optimiser, and the binding
+constraints of one real small solve."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ernie_rws.config import ProblemConfig
+from ernie_rws.errors import ConfigError
+from ernie_rws.model import GRAVITY, LEG_LENGTH, build_model
+from ernie_rws.robot import robot_description
+from ernie_rws.studies.limits import (
+    GROUP_NAMES,
+    binding_constraints,
+    binding_summary,
+    feasibility_limit,
+    limits_plan,
+    limits_section,
+    plot_limits,
+)
+from ernie_rws.studies.store import ResultStore
+from ernie_rws.transcription.energy import gait_energy, motor_constants
+
+from _fake_solve import INFEASIBLE_STATUS, make_result
+
+# ProblemConfig().key() on f630df5, before wheel_reduction existed: the stored-results compatibility
+# check (a changed key orphans every results store; see ProblemConfig.key and KEY_EXEMPT_DEFAULTS)
+F630DF5_DEFAULT_KEY = "99e3a76b2dcec121a1ab"
+F630DF5_OPTIMAL_POINT_MASS_KEY = "17a2f98c4f0bc97a2415"  # point_mass(speed=None), also on f630df5
+
+
+def test_default_config_key_is_the_one_stored_results_carry():
+    """ProblemConfig().key() is still the key of f630df5, with wheel_reduction left at or set to its default."""
+    assert ProblemConfig().key() == F630DF5_DEFAULT_KEY
+    assert ProblemConfig(wheel_reduction=None).key() == F630DF5_DEFAULT_KEY
+    assert ProblemConfig(robot="point-mass", speed=None).key() == F630DF5_OPTIMAL_POINT_MASS_KEY
+    assert ProblemConfig(wheel_reduction=91.0).key() != F630DF5_DEFAULT_KEY
+
+
+def test_wheel_reduction_is_refused_unless_a_positive_ratio():
+    """A wheel reduction of 0 or a string is refused, naming the field."""
+    for bad in (0.0, -2.0, "91"):
+        with pytest.raises(ConfigError, match="wheel_reduction"):
+            ProblemConfig(wheel_reduction=bad)
+
+
+def _wheel_robot():
+    return build_model(robot_description("wheel", 10.0, 0.1))
+
+
+def test_one_gear_ratio_scales_the_wheel_resistive_constant_and_leaves_the_limbs():
+    """wheel_reduction 91 divides the wheel motor's R_a/(k_t N_r)^2 by (91/45.5)^2; the limb motors keep theirs."""
+    robot = _wheel_robot()
+    default, one = motor_constants(ProblemConfig(), robot), motor_constants(ProblemConfig(wheel_reduction=91.0), robot)
+    wheel = np.array([n == "wheel" for n in robot.actuator_names])
+    assert wheel.sum() == 1
+    np.testing.assert_allclose(default.resistive[wheel] / one.resistive[wheel], (91.0 / 45.5) ** 2, rtol=1e-12)
+    np.testing.assert_array_equal(default.resistive[~wheel], one.resistive[~wheel])
+    np.testing.assert_allclose(default.resistive[~wheel], 319.0 / 91.0 ** 2, rtol=1e-12)
+
+
+def test_one_gear_ratio_changes_the_nlp_energy_by_the_wheel_resistive_term():
+    """The NLP's c_et of one fixed trajectory with a torque on the wheel drops, under wheel_reduction 91, by
+    exactly h sum u_w^2 R_a/k_t^2 (1/45.5^2 - 1/91^2) / (m g d_s), and matches gait_energy both ways."""
+    from ernie_rws.dynamics import build_dynamics
+    from ernie_rws.studies.search import wheel_seeds
+    from ernie_rws.transcription import build_transcription
+
+    robot = _wheel_robot()
+    dyn = build_dynamics(robot, None)
+    cet = {}
+    for reduction in (None, 91.0):
+        cfg = ProblemConfig(N=20, wheel_reduction=reduction)
+        tr = build_transcription(cfg, robot, dyn)
+        _, seed = wheel_seeds(cfg)[0]  # a wheel kick: u_w far from zero
+        x = tr.pack(seed.q, seed.v, seed.u, seed.lam, seed.h)
+        cet[reduction] = float(tr.functions["cost_of_transport"](x, tr.parameters(1e-6, cfg)))
+        m = motor_constants(cfg, robot)
+        energy, _ = gait_energy(seed.u, seed.v, seed.h, robot.B, m.resistive, m.eta_pos, m.eta_neg, None, cfg.rate_rule)
+        weight = robot.total_mass * GRAVITY * (seed.q[-1, robot.index("x_h")] - seed.q[0, robot.index("x_h")])
+        assert cet[reduction] == pytest.approx(energy / weight, rel=1e-9)
+    u_w = seed.u[1:, robot.actuator_names.index("wheel")]
+    expected = seed.h * np.sum(u_w ** 2) * 319.0 * (1 / 45.5 ** 2 - 1 / 91.0 ** 2) / weight
+    assert expected > 1e-4
+    assert cet[None] - cet[91.0] == pytest.approx(expected, rel=1e-9)
+
+
+# -- the bisection on a fake optimiser ------------------------------------------------------------
+
+
+class ThresholdSolve:
+    """Converges iff d_s/l <= threshold and the seed is not the nearest optimum (so later seeds are
+    tried too); counts the calls per step."""
+
+    def __init__(self, threshold: float):
+        self.threshold = threshold
+        self.calls: dict[float, int] = {}
+
+    def __call__(self, config, seed=None):
+        self.calls[config.step_length] = self.calls.get(config.step_length, 0) + 1
+        ok = config.step_length <= self.threshold and not hasattr(seed, "cost_of_transport")
+        return make_result(config, success=ok)
+
+
+def _template(**kw) -> ProblemConfig:
+    return ProblemConfig(robot="point-mass", N=5, speed=None, **kw)
+
+
+def test_bisection_finds_the_threshold_within_tol_and_needs_every_seed_to_fail(tmp_path):
+    """With feasibility below d_s/l 1.63 the bisection brackets 1.63 within tol, and a trial is
+    infeasible only after both seeds (nearest optimum, built-in) failed; every attempt is stored."""
+    solve, store = ThresholdSolve(1.63), ResultStore(tmp_path)
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=solve)
+    assert lim.last_feasible <= 1.63 < lim.first_infeasible
+    assert lim.first_infeasible - lim.last_feasible <= 0.05
+    assert [t.step for t in lim.trials][:3] == [1.0, 2.0, 1.5]
+    for t in lim.trials:
+        assert t.feasible == (t.step <= 1.63)
+        if t.step == 1.0:
+            assert solve.calls[t.step] == 1 and t.seeds == ("built-in",)
+        elif t.feasible:  # the nearest optimum fails here by construction, the built-in seed converges
+            assert solve.calls[t.step] == 2 and t.seeds[1] == "built-in"
+        else:
+            assert solve.calls[t.step] == 2 and all(s == INFEASIBLE_STATUS for s in t.statuses)
+        assert len(store.record(lim.trial_config(t.step))["attempts"]) == solve.calls[t.step]
+    assert lim.result is not None and lim.result.config.step_length == lim.last_feasible
+    # replayed from the store: the same verdict, no solve
+    again = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=None)
+    assert (again.last_feasible, again.first_infeasible, again.complete) == (lim.last_feasible, lim.first_infeasible, True)
+
+
+def test_bisection_stops_at_the_step_bound_when_it_is_feasible(tmp_path):
+    """A configuration feasible everywhere reports the cap step_max / l and no infeasible step."""
+    solve = ThresholdSolve(10.0)
+    lim = feasibility_limit(_template(step_max=1.5), 1.0, 3.0, tol=0.05, store=tmp_path, solve=solve)
+    assert lim.bound == pytest.approx(1.5 / LEG_LENGTH)
+    assert lim.last_feasible == pytest.approx(1.5 / LEG_LENGTH, abs=1e-6) and lim.first_infeasible is None
+    assert lim.bound_reached and len(lim.trials) == 2
+
+
+def test_a_wheel_trial_tries_the_wheel_kick_seeds_before_declaring_infeasible(tmp_path):
+    """Above the threshold a wheel trial runs nearest, built-in and both wheel-kick seeds (4 calls)."""
+    solve = ThresholdSolve(1.2)
+    lim = feasibility_limit(ProblemConfig(robot="wheel", N=5, speed=None), 1.0, 2.0, tol=0.5, store=tmp_path, solve=solve)
+    failed = [t for t in lim.trials if not t.feasible]
+    assert failed and all(solve.calls[t.step] == 4 for t in failed)
+    assert {s.split(":")[0] for s in failed[0].seeds} == {"nearest", "built-in", "wheel-kick", "wheel-kick-reversed"}
+
+
+def test_limits_report_names_every_case_and_the_quick_plan_is_small(tmp_path):
+    """The quick plan is the point mass and one wheel at N = 30; the section has a row per case and a figure."""
+    plan = limits_plan(quick=True)
+    assert [c.config.N for c in plan.cases] == [30, 30] and plan.cases[1].baseline == plan.cases[0].config
+    assert len(limits_plan().cases) == 4 and all(c.config.speed is None for c in limits_plan().cases)
+    solve = ThresholdSolve(1.4)
+    limits = [feasibility_limit(_template(), 1.0, 2.0, tol=0.2, store=tmp_path, solve=solve, label="pm")]
+    text = limits_section(tmp_path, limits, figure="limits.png")
+    assert "| pm |" in text and "limits.png" in text
+    assert plot_limits(limits).axes
+
+
+# -- the binding constraints of one real solve ---------------------------------------------------
+
+
+def test_binding_constraints_of_a_real_long_step_name_known_groups_and_some_are_active():
+    """A point-mass gait at d_s/l 1 (N = 20): every group has a known name, some limit is active, and
+    the stationarity weights are finite."""
+    from ernie_rws.solve import solve_gait
+
+    result = solve_gait(ProblemConfig(robot="point-mass", N=20, speed=None, step_length=1.0))
+    assert result.success
+    bindings = binding_constraints(result)
+    known = {n for n, _ in GROUP_NAMES.values()} | {
+        "hip height", "torso pitch", "knee flexion", "joint rate", "wheel rate", "joint torque", "wheel torque",
+        "normal force >= 0 (5)", "knee stop torque >= 0", "energy split s >= 0", "time step", "pinned start"}
+    assert {b.name for b in bindings} <= known
+    assert {"friction cone (6)", "joint torque", "knee flexion", "hip height"} <= {b.name for b in bindings}
+    assert any(b.limit and b.active > 0 for b in bindings)
+    assert all(math.isfinite(b.weight) and b.weight >= 0 for b in bindings)
+    assert binding_summary(bindings) != "none active"
