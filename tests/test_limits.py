@@ -142,6 +142,15 @@ def test_bisection_stops_at_the_step_bound_when_it_is_feasible(tmp_path):
     assert lim.bound_reached and len(lim.trials) == 2
 
 
+def test_stored_neighbours_seed_the_trial_nearest_to_them(tmp_path):
+    """A stored optimum at d_s/l 1.9 (a Fig. 7 point, say) is the nearest-optimum seed of the trial at 2.0."""
+    store = ResultStore(tmp_path)
+    near = _template().replace(step_length=1.9)
+    store.put(make_result(near), attempts=[{"seed": "fig7", "success": True}])
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.5, store=store, solve=ThresholdSolve(1.2), neighbours=(1.9,))
+    assert lim.trials[1].step == 2.0 and lim.trials[1].seeds[0] == "nearest:1.9"
+
+
 def test_a_wheel_trial_tries_the_wheel_kick_seeds_before_declaring_infeasible(tmp_path):
     """Above the threshold a wheel trial runs nearest, built-in and both wheel-kick seeds (4 calls)."""
     solve = ThresholdSolve(1.2)

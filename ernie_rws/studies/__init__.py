@@ -4,8 +4,9 @@
 ``execution`` runs independent continuation chains on a local process pool or a Dask cluster;
 ``sweep`` and ``paper`` define the studies (cases along an axis) and the continuation;
 ``figures``, ``report`` and ``sensitivity`` read a store back as Figs. 4-8, the claims table and
-the sensitivity table; ``reproduce`` runs the lot. The names of the last five modules are
-imported on first use (they pull in matplotlib and the optimiser).
+the sensitivity table; ``limits`` bisects for the longest feasible step and names the binding
+constraints; ``reproduce`` runs the lot. The names of the last six modules are imported on first
+use (they pull in matplotlib and the optimiser).
 """
 
 from importlib import import_module
@@ -19,6 +20,9 @@ _LAZY = {
     "draw_figures": ".figures", "study_points": ".figures", "study_reductions": ".figures",
     "Claim": ".report", "claims": ".report", "write_report": ".report",
     "Variant": ".sensitivity", "sensitivity_variants": ".sensitivity", "sensitivity_rows": ".sensitivity",
+    "formulation_variants": ".sensitivity", "formulation_table": ".sensitivity",
+    "feasibility_limit": ".limits", "binding_constraints": ".limits", "limits_plan": ".limits",
+    "run_limits": ".limits", "limits_section": ".limits", "plot_limits": ".limits",
     "reproduce": ".reproduce",
 }
 

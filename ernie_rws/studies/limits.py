@@ -23,7 +23,7 @@ from ..model import LEG_LENGTH
 from ..plots import new_figure
 from ..result import GaitResult
 from ..transcription import CONTACT_NAMES
-from .paper import QUICK_N, REGENS, point_mass, wheel
+from .paper import QUICK_N, REGENS, fig7, point_mass, wheel
 from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
 
@@ -112,7 +112,8 @@ def _stored_trial(store: ResultStore, config: ProblemConfig, step: float) -> tup
 
 def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, tol: float = TOL,
                       store: ResultStore | str, solve: Solve | None = None, label: str = "",
-                      baseline: ProblemConfig | None = None, all_seeds: bool = False) -> FeasibilityLimit:
+                      baseline: ProblemConfig | None = None, neighbours: tuple[float, ...] = (),
+                      all_seeds: bool = False) -> FeasibilityLimit:
     """Bisect on d_s / l in [lo, hi] for the longest feasible step of ``config`` (speed free).
 
     ``hi`` is capped at ``config.step_max / l`` (Table I's 2.0 m bound). ``lo`` is tried first, then
@@ -120,6 +121,8 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
     ``tol`` [-]. A trial runs the seeds of :func:`trial_seeds` until one converges (``all_seeds``:
     every seed, keeping the cheapest) and is infeasible only when all fail. ``baseline``: the point-mass
     template whose optimum at the same step (if stored) seeds a wheel trial with an idling wheel.
+    ``neighbours``: further steps [-] whose stored optima of ``config`` (Fig. 7's points share its
+    keys) join the trials' optima as candidates for the nearest-optimum seed.
     ``solve(config, seed=...)``: the optimiser (default :func:`~ernie_rws.solve.solve_gait`); None
     reads the stored trials only, and stops (``complete=False``) at the first that is missing.
     """
@@ -131,6 +134,10 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
         raise ConfigError("lo/hi", (lo, hi), f"0 < lo < hi (hi capped at step_max / l = {cap:.4g})")
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     feasible: dict[float, GaitResult] = {}
+    for step in neighbours:
+        stored = store.get(step_config(config, step))
+        if stored is not None and stored.success:
+            feasible[float(step)] = stored
     trials: list[Trial] = []
 
     def trial(step: float) -> bool | None:
@@ -165,8 +172,9 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
         return t.feasible
 
     def done(last, first, complete=True):
+        kept = {t.step for t in trials if t.feasible}
         return FeasibilityLimit(label or config.robot, config, last, first, tuple(trials), cap, float(tol), complete,
-                                feasible.get(last) if last is not None else None)
+                                feasible.get(last) if last in kept else None)
 
     ok = trial(lo)
     if ok is None:
@@ -353,6 +361,7 @@ class LimitPlan:
     lo: float = LO
     hi: float = HI
     tol: float = TOL
+    neighbours: tuple[float, ...] = ()  # steps of Fig. 7 whose stored optima may seed a trial
 
 
 def limits_plan(quick: bool = False) -> LimitPlan:
@@ -364,7 +373,7 @@ def limits_plan(quick: bool = False) -> LimitPlan:
     regens = (1.0,) if quick else REGENS
     cases = (LimitCase(base, pm),) + tuple(
         LimitCase(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), pm) for r in regens)
-    return LimitPlan(cases, LO, HI, QUICK_TOL if quick else TOL)
+    return LimitPlan(cases, LO, HI, QUICK_TOL if quick else TOL, fig7(quick).values)
 
 
 def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = None) -> list[FeasibilityLimit]:
@@ -375,13 +384,13 @@ def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = 
         from ..solve import solve_gait
         solve = solve_gait
     return [feasibility_limit(c.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=c.label,
-                              baseline=c.baseline) for c in plan.cases]
+                              baseline=c.baseline, neighbours=plan.neighbours) for c in plan.cases]
 
 
 def stored_limits(plan: LimitPlan, store: ResultStore | str) -> list[FeasibilityLimit]:
     """The bisections replayed from the store (no solve); a trial not stored ends its case incomplete."""
     return [feasibility_limit(c.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=None, label=c.label,
-                              baseline=c.baseline) for c in plan.cases]
+                              baseline=c.baseline, neighbours=plan.neighbours) for c in plan.cases]
 
 
 def _fmt(x: float | None) -> str:
@@ -395,11 +404,13 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
     :func:`binding_constraints`, whose multipliers only a solve of this session carries)."""
     bindings = bindings or {}
     lines = ["## The feasibility limit", "",
-             "Bisection on d_s / l (speed free) up to Table I's 2.0 m step bound (d_s / l "
-             f"{limits[0].bound:.3g} if reached); a trial step is infeasible only when every seed fails "
-             "(nearest feasible optimum, built-in seed, and for a wheel the idling-wheel point-mass optimum and "
-             "the wheel-kick seeds). Binding: the active inequality groups whose multipliers weigh most "
-             "(|multiplier| x |row gradient| / |objective gradient|).", "",
+             "Bisection on d_s / l (speed free), the bracket's top capped at Table I's 2.0 m step bound "
+             f"(d_s / l {limits[0].bound:.3g}), to a bracket of {limits[0].tol:g}; a trial step is infeasible only "
+             "when every seed fails (the nearest feasible optimum, the built-in seed, and for a wheel the "
+             "point-mass optimum with an idling wheel and the wheel-kick seeds). Binding: the active limits "
+             "(not the contact model's complementarity) whose multipliers weigh most, as |multiplier| x "
+             "|constraint gradient| / |objective gradient| (1: that one row alone balances the objective's "
+             "gradient).", "",
              "| case | last feasible d_s/l | first infeasible d_s/l | trials | seeds per trial | binding constraints |",
              "|---|---|---|---|---|---|"]
     for lim in limits:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from ..config import ProblemConfig
 from .figures import Reduction, pair_reduction, read_point, wheel_case
 from .paper import fig7, optimal_speed
 from .store import ResultStore
@@ -207,8 +206,3 @@ def formulation_table(store: ResultStore, variants: list[Variant], studies: list
     for r in rows:
         lines.append("| " + " | ".join([r.label, *_cost_text(r.optimal), *_cost_text(r.long_step)]) + " |")
     return "\n".join(lines) + "\n"
-
-
-def variant_config(variant: Variant, config: ProblemConfig) -> ProblemConfig:
-    """``config`` with the variant's field set."""
-    return config.replace(**variant.overrides)
