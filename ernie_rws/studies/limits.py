@@ -81,16 +81,21 @@ def step_config(config: ProblemConfig, step: float) -> ProblemConfig:
     return config.replace(step_length=float(round(step, 6)), speed=None)
 
 
-def _nearest(feasible: dict[float, GaitResult], step: float) -> GaitResult | None:
-    return feasible[min(feasible, key=lambda s: abs(s - step))] if feasible else None
+def _nearest(feasible: dict[float, GaitResult], step: float) -> tuple[float, GaitResult] | None:
+    if not feasible:
+        return None
+    best = min(feasible, key=lambda s: abs(s - step))
+    return best, feasible[best]
 
 
-def trial_seeds(config: ProblemConfig, nearest: GaitResult | None, baseline: GaitResult | None) -> list[tuple[str, object]]:
-    """The labelled seeds of one trial, cheapest first: the nearest feasible optimum, the built-in
-    seed, the point-mass optimum at the same step with an idling wheel, the wheel-kick seeds."""
+def trial_seeds(config: ProblemConfig, nearest: tuple[float, GaitResult] | None,
+                baseline: GaitResult | None) -> list[tuple[str, object]]:
+    """The labelled seeds of one trial, cheapest first: the nearest feasible optimum (its step and
+    result), the built-in seed, the point-mass optimum at the same step with an idling wheel, the
+    wheel-kick seeds."""
     seeds: list[tuple[str, object]] = []
     if nearest is not None:
-        seeds.append((f"nearest:{nearest.step_length_normalized:.4g}", nearest))
+        seeds.append((f"nearest:{nearest[0]:.6g}", nearest[1]))
     seeds.append(("built-in", None))
     if config.has_wheel:
         if baseline is not None and baseline.success:
