@@ -152,12 +152,26 @@ def test_stored_neighbours_seed_the_trial_nearest_to_them(tmp_path):
 
 
 def test_a_wheel_trial_tries_the_wheel_kick_seeds_before_declaring_infeasible(tmp_path):
-    """Above the threshold a wheel trial runs nearest, built-in and both wheel-kick seeds (4 calls)."""
+    """Above the threshold a wheel trial runs nearest, built-in and both wheel-kick seeds (4 calls; no
+    point-mass baseline given)."""
     solve = ThresholdSolve(1.2)
     lim = feasibility_limit(ProblemConfig(robot="wheel", N=5, speed=None), 1.0, 2.0, tol=0.5, store=tmp_path, solve=solve)
     failed = [t for t in lim.trials if not t.feasible]
     assert failed and all(solve.calls[t.step] == 4 for t in failed)
     assert {s.split(":")[0] for s in failed[0].seeds} == {"nearest", "built-in", "wheel-kick", "wheel-kick-reversed"}
+
+
+def test_a_wheel_trial_is_seeded_from_the_point_mass_optimum_at_the_nearest_stored_step(tmp_path):
+    """With the point mass stored at d_s/l 1.0 only, the wheel's trials get an idling-wheel seed from it."""
+    from ernie_rws.robot import WHEEL_RADIUS
+
+    store = ResultStore(tmp_path)
+    pm = ProblemConfig(robot="point-mass", N=5, speed=None)
+    store.put(make_result(pm.replace(step_length=1.0)), attempts=[{"seed": "built-in", "success": True}])
+    lim = feasibility_limit(ProblemConfig(robot="wheel", N=5, speed=None, wheel_radius=WHEEL_RADIUS), 1.0, 2.0,
+                            tol=0.5, store=store, solve=ThresholdSolve(1.2), baseline=pm)
+    failed = [t for t in lim.trials if not t.feasible]
+    assert failed and all("idle-wheel:1" in t.seeds for t in failed)
 
 
 def test_limits_report_names_every_case_and_the_quick_plan_is_small(tmp_path):

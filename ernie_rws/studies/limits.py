@@ -99,9 +99,22 @@ def trial_seeds(config: ProblemConfig, nearest: tuple[float, GaitResult] | None,
     seeds.append(("built-in", None))
     if config.has_wheel:
         if baseline is not None and baseline.success:
-            seeds.append(("idle-wheel", idle_wheel_seed(baseline, config)))
+            seeds.append((f"idle-wheel:{baseline.config.step_length:.6g}", idle_wheel_seed(baseline, config)))
         seeds += wheel_seeds(config)
     return seeds
+
+
+def _baseline_optimum(store: ResultStore, baseline: ProblemConfig | None, step: float,
+                      candidates: tuple[float, ...]) -> GaitResult | None:
+    """The stored optimum of the ``baseline`` template at ``step``, else at the nearest of the
+    ``candidates`` steps that has one (a seed rescales its step length to the trial's)."""
+    if baseline is None:
+        return None
+    for s in sorted({float(step), *candidates}, key=lambda s: (abs(s - step), s)):
+        result = store.get(step_config(baseline, s))
+        if result is not None and result.success:
+            return result
+    return None
 
 
 def _stored_trial(store: ResultStore, config: ProblemConfig, step: float) -> tuple[Trial, GaitResult | None] | None:
@@ -153,7 +166,7 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
         elif solve is None:
             return None
         else:
-            base = store.get(step_config(baseline, step)) if baseline is not None else None
+            base = _baseline_optimum(store, baseline, step, (*neighbours, *(t.step for t in trials)))
             attempts, best, last = [], None, None
             for seed_label, seed in trial_seeds(cfg, _nearest(feasible, step), base):
                 result = solve(cfg, seed=seed)
