@@ -131,13 +131,14 @@ def _stored_trial(store: ResultStore, config: ProblemConfig, step: float) -> tup
 def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, tol: float = TOL,
                       store: ResultStore | str, solve: Solve | None = None, label: str = "",
                       baseline: ProblemConfig | None = None, neighbours: tuple[float, ...] = (),
-                      all_seeds: bool = False) -> FeasibilityLimit:
+                      seeds: Callable[..., list] | None = None, all_seeds: bool = False) -> FeasibilityLimit:
     """Bisect on d_s / l in [lo, hi] for the longest feasible step of ``config`` (speed free).
 
     ``hi`` is capped at ``config.step_max / l`` (Table I's 2.0 m bound). ``lo`` is tried first, then
     the cap; while both ends are bracketed the midpoint is tried until the bracket is narrower than
-    ``tol`` [-]. A trial runs the seeds of :func:`trial_seeds` until one converges (``all_seeds``:
-    every seed, keeping the cheapest) and is infeasible only when all fail. ``baseline``: the point-mass
+    ``tol`` [-]. A trial runs the labelled seeds of ``seeds(config, nearest, baseline)`` (default
+    :func:`trial_seeds`) until one converges (``all_seeds``: every seed, keeping the cheapest) and is
+    infeasible only when all fail. ``baseline``: the point-mass
     template whose optimum at the same step (if stored) seeds a wheel trial with an idling wheel.
     ``neighbours``: further steps [-] whose stored optima of ``config`` (Fig. 7's points share its
     keys) join the trials' optima as candidates for the nearest-optimum seed.
@@ -168,7 +169,7 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
         else:
             base = _baseline_optimum(store, baseline, step, (*neighbours, *(t.step for t in trials)))
             attempts, best, last = [], None, None
-            for seed_label, seed in trial_seeds(cfg, _nearest(feasible, step), base):
+            for seed_label, seed in (seeds or trial_seeds)(cfg, _nearest(feasible, step), base):
                 result = solve(cfg, seed=seed)
                 attempts.append(attempt_record(result, seed=seed_label))
                 last = result
