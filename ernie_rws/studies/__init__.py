@@ -4,10 +4,11 @@
 ``execution`` runs independent continuation chains on a local process pool or a Dask cluster;
 ``sweep`` and ``paper`` define the studies (cases along an axis) and the continuation;
 ``search`` runs a multi-start search of one configuration (``search_report``: the headline
-plan, its section and figures); ``figures``, ``report`` and ``sensitivity`` read a store back as
-Figs. 4-8, the claims table and the sensitivity table; ``reproduce`` runs the lot. The names of
-every module but ``store`` and ``execution`` are imported on first use (they pull in matplotlib
-and the optimiser).
+plan, its section and figures); ``limits`` bisects for the longest feasible step and names the
+binding constraints; ``convergence`` refines the grid; ``figures``, ``report``, ``sensitivity``
+and ``findings`` read a store back as Figs. 4-8, the claims table, the sensitivity and formulation
+tables and the findings; ``reproduce`` runs the lot. The names of every module but ``store`` and
+``execution`` are imported on first use (they pull in matplotlib and the optimiser).
 """
 
 from importlib import import_module
@@ -21,6 +22,9 @@ _LAZY = {
     "draw_figures": ".figures", "study_points": ".figures", "study_reductions": ".figures",
     "Claim": ".report", "claims": ".report", "write_report": ".report",
     "Variant": ".sensitivity", "sensitivity_variants": ".sensitivity", "sensitivity_rows": ".sensitivity",
+    "formulation_variants": ".sensitivity", "formulation_table": ".sensitivity",
+    "feasibility_limit": ".limits", "binding_constraints": ".limits", "limits_plan": ".limits",
+    "run_limits": ".limits", "limits_section": ".limits", "plot_limits": ".limits",
     "reproduce": ".reproduce",
     "search_seeds": ".search", "run_search": ".search", "search_summary": ".search",
     "headline_search_configs": ".search_report", "run_headline_search": ".search_report",
