@@ -12,6 +12,7 @@ IPOPT's multipliers (:attr:`GaitResult.duals`) and the groups of the transcripti
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -28,8 +29,11 @@ from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
 
 Solve = Callable[..., GaitResult]
-LO, HI = 1.0, 2.0  # [-] d_s / l of the default bracket; HI is capped at step_max / l (2.0 m / 0.72 m = 2.78)
-TOL, QUICK_TOL = 0.05, 0.2  # [-] width of the final bracket in d_s / l
+# [-] d_s / l of the default bracket: from Fig. 7's long steps to Table I's 2.0 m step bound (HI is capped
+# at step_max / l = 2.0 m / 0.72 m = 2.78, so the default is that bound)
+LO, HI = 1.0, math.inf
+QUICK_HI = 1.5  # [-] quick mode (CI): one trial above the quick Fig. 7's 1.25
+TOL, QUICK_TOL = 0.05, 0.25  # [-] width of the final bracket in d_s / l
 FIG7_END = 1.3  # [-] the last step of Fig. 7
 
 
@@ -385,14 +389,14 @@ class LimitPlan:
 
 def limits_plan(quick: bool = False) -> LimitPlan:
     """The 10 kg point mass and the 10 kg wheel at eta_neg 0, 0.5 and 1 (speed free), N = 60;
-    quick (CI): N = 30, the point mass and the eta_neg 1 wheel only, a bracket tolerance of 0.2."""
+    quick (CI): N = 30, the point mass and the eta_neg 1 wheel only, the bracket [1, 1.5] to 0.25."""
     kw = {"N": QUICK_N} if quick else {}
     pm = point_mass(10.0, speed=None, **kw)
     base = "10 kg point mass"
     regens = (1.0,) if quick else REGENS
     cases = (LimitCase(base, pm),) + tuple(
         LimitCase(f"10 kg RWS, {int(100 * r)} % regeneration", wheel(10.0, r, speed=None, **kw), pm) for r in regens)
-    return LimitPlan(cases, LO, HI, QUICK_TOL if quick else TOL, fig7(quick).values)
+    return LimitPlan(cases, LO, QUICK_HI if quick else HI, QUICK_TOL if quick else TOL, fig7(quick).values)
 
 
 def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = None) -> list[FeasibilityLimit]:

@@ -20,9 +20,10 @@ from .convergence import (
     convergence_report,
     plot_convergence,
 )
-from .execution import ChainError, run_chains
-from .figures import draw_figures
+from .execution import ChainError, default_solve, run_chains
+from .figures import SOLVED, draw_figures
 from .findings import why_section
+from .limits import LimitPlan, limit_bindings, limits_plan, limits_section, plot_limits, run_limits, stored_limits
 from .paper import paper_studies
 from .report import write_report
 from .search_report import (
@@ -32,7 +33,14 @@ from .search_report import (
     search_section,
     wheel_strategy_table,
 )
-from .sensitivity import Variant, sensitivity_studies, sensitivity_variants
+from .sensitivity import (
+    Variant,
+    formulation_table,
+    formulation_variants,
+    sensitivity_rows,
+    sensitivity_studies,
+    sensitivity_variants,
+)
 from .store import ResultStore
 from .sweep import Study, continuation_chain, ordering_groups, ordering_pass, without_covered
 
@@ -57,19 +65,21 @@ def rule_studies(quick: bool = False, rule: str = OTHER_RULE) -> list[Study]:
 @dataclass(frozen=True)
 class Plan:
     """What a reproduction runs: the paper's studies (the paper's trapezoid rule), the sensitivity
-    variants, the paper's studies again under w_i = v_i (``rule_studies``) and the grid convergence
-    of the headline configurations (``grids``)."""
+    variants, the paper's studies again under w_i = v_i (``rule_studies``), the grid convergence
+    of the headline configurations (``grids``), the formulation variants and the feasibility limit."""
 
     studies: list[Study]
     variants: list[Variant]
     rule_studies: list[Study]
     grids: tuple[int, ...]
+    formulation: list[Variant] = dataclasses.field(default_factory=list)
+    limits: LimitPlan | None = None
     quick: bool = False
     search_seeds: int | None = None  # seeds per searched configuration (None: the search plan's)
 
     def runs(self) -> list[Study]:
         """Every study to solve."""
-        return self.studies + sensitivity_studies(self.variants) + self.rule_studies
+        return self.studies + sensitivity_studies(self.variants) + self.rule_studies + sensitivity_studies(self.formulation)
 
     def chains(self) -> list[list[ProblemConfig]]:
         return unique_chains(self.runs())
@@ -84,7 +94,7 @@ class Plan:
 def reproduction_plan(quick: bool = False) -> Plan:
     """The studies of a (quick) reproduction."""
     return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick), rule_studies(quick),
-                QUICK_GRIDS if quick else GRIDS, quick)
+                QUICK_GRIDS if quick else GRIDS, formulation_variants(quick), limits_plan(quick), quick)
 
 
 def _save(fig, out_dir: Path, name: str) -> str:
@@ -106,9 +116,25 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
                    "within 0.5 % of the finest grid (the reduction: within 0.5 point). `ernie-rws convergence --out DIR` "
                    "runs this study alone.\n\n" + convergence_report(store, plan.grids) +
                    "\n\n![Grid convergence](convergence.png)")
-    why = why_section(store, plan.studies, plan.rule_studies, plan.grids, plan.quick)
-    return [("Why these numbers differ from the paper", why), ("Grid convergence", convergence),
-            ("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
+    formulation = ("Each variant changes one modelling choice (issue 10, item 7); the point mass is re-solved only "
+                   "where the change applies to it. The default row is the paper's studies.\n\n"
+                   + formulation_table(store, plan.formulation, plan.studies))
+    sections = [("Grid convergence", convergence), ("Formulation variants", formulation)]
+    found = stored_limits(plan.limits, store) if plan.limits is not None else []
+    if found:
+        figure = _save(plot_limits(found), out_dir, "limits")
+        body = limits_section(store, found, limit_bindings(found), figure)
+        sections.append(("The feasibility limit", body.split("\n", 2)[2] if body.startswith("## ") else body))
+    sections += [("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
+    variants = [(r.label, r.optimal.percent if r.optimal is not None and r.optimal.state == SOLVED else None,
+                 r.long_step.percent if r.long_step is not None and r.long_step.state == SOLVED else None)
+                for r in sensitivity_rows(store, plan.formulation, plan.studies)[1:]]
+    extra = [f"{lim.label}: longest feasible d_s/l {lim.last_feasible:.3g}"
+             + (f", infeasible at {lim.first_infeasible:.3g} with every seed" if lim.first_infeasible is not None
+                else " (Table I's 2.0 m bound reached)") + " (feasibility limit)."
+             for lim in found if lim.last_feasible is not None]
+    why = why_section(store, plan.studies, plan.rule_studies, plan.grids, plan.quick, variants=variants, extra=extra)
+    return [("Why these numbers differ from the paper", why), *sections]
 
 
 def redraw_studies(store: ResultStore | None = None) -> list[Study]:
@@ -157,6 +183,10 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
                         seeds=search_seeds)
     second = run_chains(ordering_groups(plan.runs()), store, solve=solve, solve_chain=ordering_pass, workers=workers,
                         scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
+    # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
+    # seed the wheels' trials with the wheel idling), one case after the other
+    if plan.limits is not None:
+        run_limits(plan.limits, store, solve=solve if solve is not None else default_solve())
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
     third = run_chains(convergence_chains(plan.grids), store, solve=solve, solve_chain=continuation_chain,
                        workers=workers, scheduler=scheduler, progress=progress, raise_on_error=False)
