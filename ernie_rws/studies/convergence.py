@@ -176,7 +176,8 @@ def plot_convergence(store: ResultStore, grids=GRIDS, rules=RATE_RULES):
         ax.set_ylabel("c_et")
         ax.set_title(case)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="small")
+        if ax.lines:
+            ax.legend(fontsize="small")
     return fig
 
 
