@@ -17,8 +17,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..studies.figures import draw_figures
-    from ..studies.report import write_report
-    from ..studies.reproduce import redraw_studies, reproduction_plan
+    from ..studies.reproduce import redraw_studies, reproduction_plan, write_reproduction_report
     from ..studies.store import ResultStore
 
     if not Path(args.store).is_dir():
@@ -34,6 +33,5 @@ def run(args) -> int:
         from ..studies.paper import QUICK_N
 
         quick = studies[0].cases[0].config.N == QUICK_N  # a store of a quick run
-        plan = reproduction_plan(quick)
-        print(write_report(store, args.out, studies, plan.variants, rule_studies=plan.rule_studies))
+        print(write_reproduction_report(store, args.out, reproduction_plan(quick)))
     return 0

@@ -176,7 +176,7 @@ def plot_convergence(store: ResultStore, grids=GRIDS, rules=RATE_RULES):
         ax.set_ylabel("c_et")
         ax.set_title(case)
         ax.grid(True, alpha=0.3)
-        if ax.lines:
+        if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize="small")
     return fig
 

@@ -462,5 +462,6 @@ def plot_limits(limits: list[FeasibilityLimit]):
     ax.set_xlabel("normalized step length d_s / l [-]")
     ax.set_ylabel("c_et [-]")
     ax.set_ylim(bottom=0.0)
-    ax.legend(fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
     return fig

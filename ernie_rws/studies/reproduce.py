@@ -153,6 +153,16 @@ def redraw_studies(store: ResultStore | None = None) -> list[Study]:
     return quick if held(quick) > held(full) else full
 
 
+def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Plan, run=None) -> Path:
+    """Draw Figs. 4-8 and the further figures into ``out_dir`` and write its ``report.md`` from ``store``
+    (any store: missing points are reported as such); returns the report's path."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    draw_figures(store, out_dir, plan.studies)
+    return write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
+                        sections=extra_sections(store, out_dir, plan))
+
+
 def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
               progress: bool = True, solve=None, search_seeds: int | None = None) -> Path:
     """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
@@ -195,9 +205,7 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     for later in (second, third, fourth):
         run.errors += later.errors
         run.elapsed += later.elapsed
-    draw_figures(store, out_dir, plan.studies)
-    path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
-                        sections=extra_sections(store, out_dir, plan))
+    path = write_reproduction_report(store, out_dir, plan, run=run)
     if run.errors:
         raise ChainError(run)
     return path

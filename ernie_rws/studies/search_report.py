@@ -181,7 +181,8 @@ def plot_search_histograms(store: ResultStore | str | Path, quick: bool = False)
                 if cs:
                     ax.hist(cs, bins=bins, alpha=0.55, color=color, label=f"{label} ({len(cs)} optima)")
                     ax.axvline(min(cs), color=color, lw=1.0, ls="--")
-            ax.legend(fontsize=7)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
         else:
             ax.text(0.5, 0.5, "no converged result", ha="center", va="center", transform=ax.transAxes)
         ax.set_title(case, fontsize=9)
@@ -308,7 +309,7 @@ def plot_wheel_strategies(store: ResultStore | str | Path, quick: bool = False,
                      ("" if sc.kick is not None else "; no kick-shaped optimum"), fontsize=9)
         ax.set_xlabel("normalised time t / T [-]")
         ax.set_ylabel("wheel torque u_w [N m]")
-        if ax.lines:
+        if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     return fig
 
