@@ -338,16 +338,19 @@ def binding_constraints(result: GaitResult, solver=None) -> list[Binding]:
     return sorted(out, key=lambda b: (b.kind == "equality", -b.weight))
 
 
-def limit_bindings(limits: list[FeasibilityLimit], solve: Solve | None = None) -> dict[str, list[Binding]]:
-    """:func:`binding_constraints` of each case's last feasible gait, by case label; a gait read from
-    the store carries no multipliers and is re-solved from itself first (``solve``: default
-    :func:`~ernie_rws.solve.solve_gait`)."""
+def limit_bindings(limits: list[FeasibilityLimit], solve: Solve | None = None, resolve: bool = True
+                   ) -> dict[str, list[Binding]]:
+    """:func:`binding_constraints` of each case's last feasible gait, by case label; a gait without its
+    multipliers (a gait file of an old version) is re-solved from itself first (``solve``: default
+    :func:`~ernie_rws.solve.solve_gait`), or left out with ``resolve=False`` (a report that must not solve)."""
     out = {}
     for lim in limits:
         result = lim.result
         if lim.last_feasible is None or result is None:
             continue
         if result.duals is None:
+            if not resolve:
+                continue
             if solve is None:
                 from ..solve import solve_gait
                 solve = solve_gait

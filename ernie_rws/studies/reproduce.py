@@ -123,7 +123,7 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
     found = stored_limits(plan.limits, store) if plan.limits is not None else []
     if found:
         figure = _save(plot_limits(found), out_dir, "limits")
-        body = limits_section(store, found, limit_bindings(found), figure)
+        body = limits_section(store, found, limit_bindings(found, resolve=False), figure)
         sections.append(("The feasibility limit", body.split("\n", 2)[2] if body.startswith("## ") else body))
     sections += [("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
     variants = [(r.label, r.optimal.percent if r.optimal is not None and r.optimal.state == SOLVED else None,
