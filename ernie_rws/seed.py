@@ -29,7 +29,9 @@ SWING_MARGIN = 0.02  # [m] above the clearance curve
 STANCE_MARGIN = 2.0  # [deg] stance knee flexion above K_flex (the optimum holds it at K_flex)
 
 
-COLD, NEIGHBOUR = "cold", "neighbour"  # Seed.start: a constructed guess, or a neighbouring optimum
+# Seed.start: a constructed guess; a neighbouring optimum; a neighbouring optimum that satisfies this
+# problem's constraints as it is (another regeneration or rate rule, a point mass with the wheel idling)
+COLD, NEIGHBOUR, FEASIBLE = "cold", "neighbour", "feasible"
 
 
 @dataclass
@@ -37,8 +39,10 @@ class Seed:
     """An initial guess; ``label`` says where it came from (recorded in the result).
 
     ``start`` picks the solver's plan: ``"cold"`` for a constructed guess (the full homotopy from a
-    wide relaxation) or ``"neighbour"`` for a neighbouring optimum (another speed, step length, mass
-    or variant), which starts near the end of the homotopy. ``duals``, when the neighbour shares
+    wide relaxation), ``"neighbour"`` for a neighbouring optimum (another speed, step length, mass
+    or variant), which starts near the end of the homotopy, or ``"feasible"`` for a point that already
+    satisfies this problem's constraints (only the cost differs), which starts at the final relaxation
+    so that the solve cannot leave its basin through a wider one. ``duals``, when the neighbour shares
     the problem's layout, are IPOPT's multipliers at its optimum (bounds, constraints) for a
     primal-dual warm start.
     """

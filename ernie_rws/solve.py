@@ -36,7 +36,7 @@ from .errors import ConfigError, SolveError
 from .model import GRAVITY, ErnieModel, build_model
 from .result import GaitResult
 from .robot import FOOT_FRAMES, robot_description
-from .seed import COLD, NEIGHBOUR, Seed, pendulum_seed, seed_from_result
+from .seed import COLD, FEASIBLE, NEIGHBOUR, Seed, pendulum_seed, seed_from_result
 from .transcription import CONTACT_NAMES, Transcription, build_transcription, gait_energy
 from .transcription.energy import motor_constants
 from .transcription.problem import mode_of
@@ -46,6 +46,10 @@ PLANS = {  # eps of the homotopy stages before the final one, by start
     COLD: (1e-1, 1e-4),  # measured (N = 60, three variants): 157-203 iterations against 177-219 with (1e-1, 1e-3)
     NEIGHBOUR: (1e-3,),
     "dual": (1e-5,),  # measured: 49 iterations against 89 straight to the final stage (its constr_viol_tol 1e-10 from afar)
+    # straight to the final stage. Measured (10 kg wheel, eta_neg 1, v* 0.18, w_i = v_i, from the eta_neg
+    # 0.5 optimum at 0.08699): 37 iterations to 0.08637; the neighbour plan's eps 1e-3 stage reopened the
+    # problem and ended at 0.08853, above the point it started from
+    FEASIBLE: (),
 }
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
@@ -163,13 +167,14 @@ class GaitSolver:
         else:
             guess = seed
         x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
-        duals = guess.duals if guess.start == NEIGHBOUR and self._fits(guess.duals) else None
+        duals = guess.duals if guess.start in (NEIGHBOUR, FEASIBLE) and self._fits(guess.duals) else None
         start = "dual" if duals is not None else guess.start
         t0 = time.perf_counter()
         records: list[Stage] = []
         x, status, done, plan = self._run(cfg, start, stages, x0, duals, records, progress)
-        if start == "dual" and not (status in SUCCESS and done == len(plan)) and stages is None:
-            # the neighbour's duals did not carry over (another active set): the primal neighbour plan
+        if start in ("dual", FEASIBLE) and not (status in SUCCESS and done == len(plan)) and stages is None:
+            # the neighbour's duals did not carry over (another active set), or the final stage failed
+            # from the feasible point: the primal neighbour plan
             x, status, done, plan = self._run(cfg, NEIGHBOUR, None, x0, None, records, progress)
         seconds = time.perf_counter() - t0
         success = status in SUCCESS and done == len(plan)
@@ -190,7 +195,7 @@ class GaitSolver:
         """
         plan = self._plan(cfg, PLANS[start] if stages is None else stages, start)
         lam_x, lam_g = (None, None) if duals is None else duals
-        first = {COLD: "cold", NEIGHBOUR: "neighbour", "dual": "final"}[start]
+        first = {COLD: "cold", NEIGHBOUR: "neighbour", FEASIBLE: "neighbour", "dual": "final"}[start]
         status = "not started"
         retries = 0 if _user_capped(cfg) else MAX_RETRIES
         queue = list(plan)

@@ -156,3 +156,8 @@ def test_wheel_can_always_match_its_point_mass(point_mass_gait):
     r = solve_gait(cfg, seed=seed)
     assert r.is_optimal(), r.status
     assert r.cost_of_transport <= point_mass_gait.cost_of_transport * (1 + 1e-4)
+    seed.start = "feasible"  # it satisfies the wheel's constraints as it is: straight to the final relaxation
+    f = solve_gait(cfg, seed=seed)
+    assert f.is_optimal(), f.status
+    assert f.cost_of_transport <= point_mass_gait.cost_of_transport * (1 + 1e-5)
+    assert [s["eps"] for s in f.stages] == [cfg.complementarity_tol * 0.9]  # one stage, the final one

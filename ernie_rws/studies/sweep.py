@@ -17,6 +17,9 @@ from ..config import ProblemConfig, mass_for_ratio
 from ..errors import ConfigError
 from ..result import GaitResult
 from ..robot import BODY_MASS, LEG_MASS
+from ..model import build_model
+from ..robot import robot_description
+from ..seed import FEASIBLE, seed_from_result
 from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
 
@@ -249,12 +252,22 @@ def ordering_groups(studies: Sequence[Study]) -> list[list[ProblemConfig]]:
 def _cross_seed(source: GaitResult, target: ProblemConfig) -> tuple[object, str]:
     """The seed ``source`` (another case's optimum at the same axis value) gives ``target``, and its label.
 
-    A point-mass gait becomes a wheel gait with the wheel idling (:func:`idle_wheel_seed`: a feasible
-    wheel gait of exactly its cost); any other gait seeds as it is (a wheel is dropped or kept).
+    A gait of the same robot (another regeneration or rate rule) satisfies the target's constraints
+    as it is, and so does a point-mass gait as a wheel gait with the wheel idling
+    (:func:`idle_wheel_seed`: exactly its cost): both start at the final relaxation (``"feasible"``),
+    so that the solve ends no dearer than the bound they are. A wheel gait seeds the point mass with
+    the wheel dropped (no longer feasible: the neighbour plan).
     """
+    key = source.config.key()
     if target.has_wheel and not source.config.has_wheel:
-        return idle_wheel_seed(source, target), f"idle-wheel:{source.config.key()}"
-    return source, f"cross:{source.config.key()}"
+        seed = idle_wheel_seed(source, target)
+    elif source.config.robot == target.robot:
+        robot = build_model(robot_description(target.robot, target.added_mass, target.wheel_radius))
+        seed = seed_from_result(source, target, robot)
+    else:
+        return source, f"cross:{key}"
+    seed.start = FEASIBLE
+    return seed, f"feasible:{key}"
 
 
 def ordering_pass(group: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
