@@ -15,10 +15,9 @@ from dataclasses import dataclass, replace
 
 from ..config import ProblemConfig, mass_for_ratio
 from ..errors import ConfigError
-from ..result import GaitResult
-from ..robot import BODY_MASS, LEG_MASS
 from ..model import build_model
-from ..robot import robot_description
+from ..result import GaitResult
+from ..robot import BODY_MASS, LEG_MASS, robot_description
 from ..seed import FEASIBLE, seed_from_result
 from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
