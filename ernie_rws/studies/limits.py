@@ -442,7 +442,7 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
     for lim in limits:
         seeds = "/".join(str(len(t.seeds)) for t in lim.trials)
         first = _fmt(lim.first_infeasible) if lim.first_infeasible is not None else (
-            "none (bound reached)" if lim.bound_reached else "-")
+            "none (bound reached)" if lim.bound_reached and lim.complete else "-")
         bind = binding_summary(bindings[lim.label]) if lim.label in bindings else "-"
         note = "" if lim.complete else " (incomplete)"
         lines.append(f"| {lim.label}{note} | {_fmt(lim.last_feasible)} | {first} | {len(lim.trials)} | {seeds} | {bind} |")

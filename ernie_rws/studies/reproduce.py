@@ -132,7 +132,7 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
     extra = [f"{lim.label}: longest feasible d_s/l {lim.last_feasible:.3g}"
              + (f", infeasible at {lim.first_infeasible:.3g} with every seed" if lim.first_infeasible is not None
                 else " (every trial feasible, up to the bracket's top)") + " (feasibility limit)."
-             for lim in found if lim.last_feasible is not None]
+             for lim in found if lim.last_feasible is not None and lim.complete]
     why = why_section(store, plan.studies, plan.rule_studies, plan.grids, plan.quick, variants=variants, extra=extra)
     return [("Why these numbers differ from the paper", why), *sections]
 
