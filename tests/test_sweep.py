@@ -169,7 +169,7 @@ def test_ordering_pass_makes_both_orderings_hold_and_never_repeats_an_attempt(tm
     assert order == sorted(order, key=[configs[k].key() for k in (None, 0.0, 0.5, 1.0)].index)  # targets in order
     assert len(solve.calls) == 4 * 3  # every member from every other member
     labels = [a["seed"] for a in store.record(configs[0.0])["attempts"]]
-    assert f"feasible:{configs[None].key()}" in labels and f"feasible:{configs[1.0].key()}" in labels  # feasible starts
+    assert f"idle-wheel:{configs[None].key()}" in labels and f"feasible:{configs[1.0].key()}" in labels
     assert all(a["seed"].startswith("cross:") for a in store.record(configs[None])["attempts"][1:])  # wheel dropped
     n = len(solve.calls)
     ordering_pass(groups[0], store, tracking)  # a re-run tries no (point, source) pair again

@@ -252,19 +252,18 @@ def _cross_seed(source: GaitResult, target: ProblemConfig) -> tuple[object, str]
     """The seed ``source`` (another case's optimum at the same axis value) gives ``target``, and its label.
 
     A gait of the same robot (another regeneration or rate rule) satisfies the target's constraints
-    as it is, and so does a point-mass gait as a wheel gait with the wheel idling
-    (:func:`idle_wheel_seed`: exactly its cost): both start at the final relaxation (``"feasible"``),
-    so that the solve ends no dearer than the bound they are. A wheel gait seeds the point mass with
-    the wheel dropped (no longer feasible: the neighbour plan).
+    as it is: it starts at the final relaxation (``"feasible"``), so that the solve ends no dearer than
+    the bound it is. A point-mass gait seeds a wheel with the wheel idling (:func:`idle_wheel_seed`,
+    exactly its cost) on the neighbour plan: measured, the final relaxation straight from it took
+    500-3000 iterations against about 150. A wheel gait seeds the point mass with the wheel dropped.
     """
     key = source.config.key()
     if target.has_wheel and not source.config.has_wheel:
-        seed = idle_wheel_seed(source, target)
-    elif source.config.robot == target.robot:
-        robot = build_model(robot_description(target.robot, target.added_mass, target.wheel_radius))
-        seed = seed_from_result(source, target, robot)
-    else:
+        return idle_wheel_seed(source, target), f"idle-wheel:{key}"
+    if source.config.robot != target.robot:
         return source, f"cross:{key}"
+    robot = build_model(robot_description(target.robot, target.added_mass, target.wheel_radius))
+    seed = seed_from_result(source, target, robot)
     seed.start = FEASIBLE
     return seed, f"feasible:{key}"
 
