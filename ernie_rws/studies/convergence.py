@@ -171,6 +171,7 @@ def plot_convergence(store: ResultStore, grids=GRIDS, rules=RATE_RULES):
                 ax.plot(xs, ys, marker="o", ls="-" if rule == "trapezoid" else "--", color=f"C{k // len(rules)}",
                         label=f"{robot}, {rule}", gid=f"convergence:{case}:{robot}:{rule}")
         ax.set_xscale("log")
+        ax.minorticks_off()  # the log axis's minor labels (4 x 10^1, ...) would overprint the grids'
         ax.set_xticks(list(grids), [str(n) for n in grids])
         ax.set_xlabel("waypoints N")
         ax.set_ylabel("c_et")
