@@ -126,6 +126,11 @@ class ErnieModel:
         return np.array([self._data.oMf[self.foot_frame_id(f)].translation[[0, 2]] for f in self.foot_frames])
 
 
+def model_of(config) -> ErnieModel:
+    """The model of a :class:`~ernie_rws.config.ProblemConfig`'s robot variant (kind, added mass, wheel radius)."""
+    return build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
+
+
 def build_model(robot: RobotDescription | str | Path | None = None, *, kind: str = "base", mass: float = 10.0) -> ErnieModel:
     """Build the Pinocchio model of a description (or of the variant ``kind``/``mass``)."""
     if robot is None:

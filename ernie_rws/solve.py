@@ -33,9 +33,9 @@ from . import codegen
 from .config import FINAL_EPS_MARGIN, RATE_RULES, ProblemConfig
 from .dynamics import Dynamics, build_dynamics
 from .errors import ConfigError, SolveError
-from .model import GRAVITY, ErnieModel, build_model
+from .model import GRAVITY, ErnieModel, model_of
 from .result import GaitResult
-from .robot import FOOT_FRAMES, robot_description
+from .robot import FOOT_FRAMES
 from .seed import COLD, FEASIBLE, NEIGHBOUR, Seed, pendulum_seed, seed_from_result
 from .transcription import CONTACT_NAMES, Transcription, build_transcription, gait_energy
 from .transcription.energy import motor_constants
@@ -360,7 +360,7 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
     if (key, compiled) in _SOLVERS:
         return _SOLVERS[key, compiled]
     t0 = time.perf_counter()
-    robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
+    robot = model_of(config)
     dyn = build_dynamics(robot, backend)
     tr = build_transcription(config, robot, dyn)
     library = compiling = None

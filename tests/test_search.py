@@ -13,10 +13,10 @@ import pytest
 from ernie_rws.cli import main
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError, StoreError
+from ernie_rws.model import model_of
 from ernie_rws.seed import pendulum_seed
 from ernie_rws.studies.search import (
     TRAJECTORY_TOLERANCE,
-    _robot,
     cluster_optima,
     run_search,
     search_seeds,
@@ -90,7 +90,7 @@ def test_seeds_are_reproducible_and_differ_across_rng_seeds():
 def test_first_seed_is_the_unperturbed_pendulum_seed():
     """Seed 0 is pendulum_seed's output, bit for bit."""
     first = search_seeds(CONFIG, 2, 7)[0].seed
-    built_in = pendulum_seed(CONFIG, _robot(CONFIG))
+    built_in = pendulum_seed(CONFIG, model_of(CONFIG))
     assert all(np.array_equal(getattr(first, k), getattr(built_in, k)) for k in ("q", "v", "u", "lam"))
     assert first.h == built_in.h
 

@@ -28,10 +28,10 @@ import numpy as np
 
 from ..config import ProblemConfig
 from ..errors import ClusterError, ConfigError, StoreError
-from ..model import build_model
+from ..model import model_of
 from ..processes import die_with_parent
 from ..result import GaitResult
-from ..robot import robot_description, wheel_axle_inertia
+from ..robot import wheel_axle_inertia
 from ..seed import DEFAULT_SPEED, DEFAULT_STEP, Seed, pendulum_seed, seed_from_result
 from .store import ResultStore, attempt_record
 
@@ -89,7 +89,7 @@ def wheel_seeds(config: ProblemConfig, from_result: GaitResult | None = None) ->
     """Labelled seeds with the wheel kicking before touchdown, and kicking the other way."""
     if not config.has_wheel:
         return []
-    robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
+    robot = model_of(config)
     base = pendulum_seed(config, robot) if from_result is None else seed_from_result(from_result, config, robot)
     seeds = []
     for sign, label in ((1.0, "wheel-kick"), (-1.0, "wheel-kick-reversed")):
@@ -107,7 +107,7 @@ def idle_wheel_seed(baseline: GaitResult, config: ProblemConfig) -> Seed:
     wheel's relative rate is minus the torso's pitch rate). A wheel optimum above its point-mass
     baseline is therefore a local optimum, and this seed leads out of it.
     """
-    robot = build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
+    robot = model_of(config)
     seed = seed_from_result(baseline, config, robot)
     iw, ip, ku = robot.index("wheel"), robot.index("pitch"), robot.actuator_names.index("wheel")
     seed.q[:, iw] = -(seed.q[:, ip] - seed.q[0, ip])
@@ -146,10 +146,6 @@ class SearchSeed:
     def record(self) -> dict:
         """What the store keeps of the seed: ``{"label", "params"}``."""
         return {"label": self.label, "params": dict(self.params)}
-
-
-def _robot(config: ProblemConfig):
-    return build_model(robot_description(config.robot, config.added_mass, config.wheel_radius))
 
 
 def _pendulum_params(rng: np.random.Generator) -> dict:
@@ -199,7 +195,7 @@ def search_seeds(config: ProblemConfig, K: int = SEARCH_SEEDS, seed: int = 0,
         raise ConfigError("K", K, "a number of seeds >= 1")
     if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
         raise ConfigError("seed", seed, "an integer >= 0 for numpy.random.default_rng")
-    robot = _robot(config)
+    robot = model_of(config)
     out = [SearchSeed(0, "built-in", {"kind": "built-in"}, pendulum_seed(config, robot))]
     for other in list(others)[: K - 1]:
         guess, kind = _other_seed(config, robot, other)

@@ -15,9 +15,9 @@ from dataclasses import dataclass, replace
 
 from ..config import ProblemConfig, mass_for_ratio
 from ..errors import ConfigError
-from ..model import build_model
+from ..model import model_of
 from ..result import GaitResult
-from ..robot import BODY_MASS, LEG_MASS, robot_description
+from ..robot import BODY_MASS, LEG_MASS
 from ..seed import FEASIBLE, seed_from_result
 from .search import idle_wheel_seed, wheel_seeds
 from .store import ResultStore, attempt_record
@@ -262,7 +262,7 @@ def _cross_seed(source: GaitResult, target: ProblemConfig) -> tuple[object, str]
         return idle_wheel_seed(source, target), f"idle-wheel:{key}"
     if source.config.robot != target.robot:
         return source, f"cross:{key}"
-    robot = build_model(robot_description(target.robot, target.added_mass, target.wheel_radius))
+    robot = model_of(target)
     seed = seed_from_result(source, target, robot)
     seed.start = FEASIBLE
     return seed, f"feasible:{key}"
