@@ -109,11 +109,9 @@ def test_axes_map_to_configuration_fields():
 
 def _group_store(tmp_path, costs: dict[float | None, float]):
     """A store holding a point mass (key None) and wheels (key eta_neg) at v* 0.2 with the given c_et."""
-    from ernie_rws.studies.sweep import point_mass_equivalent
-
     store = ResultStore(tmp_path)
     wheels = {e: make_config(speed=0.2, eta_neg_wheel=e) for e in (0.0, 0.5, 1.0)}
-    configs = {None: point_mass_equivalent(wheels[1.0]), **wheels}
+    configs = {None: make_config(speed=0.2).replace(robot="point-mass"), **wheels}
     for k, cost in costs.items():
         store.put(dataclasses.replace(make_result(configs[k]), cost_of_transport=cost))
     return store, configs

@@ -213,12 +213,6 @@ def _suspicious(results: list[GaitResult | None], chain: Sequence[ProblemConfig]
     return current.cost_of_transport > interp * (1 + JUMP_TOLERANCE)
 
 
-def point_mass_equivalent(config: ProblemConfig) -> ProblemConfig:
-    """The point-mass problem of a wheel problem: same mass at the hip, no rotational inertia, no motor."""
-    default = ProblemConfig()
-    return replace(config, robot="point-mass", eta_neg_wheel=default.eta_neg_wheel, wheel_radius=default.wheel_radius)
-
-
 def without_covered(groups: Sequence[Sequence[ProblemConfig]]) -> list[list[ProblemConfig]]:
     """``groups`` without any whose points another group holds (for equal ones, the later), in order."""
     keys = [frozenset(c.key() for c in g) for g in groups]
