@@ -15,12 +15,16 @@ $(VENV)/.installed-test: pyproject.toml | $(PY)
 	$(PY) -m pip install -q -e '.[test]'
 	touch $@
 
-.PHONY: demo test lint bench
+.PHONY: demo test test-slow lint bench
 demo: $(VENV)/.installed
 	$(VENV)/bin/ernie-rws demo --out out
 
+# the fast tier (at most 5 minutes on a fresh clone with 2 cores); test-slow: the slow tier; CI runs both
 test: $(VENV)/.installed-test
-	$(PY) -m pytest -v --durations=25
+	$(PY) -m pytest -m "not slow" --durations=25
+
+test-slow: $(VENV)/.installed-test
+	$(PY) -m pytest -m slow --durations=25
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .
@@ -28,3 +32,4 @@ lint: $(VENV)/.installed-test
 bench: $(VENV)/.installed
 	$(PY) benchmarks/dynamics.py
 	$(PY) benchmarks/solve.py
+	$(PY) benchmarks/compile.py

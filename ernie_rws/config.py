@@ -22,7 +22,10 @@ RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (Prob
 
 # Fields added after the store key was defined, with their defaults: ProblemConfig.key leaves each
 # out while it holds its default, so that every stored result keeps its key (the one home of this list).
-KEY_EXEMPT_DEFAULTS: dict[str, object] = {"wheel_reduction": None}
+KEY_EXEMPT_DEFAULTS: dict[str, object] = {"wheel_reduction": None, "transcription": "contact-implicit"}
+# "contact-implicit": the paper's (N waypoints, backward Euler); "hybrid": a collocated single-support
+# phase and a rigid impact (N Hermite-Simpson intervals; ernie_rws.transcription.hybrid)
+TRANSCRIPTIONS = ("contact-implicit", "hybrid")
 
 FINAL_EPS_MARGIN = 0.9  # the last homotopy stage at 0.9 complementarity_tol, so that IPOPT's own tolerance keeps the residual <= tol
 DEFAULT_IPOPT: tuple[tuple[str, object], ...] = (
@@ -48,7 +51,10 @@ class ProblemConfig:
         wheel_reduction: gear ratio N_r of the wheel motor in eq. (12) [-], or None for the robot
             description's (45.5, robots/ernie.urdf); 91 is eq. (14) as printed, one N_r for every motor.
     Transcription
-        N: waypoints of the half step [-] (>= 3; 60 in the paper).
+        transcription: ``"contact-implicit"`` (the paper's: N waypoints, backward Euler, the touchdown
+            inside one interval) or ``"hybrid"`` (physically consistent: N Hermite-Simpson intervals of
+            a single-support phase, then a rigid impact; :mod:`ernie_rws.transcription.hybrid`).
+        N: waypoints of the half step [-] (>= 3; 60 in the paper); with ``"hybrid"``, collocation intervals.
         speed: normalized speed v* = d_s / (T sqrt(g l)) [-], or None.
         step_length: normalized step length d_s / l [-], or None. At most one of the two may be
             given; with neither, both are free (the optimal gait).
@@ -57,7 +63,8 @@ class ProblemConfig:
         clearance_max: C_max [m]; clearance_scale: k of c(s) = min(C_max, k 4 C_max s (1 - s)) [-].
         mu: friction coefficient [-]; lambda_min: minimum total normal force (7) [N].
     Bounds (Table I)
-        h_min, h_max: time step [s]; hip_height_min, hip_height_max [m];
+        h_min, h_max: time step [s] (with ``"hybrid"``: one collocation interval's duration);
+            hip_height_min, hip_height_max [m];
         limb_angle_max: absolute thigh and shank angles [rad]; pitch_max: torso pitch [rad];
         joint_rate_max [rad/s] (120 rpm); wheel_rate_max, relative to the torso [rad/s] (240 rpm);
         joint_torque_max [N m]; wheel_torque_max [N m]; step_min, step_max: d_s [m].
@@ -111,6 +118,7 @@ class ProblemConfig:
     rate_rule: str = "trapezoid"
 
     complementarity_tol: float = 1e-6
+    transcription: str = "contact-implicit"
     ipopt: tuple[tuple[str, object], ...] = field(default=())
 
     def __post_init__(self):
@@ -204,6 +212,8 @@ def validate(cfg: ProblemConfig) -> None:
             raise ConfigError(name, value, "a regenerative efficiency in [0, 1]")
     if cfg.energy not in ENERGY_MODELS:
         raise ConfigError("energy", cfg.energy, f"one of {list(ENERGY_MODELS)}")
+    if cfg.transcription not in TRANSCRIPTIONS:
+        raise ConfigError("transcription", cfg.transcription, f"one of {list(TRANSCRIPTIONS)}")
     if cfg.rate_rule not in RATE_RULES:
         raise ConfigError("rate_rule", cfg.rate_rule, f"one of {list(RATE_RULES)}")
     if cfg.energy == "split":

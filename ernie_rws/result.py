@@ -36,6 +36,13 @@ class GaitResult:
     ``cost_of_transport_smooth`` the value with the C1 eta blend of width ``config.eta_band``.
     ``energy_by_rule``: E [J] under each rate rule of eq. (14) ("trapezoid", "backward-euler").
     ``duals``: IPOPT's multipliers (bounds, constraints) at the last iterate, for warm starts.
+
+    A gait of the hybrid transcription (``config.transcription == "hybrid"``) holds its 2 N + 1
+    collocation points (knots and midpoints, spacing h / 2: ``h`` is that spacing), the last one just
+    before the touchdown; ``impact`` holds the rest of its solution: ``v_plus`` (nv) the velocity after
+    the impact [m/s, rad/s], ``impulse`` (2) the touchdown impulse (x, z) [N s], ``a`` (2 N + 1, nv) the
+    accelerations at the points [m/s^2, rad/s^2]. Its energy is Simpson's rule along the collocation
+    polynomials; ``energy_by_rule`` is then empty (there is no rate rule).
     """
 
     config: ProblemConfig
@@ -64,6 +71,7 @@ class GaitResult:
     seed: str = ""
     energy_by_rule: dict[str, float] = field(default_factory=dict)
     duals: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    impact: dict | None = field(default=None, repr=False)
 
     # -- derived figures -------------------------------------------------------------------
     @property
@@ -184,6 +192,7 @@ class GaitResult:
             "total_mass": self.total_mass,
             "energy_per_motor": [float(e) for e in self.energy_per_motor],
             "energy_by_rule": {k: float(v) for k, v in self.energy_by_rule.items()},
+            **({"impact": {k: np.asarray(v, dtype=float).tolist() for k, v in self.impact.items()}} if self.impact else {}),
             "urdf": self.urdf,
         }
 
@@ -273,8 +282,10 @@ def load_gait(path: str | Path) -> GaitResult:
             if not np.all(np.isfinite(arrays[k])):
                 raise GaitFileError(path, f"array {k!r} holds NaN or inf")
         config = ProblemConfig.from_dict(meta["config"])
-        if config.N != N:
-            raise GaitFileError(path, f"{N} waypoints in the arrays but N={config.N} in the configuration")
+        points = 2 * config.N + 1 if config.transcription == "hybrid" else config.N
+        if points != N:
+            raise GaitFileError(path, f"{N} points in the arrays but N={config.N} in the configuration "
+                                      f"({config.transcription}: {points} points)")
         solver, figures = meta["solver"], meta["figures"]
         return GaitResult(
             config=config, **arrays, **names, urdf=meta["urdf"], total_mass=float(meta["total_mass"]),
@@ -286,6 +297,7 @@ def load_gait(path: str | Path) -> GaitResult:
             cost_of_transport_smooth=float(figures["cost_of_transport_smooth"]),
             stages=list(solver.get("stages", [])), seed=str(solver.get("seed", "")),
             energy_by_rule={str(k): float(v) for k, v in meta.get("energy_by_rule", {}).items()}, duals=duals,
+            impact={k: np.asarray(v, dtype=float) for k, v in meta["impact"].items()} if "impact" in meta else None,
         )
     except GaitFileError:
         raise

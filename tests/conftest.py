@@ -1,21 +1,25 @@
-"""Session fixtures: each seeded optimisation runs once and is shared by every test that needs it."""
+"""Session fixtures: each seeded optimisation runs once and is shared by every test that needs it.
+
+The fixtures solve on the fast tier's grid (:data:`problems.FAST_N`); a slow test that needs the paper's
+grid asks for ``solved(name, PAPER_N)``.
+"""
 
 from __future__ import annotations
 
 import pytest
 
-from problems import CASES
+from problems import FAST_N, case
 
-_SOLVED: dict[str, object] = {}
+_SOLVED: dict[tuple[str, int], object] = {}
 
 
-def solved(name: str):
-    """The result of CASES[name] from the built-in seed, solved once per test session."""
-    if name not in _SOLVED:
+def solved(name: str, N: int = FAST_N):
+    """The result of CASES[name] on N waypoints from the built-in seed, solved once per test session."""
+    if (name, N) not in _SOLVED:
         from ernie_rws.solve import solve_gait
 
-        _SOLVED[name] = solve_gait(CASES[name])
-    return _SOLVED[name]
+        _SOLVED[name, N] = solve_gait(case(name, N))
+    return _SOLVED[name, N]
 
 
 @pytest.fixture(scope="session")

@@ -1,10 +1,16 @@
-"""Shared problem factories: the seeded cases of the optimiser issue, by name."""
+"""Shared problem factories: the seeded cases of the optimiser issue, by name.
+
+:data:`CASES` are the paper's configurations on the paper's grid (N = 60); the fast tier solves them on
+:data:`FAST_N` waypoints (:func:`case`), which shows every property that does not depend on the grid.
+"""
 
 from __future__ import annotations
 
 from ernie_rws.config import ProblemConfig
 
 SPEED = 0.18  # normalized speed of Fig. 6 and of the seeded cases
+PAPER_N = 60  # the paper's grid: the slow tier's
+FAST_N = 20  # the fast tier's grid: every seeded case converges on it (measured, 85-261 iterations)
 
 CASES: dict[str, ProblemConfig] = {
     "base": ProblemConfig(robot="base", speed=SPEED),
@@ -17,3 +23,8 @@ CASES: dict[str, ProblemConfig] = {
     "point_mass_straight_knee": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None, knee_flex=0.0),
     "point_mass_straight_knee_no_clearance": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None, knee_flex=0.0, clearance=False),
 }
+
+
+def case(name: str, N: int = FAST_N) -> ProblemConfig:
+    """CASES[name] on N waypoints (the fast tier's grid by default)."""
+    return CASES[name].replace(N=N)

@@ -9,8 +9,6 @@ import pytest
 from ernie_rws.cli import main
 from ernie_rws.result import load_gait
 
-pytestmark = pytest.mark.slow
-
 
 def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gait):
     """--json ends with one JSON object holding the required keys; --out writes a loadable gait."""

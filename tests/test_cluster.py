@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import distributed  # a core dependency: missing, the suite fails
 import pytest
 
 from ernie_rws.cli import build_parser
@@ -21,8 +22,6 @@ from ernie_rws.result import load_gait
 from ernie_rws.studies import ResultStore
 
 import _fake_solve as fake
-
-distributed = pytest.importorskip("distributed")
 
 TESTS_DIR = Path(__file__).resolve().parent
 BIN = Path(sys.executable).parent

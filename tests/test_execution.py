@@ -183,7 +183,7 @@ def test_a_study_killed_by_sigkill_resumes_with_nothing_lost_or_corrupted(tmp_pa
 
 def test_dask_cluster_stores_the_same_points_as_the_process_pool(tmp_path):
     """run_chains on a Dask LocalCluster (two worker processes) stores the same keys and statuses as the pool."""
-    distributed = pytest.importorskip("distributed")
+    import distributed
     chains = fake.study_chains(3, 3)
     solve = partial(fake.fake_solve, fail_above=0.12)
     pool = run_chains(chains, tmp_path / "pool", solve=solve, workers=2, progress=False)
@@ -238,7 +238,7 @@ def _kill_and_assert_nothing_remains(proc: subprocess.Popen, log: Path, n_points
 def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
     """SIGKILL of `ernie-rws sweep --workers 1` mid-run: within a few seconds every process it started -
     pool worker, multiprocessing helpers - has exited (they die with their parent)."""
-    pytest.importorskip("psutil")
+    import psutil  # noqa: F401  (distributed's dependency)
     log = tmp_path / "calls.log"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]),
            "ERNIE_RWS_FAKE_LOG": str(log), "ERNIE_RWS_FAKE_DELAY": "0.3"}
@@ -252,8 +252,8 @@ def test_a_killed_cli_leaves_no_process_of_its_run_behind(tmp_path):
 def test_a_killed_client_of_a_local_dask_cluster_leaves_no_process_behind(tmp_path):
     """SIGKILL of a study running on a Dask LocalCluster it started: within a few seconds its scheduler
     and worker processes have exited too."""
-    pytest.importorskip("psutil")
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (a core dependency: missing, the test fails)
+    import psutil  # noqa: F401  (distributed's dependency)
     log = tmp_path / "calls.log"
     code = ("import _fake_solve\n"
             "if __name__ == '__main__':\n"
@@ -297,7 +297,7 @@ def test_the_sweep_cli_refuses_a_solver_it_cannot_import(tmp_path, capsys):
 def test_a_chain_on_dask_reads_points_of_other_chains_from_the_client_store(tmp_path):
     """On Dask a chain reads a point it does not own (stored by the client) through the client, and its
     own points come back into the client's store with their hashes."""
-    distributed = pytest.importorskip("distributed")
+    import distributed
     store = ResultStore(tmp_path / "store")
     other = fake.make_config(speed=0.3, added_mass=50.0)
     store.put(fake.make_result(other))
@@ -316,7 +316,8 @@ def test_a_chain_on_dask_reads_points_of_other_chains_from_the_client_store(tmp_
 
 def test_a_scheduler_that_does_not_answer_is_reported_by_address(tmp_path, monkeypatch):
     """run_chains given an address where no scheduler listens fails with a ClusterError naming it."""
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (a core dependency: missing, the test fails)
+
     from ernie_rws.errors import ClusterError
     from ernie_rws.studies import execution
 
@@ -331,7 +332,8 @@ def test_a_scheduler_that_does_not_answer_is_reported_by_address(tmp_path, monke
 def test_points_from_a_superseded_chain_attempt_are_not_written(tmp_path, monkeypatch):
     """Once a chain restarted on another worker, points still arriving from its first attempt are dropped
     (even after a late read by it); the new attempt's points are written, and reads are answered from the store."""
-    distributed = pytest.importorskip("distributed")
+    import distributed
+
     from ernie_rws.studies import RunReport, execution
 
     answers = []

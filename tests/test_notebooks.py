@@ -17,6 +17,7 @@ def test_every_notebook_is_listed():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs(path, tmp_path, monkeypatch):
     """Every cell executes without error (cells assert what they show)."""

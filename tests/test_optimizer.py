@@ -11,9 +11,7 @@ from ernie_rws.model import GRAVITY, LEG_LENGTH
 from ernie_rws.verify import check_gait
 
 from conftest import solved
-from problems import CASES
-
-pytestmark = pytest.mark.slow
+from problems import CASES, PAPER_N, case
 
 # Tolerances of the independent check, in each constraint's units. IPOPT's constraint tolerance is
 # 1e-8 on scaled constraints; the complementarity relaxation ends at 0.9e-6; bound multipliers may
@@ -38,14 +36,28 @@ def test_seeded_case_converges_from_builtin_seed(name):
     assert 0.0 < r.cost_of_transport < 1.0
 
 
-@pytest.mark.parametrize("name", ["base", "point_mass", "wheel", "wheel_optimal", "point_mass_straight_knee_no_clearance"])
-def test_independent_check_of_the_optimum(name):
-    """With numeric Pinocchio and numpy only, the optimum satisfies eqs. (3)-(11), Table I and periodicity."""
-    report = check_gait(solved(name))
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(CASES))
+def test_seeded_case_converges_on_the_papers_grid(name):
+    """On the paper's N = 60 grid every seeded case converges from the built-in seed, and passes the independent check."""
+    r = solved(name, PAPER_N)
+    assert r.is_optimal(), f"{name}: {r.status}"
+    assert r.complementarity_residual <= 1e-6
+    _assert_passes_independent_check(name, r)
+
+
+def _assert_passes_independent_check(name, result):
+    report = check_gait(result)
     complementarity = {k for k in report if k.startswith(("eq9", "eq10"))}
     for key, value in report.items():
         tol = COMPLEMENTARITY if key in complementarity else SCALED_BOUND if key in SCALED_BOUND_KEYS else EXACT
         assert value <= tol, f"{name}: {key} violated by {value:.3g} (tolerance {tol:g})"
+
+
+@pytest.mark.parametrize("name", ["base", "point_mass", "wheel", "wheel_optimal", "point_mass_straight_knee_no_clearance"])
+def test_independent_check_of_the_optimum(name):
+    """With numeric Pinocchio and numpy only, the optimum satisfies eqs. (3)-(11), Table I and periodicity."""
+    _assert_passes_independent_check(name, solved(name))
 
 
 def test_fixed_speed_is_met(wheel_gait):
@@ -97,7 +109,7 @@ def test_warm_start_from_neighbouring_speed_converges(point_mass_gait):
     """A gait at v* = 0.20 seeded from the v* = 0.18 optimum converges, recording its seed."""
     from ernie_rws.solve import solve_gait
 
-    cfg = CASES["point_mass"].replace(speed=0.20)
+    cfg = case("point_mass").replace(speed=0.20)
     r = solve_gait(cfg, seed=point_mass_gait)
     assert r.is_optimal(), r.status
     assert r.seed.startswith("result:")
@@ -108,7 +120,7 @@ def test_warm_start_across_wheel_mass(wheel_gait):
     """A 5 kg wheel gait seeded from the 10 kg one converges."""
     from ernie_rws.solve import solve_gait
 
-    r = solve_gait(CASES["wheel"].replace(added_mass=5.0), seed=wheel_gait)
+    r = solve_gait(case("wheel").replace(added_mass=5.0), seed=wheel_gait)
     assert r.is_optimal(), r.status
     assert r.total_mass == pytest.approx(23.6)
 
@@ -118,7 +130,7 @@ def test_unconverged_solve_is_reported_as_such():
     from ernie_rws.errors import SolveError
     from ernie_rws.solve import solve_gait
 
-    cfg = CASES["base"].replace(ipopt=(("max_iter", 3),))
+    cfg = case("base").replace(ipopt=(("max_iter", 3),))
     r = solve_gait(cfg)
     assert not r.success and not r.is_optimal()
     assert "Maximum_Iterations" in r.status
@@ -134,10 +146,10 @@ def test_stage_cpu_time_cap_ends_a_solve_as_not_converged():
     from ernie_rws import solve as _solve
 
     for extra in _solve.STAGE_OPTIONS.values():
-        opts = _solve._ipopt_options(CASES["base"], **extra)
+        opts = _solve._ipopt_options(case("base"), **extra)
         assert opts["ipopt.max_cpu_time"] == _solve.STAGE_CPU_TIME
         assert opts["ipopt.max_wall_time"] == _solve.STAGE_WALL_TIME > _solve.STAGE_CPU_TIME
-    cfg = CASES["base"].replace(ipopt=(("max_cpu_time", 0.05),))
+    cfg = case("base").replace(ipopt=(("max_cpu_time", 0.05),))
     assert _solve._ipopt_options(cfg, **_solve.STAGE_OPTIONS["cold"])["ipopt.max_cpu_time"] == 0.05
     r = _solve.solve_gait(cfg)
     assert not r.success and not r.is_optimal()
@@ -150,7 +162,7 @@ def test_wheel_can_always_match_its_point_mass(point_mass_gait):
     from ernie_rws.solve import solve_gait
     from ernie_rws.studies.search import idle_wheel_seed
 
-    cfg = CASES["wheel"]
+    cfg = case("wheel")
     seed = idle_wheel_seed(point_mass_gait, cfg)
     assert np.all(seed.u[:, -1] == 0.0)
     r = solve_gait(cfg, seed=seed)

@@ -246,7 +246,6 @@ def test_cli_play_serves_until_interrupted(tmp_path, synthetic_wheel):
             proc.communicate()
 
 
-@pytest.mark.slow
 def test_solved_walk_joins_steps_without_a_jump(wheel_gait):
     """For the optimised wheel gait (conftest), step k + 1 begins where step k ends: the dropped first waypoint
     of each step (legs swapped, x_h and wheel advanced) equals the kept last one; a foot is always on the ground."""

@@ -150,7 +150,6 @@ def test_cli_plot_writes_three_pngs(tmp_path, capsys):
             assert w == round(CONTACTS_SIZE[0] * DPI) and h > w  # one row per motor
 
 
-@pytest.mark.slow
 def test_power_of_the_solved_gait_is_its_reported_energy(wheel_gait):
     """For the optimised wheel gait (conftest), the plotted power integrates to the optimiser's energy per motor."""
     P, _ = motor_powers(wheel_gait)

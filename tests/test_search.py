@@ -200,9 +200,9 @@ def test_cli_refuses_zero_seeds_naming_the_option(tmp_path, capsys):
 def test_search_on_a_process_pool_and_on_dask_stores_the_same_seeds(tmp_path):
     """run_search with the fake optimiser on a spawn pool and on a Dask LocalCluster keeps the same
     seeds with the same labels and statuses, and a re-run on either solves nothing."""
-    import _fake_solve as fake
+    import distributed
 
-    distributed = pytest.importorskip("distributed")
+    import _fake_solve as fake
     config = dataclasses.replace(CONFIG, N=fake.N)
     pool = run_search(config, 3, tmp_path / "pool", workers=1, solve=fake.fake_solve, progress=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:

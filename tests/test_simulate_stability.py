@@ -8,13 +8,14 @@ import pytest
 from ernie_rws.simulate.stability import floquet_multipliers
 
 from conftest import solved
+from problems import PAPER_N
 
 
 @pytest.mark.slow
 def test_point_mass_optimum_is_an_asymptotically_stable_walk():
     """At the closed loop's fixed point every Floquet multiplier of the stride map has modulus below 1, and the
     section removes one direction (a multiplier near 0); the fixed point repeats itself to within its perturbation scale."""
-    result = floquet_multipliers(solved("point_mass_optimal"))
+    result = floquet_multipliers(solved("point_mass_optimal", PAPER_N))
     moduli = np.abs(result.multipliers)
     assert moduli.max() < 1.0, result.multipliers
     assert moduli.min() < 0.05

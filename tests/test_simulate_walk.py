@@ -11,6 +11,7 @@ import pytest
 from ernie_rws.simulate.measure import simulate_gait
 
 from conftest import solved
+from problems import PAPER_N
 
 HALF_STEPS = 20 if os.environ.get("ERNIE_RWS_QUICK") == "1" else 50
 GAITS = {"point_mass_optimal": "point_mass_optimal", "wheel_optimal": "wheel_optimal", "point_mass_v018": "point_mass",
@@ -22,7 +23,7 @@ def walk(name: str, **options):
     """The walk of a solved gait, simulated once per session per option set."""
     key = (name, tuple(sorted(options.items())))
     if key not in _WALKS:
-        _WALKS[key] = simulate_gait(solved(GAITS[name]), HALF_STEPS, **options)
+        _WALKS[key] = simulate_gait(solved(GAITS[name], PAPER_N), HALF_STEPS, **options)
     return _WALKS[key]
 
 
@@ -74,7 +75,7 @@ def test_cli_prints_the_table_and_json(tmp_path, capsys):
     from ernie_rws.cli import main
     from ernie_rws.result import save_gait
 
-    path = save_gait(solved("point_mass_optimal"), tmp_path / "pm.npz")
+    path = save_gait(solved("point_mass_optimal", PAPER_N), tmp_path / "pm.npz")
     html = tmp_path / "walk.html"
     code = main(["simulate", str(path), "--steps", "6", "--json", "--html", str(html)])
     out = capsys.readouterr().out.strip().splitlines()
@@ -87,7 +88,6 @@ def test_cli_prints_the_table_and_json(tmp_path, capsys):
     assert html.stat().st_size > 10_000
 
 
-@pytest.mark.slow
 def test_cli_refuses_a_non_optimal_gait_and_still_prints_json(tmp_path, capsys):
     """A gait file that is not an optimum exits non-zero with the reason, and the last line is still the JSON."""
     from dataclasses import replace
@@ -102,9 +102,10 @@ def test_cli_refuses_a_non_optimal_gait_and_still_prints_json(tmp_path, capsys):
     assert json.loads(captured.out.strip().splitlines()[-1])["half_steps_walked"] == 0
 
 
+@pytest.mark.slow
 def test_pushed_walk_is_not_the_unpushed_walk():
     """A 5 N s forward push at mid-stance changes the hip's speed (the push reaches the plant)."""
-    gait = solved("point_mass_optimal")
+    gait = solved("point_mass_optimal", PAPER_N)
     from ernie_rws.simulate.run import Push, Walker
 
     speeds = []

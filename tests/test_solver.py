@@ -14,9 +14,7 @@ from ernie_rws.solve import build_solver
 from ernie_rws.studies.search import wheel_seeds
 
 from conftest import solved
-from problems import CASES
-
-pytestmark = pytest.mark.slow
+from problems import case
 
 
 def test_reported_cost_is_the_nlp_objective(wheel_gait):
@@ -29,7 +27,7 @@ def test_split_and_blend_agree_within_the_blend_bias():
     """The paper's blend (energy="blend") and the exact split reach the same gait: the split's sharp cost is
     no higher, and the blend's smoothed cost sits below it by at most the blend's bias over |u w| < delta."""
     split = solved("wheel_regen0")
-    cfg = CASES["wheel_regen0"].replace(energy="blend")
+    cfg = case("wheel_regen0").replace(energy="blend")
     blend = build_solver(cfg).solve(cfg)
     assert blend.is_optimal(), blend.status
     assert split.cost_of_transport <= blend.cost_of_transport * (1 + 1e-4)
@@ -50,7 +48,7 @@ def test_split_refuses_eta_pos_below_eta_neg():
 def test_warm_start_from_the_neighbouring_speed_pays(wheel_gait):
     """Seeded from the v* = 0.18 optimum (primal and dual), the v* = 0.19 problem converges in under half the
     iterations of its cold solve, to the same optimum."""
-    cfg = CASES["wheel"].replace(speed=0.19)
+    cfg = case("wheel").replace(speed=0.19)
     solver = build_solver(cfg)
     warm = solver.solve(cfg, wheel_gait)
     cold = solver.solve(cfg)
@@ -63,12 +61,12 @@ def test_the_seed_says_which_plan_runs(wheel_gait):
     """A neighbouring optimum starts near the end of the homotopy; a constructed seed (a wheel kick) runs it all."""
     from ernie_rws.seed import seed_from_result
 
-    solver = build_solver(CASES["wheel"])
-    neighbour = seed_from_result(wheel_gait, CASES["wheel"], solver.robot)
+    solver = build_solver(case("wheel"))
+    neighbour = seed_from_result(wheel_gait, case("wheel"), solver.robot)
     assert neighbour.start == NEIGHBOUR and neighbour.duals is not None
-    kick = dict(wheel_seeds(CASES["wheel"], wheel_gait))["wheel-kick:result"]
+    kick = dict(wheel_seeds(case("wheel"), wheel_gait))["wheel-kick:result"]
     assert kick.start == COLD
-    r = solver.solve(CASES["wheel"], kick)
+    r = solver.solve(case("wheel"), kick)
     assert [s["eps"] for s in r.stages][:2] == [1e-1, 1e-4]
 
 

@@ -8,6 +8,8 @@ import sys
 
 from ..errors import ErnieError
 
+# optional dependencies, by the extra of pyproject.toml that installs them
+EXTRAS = {"mujoco": "sim", "scipy": "sim"}
 # subcommand modules, in the order of the pipeline
 COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "search", "figures", "reproduce", "convergence", "store", "simulate", "play",
             "plot")
@@ -34,6 +36,14 @@ def main(argv: list[str] | None = None) -> int:
     except ErnieError as exc:
         print(f"ernie-rws {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:
+        missing = (exc.name or "").split(".")[0]
+        if missing not in EXTRAS:
+            raise
+        extra = EXTRAS[missing]
+        print(f"ernie-rws {args.command}: error: this command needs '{missing}', from the '{extra}' extra: "
+              f"pip install 'ernie-rws[{extra}]' (in a checkout: pip install -e '.[{extra}]')", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

@@ -39,6 +39,10 @@ S_SCALE = 1.0  # [W] energy-split slack
 MOMENTUM_SCALE = 1.0 / 0.015  # eq. (4) is in N m s; divide by a typical h to get N m
 SLACK_SCALE = 0.1  # the split's constraint s - u w >= 0 in units of 10 W
 OBJECTIVE_SCALE = 10.0  # c_et is of order 0.1
+# the per-waypoint functions' derivatives: reverse mode only, and forward-over-reverse off for the
+# Hessian, so CasADi takes their Jacobians by reverse sweeps; measured (benchmarks/compile.py): the
+# generated C of the wheel's N = 60 NLP shrinks from 14.6 MB to 10.8 MB and compiles 2.3x faster
+DERIVATIVE_OPTIONS = {"enable_forward": False, "reverse_options": {"enable_forward": False}}
 # the NLP's parameter vector: the homotopy's and the sweep's values, then configuration constants kept
 # out of the compiled code so that one library serves every mass, friction and motor of a structure
 PARAMETERS = ("eps", "target", "eta_band", "added_mass", "mu", "ra_over_kt2", "eta_pos", "eta_neg_limbs", "eta_neg_wheel")
@@ -218,7 +222,7 @@ def waypoint_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L
            "comp_height": ca.vertcat(feet[1] * lam[1], feet[3] * lam[3]),
            "comp_knee": ca.vertcat(q[knees[0]] * lam[4], q[knees[1]] * lam[5]),
            "thigh": thigh, "shank": shank}
-    return ca.Function("waypoint", [w, mu], list(out.values()), ["w", "mu"], list(out.keys()))
+    return ca.Function("waypoint", [w, mu], list(out.values()), ["w", "mu"], list(out.keys()), DERIVATIVE_OPTIONS)
 
 
 def interval_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: Layout) -> ca.Function:
@@ -257,7 +261,7 @@ def interval_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L
         slack = ca.SX(0, 1)
     out = {"pos": pos, "mom": mom, "power": power, "slack": slack}
     return ca.Function("interval", [w_prev, w, h, delta, c], list(out.values()), ["w_prev", "w", "h", "delta", "c"],
-                       list(out.keys()))
+                       list(out.keys()), DERIVATIVE_OPTIONS)
 
 
 def slip_function(L: Layout) -> ca.Function:
@@ -266,7 +270,7 @@ def slip_function(L: Layout) -> ca.Function:
     lam = LAM_SCALE * w[L.lam]
     rate = C.foot_displacement_rate(feet, feet_prev, h)
     out = ca.vertcat(*[rate[2 * f + c] * lam[2 * f + 1] for f in range(2) for c in range(2)])
-    return ca.Function("slip", [feet_prev, feet, w, h], [out], ["feet_prev", "feet", "w", "h"], ["slip"])
+    return ca.Function("slip", [feet_prev, feet, w, h], [out], ["feet_prev", "feet", "w", "h"], ["slip"], DERIVATIVE_OPTIONS)
 
 
 # -- the constraint groups, in the order of g ---------------------------------------------

@@ -1,0 +1,376 @@
+"""The hybrid transcription of one half step: a collocated single-support phase and a rigid impact.
+
+Beside the contact-implicit transcription (:mod:`~ernie_rws.transcription.problem`), which is the
+paper's, this one is physically consistent (PROBLEM.md, "The physically consistent formulation"):
+
+- **Single support.** The stance foot (leg 1, the left) is pinned: its contact force lam = (lam_x,
+  lam_z) [N] is an algebraic variable of the constrained dynamics M a + b = B u + J_1^T lam,
+  J_1 a + Jdot_1 v = 0, in the friction cone (6) with lam_z >= lambda_min (7). The constraint holds at
+  acceleration level at every collocation point, and at position and velocity level at the first
+  (index reduction, as FROST does): there it follows from the touchdown (the swing foot at z = 0,
+  at rest after the impact) through the leg swap, so it is not imposed twice (that would break the
+  constraints' linear independence).
+- **Collocation.** Hermite-Simpson, separated form, on ``config.N`` intervals of one free duration h:
+  2 N + 1 points at spacing h / 2 (knots and midpoints), each with q, v, a, u, lam and the energy
+  split's slacks. u is piecewise linear (the midpoint's torque is the knots' mean: measured, a free
+  midpoint torque lets the optimum chatter between knot and midpoint right after the impact, where the
+  forward integration then departs from the plan); lam, an algebraic variable, is free at each point.
+- **Impact.** At t = T the swing foot touches down: rigid and perfectly plastic,
+  M (v+ - v-) = J_2^T Lambda, J_2 v+ = 0, Lambda in the friction cone with Lambda_z >= 0, the old
+  stance foot leaving the ground (its vertical velocity after the impact >= 0). The motors do no work
+  during the impact. Then the leg swap into periodicity: (q(0), v(0)) = P (q(T), v+), but x_h
+  (advances by the step length) and the wheel angle (cyclic).
+- **Energy.** Eqs. (12)-(13) integrated along the collocation polynomials by Simpson's rule, torque
+  and rate B^T v at the collocation points, the exact split slack at each. There is no rate rule.
+
+Every bound and path constraint of Table I holds at every collocation point; the swing clearance (11)
+is evaluated at s = t / T. The constraint functions are those of
+:mod:`~ernie_rws.transcription.constraints` and the energy those of
+:mod:`~ernie_rws.transcription.energy`; nothing is copied from the contact-implicit assembly but its
+scales and parameter vector, which are imported.
+
+The NLP has the contact-implicit one's interface (``nlp`` with x, p, f, g; bounds; named groups; pack
+and unpack), so it compiles through :mod:`ernie_rws.codegen` and its cache.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..config import ProblemConfig
+from ..dynamics import Dynamics
+from ..dynamics.functions import build_mass_dynamics
+from ..errors import ConfigError
+from ..model import GRAVITY, LEG_LENGTH, ErnieModel
+from . import constraints as C
+from .energy import WHEEL_JOINT_NAME, motor_constants, motor_reductions, split_power
+from .problem import DERIVATIVE_OPTIONS, H_SCALE, LAM_SCALE, OBJECTIVE_SCALE, PARAMETERS, SLACK_SCALE, U_SCALE, Group
+
+A_SCALE = 10.0  # [rad/s^2, m/s^2] accelerations
+IMPULSE_SCALE = 10.0  # [N s] the touchdown impulse
+STANCE, SWING = 0, 1  # feet in the robot's foot_frames order: leg 1 (left) stands, leg 2 (right) swings
+
+
+@dataclass(frozen=True)
+class HybridLayout:
+    """Where each quantity sits in a collocation point's block, and its scale (physical = scale * variable)."""
+
+    nv: int
+    nu: int
+    ns: int  # energy-split slacks per point
+    slack_motors: tuple[int, ...]
+
+    @property
+    def block(self) -> int:
+        return 3 * self.nv + self.nu + 2 + self.ns
+
+    def _at(self, start: int, n: int) -> slice:
+        return slice(start, start + n)
+
+    @property
+    def q(self) -> slice:
+        return self._at(0, self.nv)
+
+    @property
+    def v(self) -> slice:
+        return self._at(self.nv, self.nv)
+
+    @property
+    def a(self) -> slice:
+        return self._at(2 * self.nv, self.nv)
+
+    @property
+    def u(self) -> slice:
+        return self._at(3 * self.nv, self.nu)
+
+    @property
+    def lam(self) -> slice:
+        return self._at(3 * self.nv + self.nu, 2)
+
+    @property
+    def s(self) -> slice:
+        return self._at(3 * self.nv + self.nu + 2, self.ns)
+
+    def scales(self) -> np.ndarray:
+        d = np.ones(self.block)
+        d[self.a], d[self.u], d[self.lam] = A_SCALE, U_SCALE, LAM_SCALE
+        return d
+
+    def tail(self) -> int:
+        """Variables after the points: v+ (nv), the impulse Lambda (2), h."""
+        return self.nv + 3
+
+
+@dataclass
+class HybridTranscription:
+    """The hybrid NLP of one problem structure, with bounds and (un)packing."""
+
+    config: ProblemConfig
+    robot: ErnieModel
+    dyn: Dynamics
+    mode: str
+    layout: HybridLayout
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    groups: list[Group]
+    functions: dict[str, ca.Function] = field(default_factory=dict)
+
+    @property
+    def points(self) -> int:
+        """2 N + 1 collocation points (knots and midpoints)."""
+        return 2 * self.config.N + 1
+
+    def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None) -> np.ndarray:
+        """Physical trajectories at the points (time along axis 0) to the decision vector; the split's
+        slacks default to max(u w, 0), their value at any optimum."""
+        L = self.layout
+        q, v, a, u, lam = (np.asarray(x, dtype=float) for x in (q, v, a, u, lam))
+        if s is None:
+            mech = u * (v @ self.robot.B)
+            s = np.maximum(mech[:, list(L.slack_motors)], 0.0) if L.ns else np.zeros((self.points, 0))
+        blocks = np.hstack([q, v, a, u, lam, np.asarray(s, dtype=float).reshape(self.points, L.ns)]) / L.scales()
+        tail = np.concatenate([np.asarray(v_plus, dtype=float), np.asarray(impulse, dtype=float) / IMPULSE_SCALE, [h / H_SCALE]])
+        return np.concatenate([blocks.ravel(), tail])
+
+    def unpack(self, x) -> dict:
+        L = self.layout
+        x = np.asarray(x, dtype=float).ravel()
+        n = self.points * L.block
+        blocks = x[:n].reshape(self.points, L.block) * L.scales()
+        out = {name: blocks[:, getattr(L, name)].copy() for name in ("q", "v", "a", "u", "lam", "s")}
+        out["v_plus"] = x[n : n + L.nv].copy()
+        out["impulse"] = IMPULSE_SCALE * x[n + L.nv : n + L.nv + 2]
+        out["h"] = float(H_SCALE * x[-1])
+        return out
+
+    def parameters(self, config: ProblemConfig | None = None) -> np.ndarray:
+        """The NLP parameters (:data:`~ernie_rws.transcription.problem.PARAMETERS`; eps and the blend
+        width are unused here)."""
+        cfg = self.config if config is None else config
+        target = cfg.speed if self.mode == "speed" else cfg.step_length if self.mode == "step_length" else 0.0
+        return np.array([0.0, target, cfg.eta_band, *[getattr(cfg, name) for name in PARAMETERS[3:]]], dtype=float)
+
+    def violations(self, x, p) -> dict[str, float]:
+        """Largest violation of each named constraint group (0 when satisfied)."""
+        g = np.asarray(self.functions["g"](x, p)).ravel()
+        viol = np.maximum(np.maximum(self.lbg - g, 0.0), np.maximum(g - self.ubg, 0.0))
+        out = {grp.name: float(viol[grp.start : grp.stop].max(initial=0.0)) for grp in self.groups}
+        xv = np.asarray(x, dtype=float).ravel()
+        out["variable_bounds"] = float(np.maximum(np.maximum(self.lbx - xv, xv - self.ubx), 0.0).max())
+        return out
+
+
+def hybrid_layout(config: ProblemConfig, robot: ErnieModel) -> HybridLayout:
+    motors = motor_constants(config, robot)
+    slack = tuple(k for k in range(robot.nu) if motors.eta_pos - motors.eta_neg[k] > 0.0)
+    return HybridLayout(robot.nv, robot.nu, len(slack), slack)
+
+
+def check_hybrid_config(config: ProblemConfig) -> None:
+    """Refuse what the hybrid transcription does not model, naming the field."""
+    if config.energy != "split":
+        raise ConfigError("energy", config.energy, "'split' for the hybrid transcription (eq. (13) exactly)")
+    if config.knee_flex <= 0.0:
+        raise ConfigError("knee_flex", config.knee_flex, "> 0 deg for the hybrid transcription: its single-support phase "
+                          "has no knee hardstop mode (the contact-implicit transcription models a locked knee)")
+    if config.N < 2:
+        raise ConfigError("N", config.N, ">= 2 collocation intervals")
+
+
+# -- the functions the grid maps ---------------------------------------------------------
+def _dynamics_m(config: ProblemConfig, dyn: Dynamics):
+    """(q, v, m) -> M, b: the mass-parametric dynamics (the base biped's do not depend on m)."""
+    if config.robot == "base":
+        return (lambda q, m: dyn.mass_matrix(q)), (lambda q, v, m: dyn.bias(q, v))
+    md = build_mass_dynamics(config.robot, config.wheel_radius, dyn.backend)
+    return md.mass_matrix, md.bias
+
+
+def point_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: HybridLayout) -> ca.Function:
+    """Everything of one collocation point: the pinned-stance dynamics, the contact force's cone and
+    floor (6)-(7), the feet, the absolute limb angles (Table I), the motor power (12)-(13) [W] and the
+    split's slack constraints."""
+    w, c = ca.SX.sym("w", L.block), ca.SX.sym("c", len(PARAMETERS) - 3)
+    added_mass, mu, ra_over_kt2, eta_pos, eta_neg_limbs, eta_neg_wheel = (c[k] for k in range(c.shape[0]))
+    q, v, a = w[L.q], w[L.v], A_SCALE * w[L.a]
+    u, lam, s = U_SCALE * w[L.u], LAM_SCALE * w[L.lam], w[L.s]
+    mass_matrix, bias = _dynamics_m(config, dyn)
+    feet = dyn.foot_position(q)
+    J = dyn.foot_jacobian(q)
+    J1 = J[2 * STANCE : 2 * STANCE + 2, :]
+    J1dot_v = ca.jtimes(J1 @ v, q, v)  # d/dt (J_1 v) at a = 0
+    B = ca.DM(robot.B)
+    dynamics = mass_matrix(q, added_mass) @ a + bias(q, v, added_mass) - B @ u - J1.T @ lam
+    ip = robot.index("pitch")
+    hips = (robot.index("left_hip"), robot.index("right_hip"))
+    knees = (robot.index("left_knee"), robot.index("right_knee"))
+    rate = B.T @ v
+    resistive = ra_over_kt2 / ca.DM(motor_reductions(config, robot)) ** 2
+    eta_neg = ca.vertcat(*[eta_neg_wheel if n == WHEEL_JOINT_NAME else eta_neg_limbs for n in robot.actuator_names])
+    s_full = ca.SX.zeros(L.nu)
+    for j, k in enumerate(L.slack_motors):
+        s_full[k] = s[j]
+    power = ca.sum1(split_power(u, rate, s_full, resistive, eta_pos, eta_neg))
+    mech = u * rate
+    out = {
+        "dynamics": dynamics,
+        "stance_acceleration": J1 @ a + J1dot_v,
+        "cone": C.friction_cone(lam[0], lam[1], mu),
+        "normal": lam[1],
+        "feet": feet,
+        "thigh": ca.vertcat(*[q[ip] + q[j] for j in hips]),
+        "shank": ca.vertcat(*[q[ip] + q[j] + q[k] for j, k in zip(hips, knees)]),
+        "power": power,
+        "slack": ca.vertcat(*[(s[j] - mech[k]) * SLACK_SCALE for j, k in enumerate(L.slack_motors)]),
+    }
+    return ca.Function("point", [w, c], list(out.values()), ["w", "c"], list(out.keys()), DERIVATIVE_OPTIONS)
+
+
+def interval_function(L: HybridLayout) -> ca.Function:
+    """Hermite-Simpson (separated) on one interval of duration h: the midpoint's interpolation and
+    Simpson's quadrature of q' = v, v' = a."""
+    w0, wm, w1, h = ca.SX.sym("w0", L.block), ca.SX.sym("wm", L.block), ca.SX.sym("w1", L.block), ca.SX.sym("h")
+    q0, v0, a0 = w0[L.q], w0[L.v], A_SCALE * w0[L.a]
+    qm, vm, am = wm[L.q], wm[L.v], A_SCALE * wm[L.a]
+    q1, v1, a1 = w1[L.q], w1[L.v], A_SCALE * w1[L.a]
+    out = ca.vertcat(qm - (q0 + q1) / 2 - h / 8 * (v0 - v1),
+                     vm - (v0 + v1) / 2 - h / 8 * (a0 - a1),
+                     q1 - q0 - h / 6 * (v0 + 4 * vm + v1),
+                     v1 - v0 - h / 6 * (a0 + 4 * am + a1),
+                     wm[L.u] - (w0[L.u] + w1[L.u]) / 2)  # u piecewise linear (a free midpoint torque chatters)
+    return ca.Function("hermite_simpson", [w0, wm, w1, h], [out], ["w0", "wm", "w1", "h"], ["defect"], DERIVATIVE_OPTIONS)
+
+
+def impact_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> ca.Function:
+    """The touchdown of leg 2 at q: M (v+ - v-) - J_2^T Lambda [N s], J_2 v+ [m/s], and the old stance
+    foot's vertical velocity after the impact [m/s]."""
+    nv = robot.nv
+    q, vm, vp, Lam, m = ca.SX.sym("q", nv), ca.SX.sym("v_minus", nv), ca.SX.sym("v_plus", nv), ca.SX.sym("Lambda", 2), ca.SX.sym("m")
+    mass_matrix, _ = _dynamics_m(config, dyn)
+    J = dyn.foot_jacobian(q)
+    J2 = J[2 * SWING : 2 * SWING + 2, :]
+    J1z = J[2 * STANCE + 1, :]
+    out = [mass_matrix(q, m) @ (vp - vm) - J2.T @ Lam, J2 @ vp, J1z @ vp]
+    return ca.Function("impact", [q, vm, vp, Lam, m], out, ["q", "v_minus", "v_plus", "Lambda", "m"],
+                       ["momentum", "new_stance_velocity", "old_stance_lift"])
+
+
+# -- assembly ------------------------------------------------------------------------------
+def _mode(config: ProblemConfig) -> str:
+    return "speed" if config.speed is not None else "step_length" if config.step_length is not None else "free"
+
+
+def _bounds(config: ProblemConfig, robot: ErnieModel, L: HybridLayout) -> tuple[np.ndarray, np.ndarray]:
+    """Table I's variable bounds at every collocation point, in the decision variables' units."""
+    n = 2 * config.N + 1
+    lb, ub = np.full((n, L.block), -np.inf), np.full((n, L.block), np.inf)
+    ix, iz, ip = robot.index("x_h"), robot.index("z_h"), robot.index("pitch")
+    lb[:, iz], ub[:, iz] = config.hip_height_min, config.hip_height_max
+    lb[:, ip], ub[:, ip] = -config.pitch_max, config.pitch_max
+    for side in ("left", "right"):
+        k, j = robot.index(f"{side}_knee"), robot.index(f"{side}_hip")
+        lb[:, k], ub[:, k] = math.radians(config.knee_flex), math.pi
+        for joint in (j, k):
+            lb[:, L.nv + joint], ub[:, L.nv + joint] = -config.joint_rate_max, config.joint_rate_max
+    umax = motor_constants(config, robot).torque_max
+    lb[:, L.u], ub[:, L.u] = -umax / U_SCALE, umax / U_SCALE
+    lb[:, L.lam.start + 1] = 0.0  # (5) lam_z >= 0 (the floor (7) is a constraint)
+    lb[:, L.s] = 0.0
+    lb[0, ix] = ub[0, ix] = 0.0  # x is translation invariant: pin the start
+    tail_lb, tail_ub = np.full(L.tail(), -np.inf), np.full(L.tail(), np.inf)
+    if robot.has_wheel:
+        iw = robot.index("wheel")
+        lb[:, L.nv + iw], ub[:, L.nv + iw] = -config.wheel_rate_max, config.wheel_rate_max
+        lb[0, iw] = ub[0, iw] = 0.0  # the wheel angle is cyclic
+    tail_lb[L.nv + 1] = 0.0  # the impulse's normal part Lambda_z >= 0
+    tail_lb[-1], tail_ub[-1] = config.h_min / H_SCALE, config.h_max / H_SCALE
+    return np.concatenate([lb.ravel(), tail_lb]), np.concatenate([ub.ravel(), tail_ub])
+
+
+def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> HybridTranscription:
+    """Build the hybrid NLP of ``config``: ``config.N`` Hermite-Simpson intervals, ``config.h_min`` and
+    ``config.h_max`` bound one interval's duration [s]."""
+    check_hybrid_config(config)
+    N, L = config.N, hybrid_layout(config, robot)
+    n = 2 * N + 1
+    X = ca.MX.sym("x", n * L.block + L.tail())
+    p = ca.MX.sym("p", len(PARAMETERS))
+    W = ca.reshape(X[: n * L.block], L.block, n)
+    v_plus = X[n * L.block : n * L.block + L.nv]
+    impulse = IMPULSE_SCALE * X[n * L.block + L.nv : n * L.block + L.nv + 2]
+    h = H_SCALE * X[-1]
+    c = p[3:]
+    Pt = point_function(config, robot, dyn, L).map(n)(w=W, c=c)
+    defects = interval_function(L).map(N)(w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h)["defect"]
+    q_end, v_end = W[L.q, -1], W[L.v, -1]
+    imp = impact_function(config, robot, dyn)(q=q_end, v_minus=v_end, v_plus=v_plus, Lambda=impulse, m=p[PARAMETERS.index("added_mass")])
+    ix = robot.index("x_h")
+    d_s = W[ix, -1] - W[ix, 0]
+    T = N * h
+
+    s = np.linspace(0.0, 1.0, n)
+    clearance = C.clearance(s, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(n)
+    P = robot.swap_legs()
+    skip = {ix} | ({robot.index("wheel")} if robot.has_wheel else set())
+    keep = [j for j in range(L.nv) if j not in skip]
+    dq = W[L.q, 0] - ca.DM(P) @ q_end
+    mu = p[PARAMETERS.index("mu")]
+    parts = [
+        ("collocation", defects, 0.0, 0.0),
+        ("dynamics", Pt["dynamics"], 0.0, 0.0),
+        ("stance_acceleration", Pt["stance_acceleration"], 0.0, 0.0),
+        ("friction_cone", Pt["cone"], 0.0, np.inf),
+        ("min_normal_force", Pt["normal"], config.lambda_min, np.inf),
+        ("swing_clearance", Pt["feet"][2 * SWING + 1, :], clearance, np.inf),
+        ("touchdown", Pt["feet"][2 * SWING + 1, -1], 0.0, 0.0),
+        ("thigh_angle", Pt["thigh"], -config.limb_angle_max, config.limb_angle_max),
+        ("shank_angle", Pt["shank"], -config.limb_angle_max, config.limb_angle_max),
+        ("impact_momentum", imp["momentum"], 0.0, 0.0),
+        ("impact_new_stance_at_rest", imp["new_stance_velocity"], 0.0, 0.0),
+        ("impact_old_stance_lifts", imp["old_stance_lift"], 0.0, np.inf),
+        ("impact_friction_cone", C.friction_cone(impulse[0], impulse[1], mu), 0.0, np.inf),
+        ("periodicity", ca.vertcat(dq[keep], W[L.v, 0] - ca.DM(P) @ v_plus), 0.0, 0.0),
+        ("step_length", d_s, config.step_min, config.step_max),
+    ]
+    mode = _mode(config)
+    if mode == "speed":
+        parts.append(("speed", d_s - p[1] * T * math.sqrt(GRAVITY * LEG_LENGTH), 0.0, 0.0))
+    elif mode == "step_length":
+        parts.append(("fixed_step_length", d_s - p[1] * LEG_LENGTH, 0.0, 0.0))
+    if L.ns:
+        parts.append(("energy_split", Pt["slack"], 0.0, np.inf))
+
+    groups, exprs, lbg, ubg, start = [], [], [], [], 0
+    for name, expr, lo, hi in parts:
+        expr = ca.vec(expr)
+        k = expr.shape[0]
+        groups.append(Group(name, start, start + k))
+        exprs.append(expr)
+        lbg.append(np.broadcast_to(lo, k).astype(float))
+        ubg.append(np.broadcast_to(hi, k).astype(float))
+        start += k
+    g = ca.vertcat(*exprs)
+
+    power = Pt["power"]  # (1, n) [W]
+    E = h / 6.0 * ca.mtimes(power, ca.DM(simpson_weights(N)))  # Simpson's rule on each interval [J]
+    mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
+    cet = E / (mass * GRAVITY * d_s)
+    functions = {"g": ca.Function("g", [X, p], [g]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet]),
+                 "energy": ca.Function("energy", [X, p], [E])}
+    lbx, ubx = _bounds(config, robot, L)
+    return HybridTranscription(config, robot, dyn, mode, L, {"x": X, "p": p, "f": OBJECTIVE_SCALE * cet, "g": g},
+                               lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), groups, functions)
+
+
+def simpson_weights(N: int) -> np.ndarray:
+    """Weights of Simpson's rule over the 2 N + 1 points of N intervals, in units of h / 6."""
+    w = np.ones(2 * N + 1)
+    w[1::2], w[2:-1:2] = 4.0, 2.0
+    return w
