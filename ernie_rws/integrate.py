@@ -19,6 +19,11 @@ the result.
 - A contact-implicit gait: u_i acts over its backward-Euler interval (t_{i-1}, t_i] (piecewise
   constant); the integration runs from waypoint 1 to waypoint N - 1, the last one before the
   touchdown interval, and compares the state there.
+
+The pinned robot is unstable open loop: ``amplification`` measures by how much the half step
+magnifies an error of the first state (about 1e4 on the optimal gaits), so the end-of-step gap of a
+whole-step integration mostly shows that growth. The local errors, each interval integrated from the
+plan's own state at its start, show the transcription's accuracy.
 """
 
 from __future__ import annotations
@@ -46,9 +51,16 @@ class IntegrationCheck:
     v_error: float  # [m/s, rad/s] at the end of the integration (before the impact)
     v_plus_error: float  # [m/s, rad/s] after the impact (hybrid gaits; nan otherwise)
     stance_drift: float  # [m] largest displacement of the pinned stance foot along the way
+    # per interval, integrated from the plan's own state at its start (local errors, not amplified):
+    interval_q_errors: np.ndarray  # [m, rad] at the interval's end
+    interval_v_errors: np.ndarray  # [m/s, rad/s] at the interval's end
+    amplification: float  # |dx(T)| / |dx(0)| of a 1e-7 perturbation of the first state, largest over its entries [-]
 
     def summary(self) -> dict:
-        return {k: (float(v) if isinstance(v, float) else v) for k, v in vars(self).items()}
+        out = {k: v for k, v in vars(self).items() if not isinstance(v, np.ndarray)}
+        out["interval_q_error_max"] = float(self.interval_q_errors.max())
+        out["interval_v_error_max"] = float(self.interval_v_errors.max())
+        return out
 
 
 class _Plant:
@@ -115,8 +127,9 @@ def _integrate(plant: _Plant, x0: np.ndarray, pieces, stance_start: np.ndarray) 
     return x, drift
 
 
-def integrate_gait(result: GaitResult) -> IntegrationCheck:
-    """Integrate ``result``'s torques forward (see the module docstring) and compare with its plan."""
+def integrate_gait(result: GaitResult, amplification: bool = False) -> IntegrationCheck:
+    """Integrate ``result``'s torques forward (see the module docstring) and compare with its plan;
+    ``amplification``: also measure the half step's error growth (2 nv more integrations; else nan)."""
     robot = build_model(load_description(result.urdf))
     plant = _Plant(robot)
     nv, q, v, u, t = robot.nv, result.q, result.v, result.u, result.t
@@ -126,10 +139,58 @@ def integrate_gait(result: GaitResult) -> IntegrationCheck:
         pieces = [(t[k], t[k + 2], _quadratic(t[k], t[k + 2], u[k], u[k + 1], u[k + 2])) for k in range(0, len(t) - 2, 2)]
     else:
         pieces = [(t[i - 1], t[i], (lambda _t, ui=u[i]: ui)) for i in range(1, last + 1)]
-    x, drift = _integrate(plant, np.concatenate([q[0], v[0]]), pieces, plant.foot(q[0]))
+    x0 = np.concatenate([q[0], v[0]])
+    x, drift = _integrate(plant, x0, pieces, plant.foot(q[0]))
+    ends = [int(np.searchsorted(t, t1)) for _, t1, _ in pieces]
+    starts = [0, *ends[:-1]]
+    local = np.array([np.abs(_integrate(plant, np.concatenate([q[i], v[i]]), [piece], plant.foot(q[i]))[0] - np.concatenate([q[j], v[j]]))
+                      for piece, i, j in zip(pieces, starts, ends)])
+    growth = 0.0 if amplification else float("nan")
+    for k in range(2 * nv if amplification else 0):
+        dx = np.zeros(2 * nv)
+        dx[k] = 1e-7
+        growth = max(growth, float(np.abs(_integrate(plant, x0 + dx, pieces, plant.foot(q[0]))[0] - x).max() / 1e-7))
     q_err = float(np.abs(x[:nv] - q[last]).max())
     v_err = float(np.abs(x[nv:] - v[last]).max())
     v_plus_err = float("nan")
     if hybrid:
         v_plus_err = float(np.abs(plant.impact(x[:nv], x[nv:]) - result.impact["v_plus"]).max())
-    return IntegrationCheck(result.config.transcription, float(t[last] - t[0]), q_err, v_err, v_plus_err, drift)
+    return IntegrationCheck(result.config.transcription, float(t[last] - t[0]), q_err, v_err, v_plus_err, drift,
+                            local[:, :nv].max(axis=1), local[:, nv:].max(axis=1), growth)
+
+
+def plan_inconsistency(result: GaitResult, samples: int = 400, window: tuple[float, float] = (0.1, 0.9)) -> dict:
+    """How far the plan's torques are from those that produce its motion in continuous time.
+
+    u_ID: the inverse dynamics of the stance-pinned robot along a cubic spline of the plan's q (its
+    own phase rate: v and a are the spline's derivatives), solved with the stance force for
+    B u_ID + J_1^T lam = M a + b in least squares (what no torque can supply is ``residual``, the
+    unactuated directions). Returned, over ``samples`` times in the ``window`` of the phase (s = t / T):
+    ``inconsistency`` RMS(u_ID - u_plan) / RMS(u_plan) [-], with u_plan interpolated linearly between
+    the points (the hybrid transcription's torque; for a contact-implicit plan each u_i is placed at
+    the middle of its interval), and ``residual`` RMS of the unactuated part [N m].
+    """
+    from scipy.interpolate import CubicSpline
+
+    robot = build_model(load_description(result.urdf))
+    plant = _Plant(robot)
+    t, T = result.t, result.duration
+    hybrid = result.config.transcription == "hybrid"
+    spline = CubicSpline(t, result.q, axis=0)
+    t_u = t if hybrid else np.concatenate([[0.0], t[1:] - result.h / 2])
+    u_src = result.u if hybrid else np.vstack([result.u[1], result.u[1:]])
+    ts = np.linspace(window[0] * T, window[1] * T, samples)
+    du, up, res = [], [], []
+    for tk in ts:
+        q, v, a = spline(tk), spline(tk, 1), spline(tk, 2)
+        qp, J, _, _ = plant._kinematics(q, v, 0)
+        rhs = plant.mass(qp) @ a + pin.nonLinearEffects(robot.model, plant.data, qp, v)
+        A = np.hstack([plant.B, J.T])
+        sol, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+        u_plan = np.array([np.interp(tk, t_u, u_src[:, j]) for j in range(robot.nu)])
+        du.append(sol[: robot.nu] - u_plan)
+        up.append(u_plan)
+        res.append(rhs - A @ sol)
+    du, up, res = np.array(du), np.array(up), np.array(res)
+    return {"inconsistency": float(np.sqrt((du**2).mean()) / np.sqrt((up**2).mean())),
+            "residual": float(np.sqrt((res**2).sum(axis=1).mean()))}

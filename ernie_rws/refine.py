@@ -31,7 +31,7 @@ from .robot import FOOT_FRAMES
 from .solve import STAGE_OPTIONS, SUCCESS, _ipopt_options, structure_key
 from .transcription import CONTACT_NAMES
 from .transcription.energy import motor_constants, motor_power
-from .transcription.hybrid import STANCE, SWING, HybridTranscription, build_hybrid_transcription, simpson_weights
+from .transcription.hybrid import STANCE, SWING, HybridTranscription, build_hybrid_transcription, mesh, simpson_weights
 
 DEFAULT_INTERVALS = 20  # Hermite-Simpson intervals of a refined gait (see docs/reproduction for the grid study)
 REFINE_OPTIONS = {**STAGE_OPTIONS["cold"], "bound_push": 1e-6, "bound_frac": 1e-6}  # a primal start close to the optimum
@@ -111,9 +111,8 @@ def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) ->
     if result.config.transcription == "contact-implicit" and _double_support(result):
         raise SolveError("the optimum has a double-support phase (the swing foot carries load before touchdown); "
                          "the hybrid transcription models one single-support phase", result)
-    n = 2 * config.N + 1
     T = result.duration
-    t = np.linspace(0.0, T, n)
+    t = T * mesh(config.N, config.mesh_grading)[1]
     hybrid_source = result.config.transcription == "hybrid"
     t_force = result.t if hybrid_source else np.concatenate([[0.0], result.t[1:] - result.h / 2])
     u_src = result.u if hybrid_source else np.vstack([result.u[1], result.u[1:]])
@@ -182,7 +181,7 @@ def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np
     """E [J] and per motor: eqs. (12)-(13) with the sharp switch at the points, Simpson's rule."""
     m = motor_constants(config, robot)
     power = motor_power(u, v @ robot.B, m.resistive, m.eta_pos, m.eta_neg, None)  # (points, nu) [W]
-    per_motor = h / 6.0 * simpson_weights(config.N) @ power
+    per_motor = h / 6.0 * simpson_weights(config.N, config.mesh_grading) @ power
     return float(per_motor.sum()), per_motor
 
 
@@ -190,7 +189,7 @@ def hybrid_result(tr: HybridTranscription, x, p, success, status, iterations, se
     cfg, robot = tr.config, tr.robot
     z = tr.unpack(x)
     n = tr.points
-    t = np.linspace(0.0, cfg.N * z["h"], n)
+    t = cfg.N * z["h"] * mesh(cfg.N, cfg.mesh_grading)[1]
     lam = np.zeros((n, len(CONTACT_NAMES)))
     lam[:, CONTACT_NAMES.index("left_foot_x")], lam[:, CONTACT_NAMES.index("left_foot_z")] = z["lam"][:, 0], z["lam"][:, 1]
     energy, per_motor = hybrid_energy(cfg, robot, z["u"], z["v"], z["h"])

@@ -131,6 +131,7 @@ class GaitResult:
             "added_mass": float(self.config.extra_mass),
             "energy_model": self.config.energy,
             "rate_rule": self.config.rate_rule,
+            "transcription": self.config.transcription,
             "cost_of_transport": float(self.cost_of_transport),
             "cost_of_transport_smooth": float(self.cost_of_transport_smooth),
             "energy": float(self.energy),
@@ -154,11 +155,13 @@ class GaitResult:
         verdict = "OPTIMAL" if self.is_optimal() else "NOT CONVERGED (not an optimum)"
         rules = self.cost_of_transport_by_rule()
         other = "".join(f", {rule} {c:.5f}" for rule, c in rules.items() if rule != self.config.rate_rule)
+        energy_model = (f"{self.config.rate_rule} rates, {self.config.energy} energy{other}; smoothed eta {s['cost_of_transport_smooth']:.5f}"
+                        if self.config.transcription == "contact-implicit" else
+                        f"hybrid transcription, {self.config.N} Hermite-Simpson intervals: Simpson's rule along the collocation polynomials")
         lines = [
             f"{verdict}: {s['status']} after {s['iterations']} IPOPT iterations in {s['solve_time_s']:.1f} s",
             f"  robot {s['robot']} (+{s['added_mass']:g} kg), total mass {s['total_mass']:.1f} kg, seed {s['seed'] or 'built-in'}",
-            f"  cost of transport c_et  {s['cost_of_transport']:.5f}   ({self.config.rate_rule} rates, {self.config.energy} energy"
-            f"{other}; smoothed eta {s['cost_of_transport_smooth']:.5f})",
+            f"  cost of transport c_et  {s['cost_of_transport']:.5f}   ({energy_model})",
             f"  normalized speed        {s['speed']:.4f}",
             f"  normalized step length  {s['step_length']:.4f}   ({s['step_length_m']:.3f} m, h = {1000 * s['h']:.2f} ms)",
             f"  energy per half step    {s['energy']:.3f} J   ("

@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 import sys
 
-from ..config import ENERGY_MODELS, RATE_RULES, ProblemConfig
+from ..config import ENERGY_MODELS, RATE_RULES, TRANSCRIPTIONS, ProblemConfig
 from ..result import load_gait, save_gait
 from ..robot import ROBOT_KINDS
+
+DEFAULT_INTERVALS = 20  # ernie_rws.refine.DEFAULT_INTERVALS (not imported here: the CLI starts without the solver)
 
 _DEFAULT = ProblemConfig()  # the CLI's defaults are the configuration's
 
@@ -42,6 +44,11 @@ def register(sub) -> None:
     fixed = p.add_mutually_exclusive_group()
     fixed.add_argument("--speed", type=float, metavar="FROUDE", help="fixed normalized speed v / sqrt(g l)")
     fixed.add_argument("--step-length", type=float, metavar="L_OVER_LEG", help="fixed normalized step length d_s / l")
+    p.add_argument("--transcription", choices=TRANSCRIPTIONS, default="contact-implicit",
+                   help="contact-implicit (the paper's; default) or hybrid (physically consistent: the contact-implicit "
+                        "optimum, or the --seed gait, refined on --intervals Hermite-Simpson intervals and a rigid impact)")
+    p.add_argument("--intervals", type=int, default=DEFAULT_INTERVALS, metavar="N_H",
+                   help=f"collocation intervals of the hybrid transcription (default {DEFAULT_INTERVALS})")
     p.add_argument("--seed", metavar="FILE", help="warm start from a gait file")
     p.add_argument("--out", metavar="FILE.npz", help="write the gait file here")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
@@ -60,9 +67,21 @@ def run(args) -> int:
     seed = load_gait(args.seed) if args.seed else None
     print(f"optimizing: {config.robot}, speed {config.speed}, step length {config.step_length}, knee flexion >= {config.knee_flex:g} deg, "
           f"clearance {'on' if config.clearance else 'off'}, N = {config.N}", file=sys.stderr, flush=True)
-    result = solve_gait(config, seed, progress=lambda st: print(
-        f"  stage eps={st.eps:.0e}: {st.status}, {st.iterations} iterations, {st.seconds:.1f} s, c_et {st.cost_of_transport:.5f}",
-        file=sys.stderr, flush=True))
+    if args.transcription == "hybrid" and seed is not None:
+        result = None  # refine the given gait directly
+    else:
+        result = solve_gait(config, seed, progress=lambda st: print(
+            f"  stage eps={st.eps:.0e}: {st.status}, {st.iterations} iterations, {st.seconds:.1f} s, c_et {st.cost_of_transport:.5f}",
+            file=sys.stderr, flush=True))
+    if args.transcription == "hybrid":
+        from ..refine import hybrid_config, solve_hybrid
+
+        source = seed if result is None else result
+        if result is not None:
+            print(f"contact-implicit optimum: {'OPTIMAL' if result.is_optimal() else 'NOT CONVERGED'}, c_et {result.cost_of_transport:.5f}; "
+                  f"refining on {args.intervals} Hermite-Simpson intervals", file=sys.stderr, flush=True)
+        target = hybrid_config(config, args.intervals)
+        result = solve_hybrid(target, source)
     print(result)
     if args.out:
         path = save_gait(result, args.out)

@@ -10,8 +10,9 @@ paper's, this one is physically consistent (PROBLEM.md, "The physically consiste
   (index reduction, as FROST does): there it follows from the touchdown (the swing foot at z = 0,
   at rest after the impact) through the leg swap, so it is not imposed twice (that would break the
   constraints' linear independence).
-- **Collocation.** Hermite-Simpson, separated form, on ``config.N`` intervals of one free duration h:
-  2 N + 1 points at spacing h / 2 (knots and midpoints), each with q, v, a, u, lam and the energy
+- **Collocation.** Hermite-Simpson, separated form, on ``config.N`` intervals, the half step's duration
+  T = N h free: 2 N + 1 points (knots and midpoints), evenly spaced or, with ``config.mesh_grading``,
+  closer at the ends of the phase (:func:`mesh`), each with q, v, a, u, lam and the energy
   split's slacks. u is piecewise linear (the midpoint's torque is the knots' mean: measured, a free
   midpoint torque lets the optimum chatter between knot and midpoint right after the impact, where the
   forward integration then departs from the plan); lam, an algebraic variable, is free at each point.
@@ -308,15 +309,15 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     h = H_SCALE * X[-1]
     c = p[3:]
     Pt = point_function(config, robot, dyn, L).map(n)(w=W, c=c)
-    defects = interval_function(L).map(N)(w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h)["defect"]
+    fractions, times = mesh(N, config.mesh_grading)
+    defects = interval_function(L).map(N)(w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h * ca.DM(fractions).T)["defect"]
     q_end, v_end = W[L.q, -1], W[L.v, -1]
     imp = impact_function(config, robot, dyn)(q=q_end, v_minus=v_end, v_plus=v_plus, Lambda=impulse, m=p[PARAMETERS.index("added_mass")])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
     T = N * h
 
-    s = np.linspace(0.0, 1.0, n)
-    clearance = C.clearance(s, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(n)
+    clearance = C.clearance(times, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(n)
     P = robot.swap_legs()
     skip = {ix} | ({robot.index("wheel")} if robot.has_wheel else set())
     keep = [j for j in range(L.nv) if j not in skip]
@@ -359,7 +360,7 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     g = ca.vertcat(*exprs)
 
     power = Pt["power"]  # (1, n) [W]
-    E = h / 6.0 * ca.mtimes(power, ca.DM(simpson_weights(N)))  # Simpson's rule on each interval [J]
+    E = h / 6.0 * ca.mtimes(power, ca.DM(simpson_weights(N, config.mesh_grading)))  # Simpson's rule on each interval [J]
     mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
     cet = E / (mass * GRAVITY * d_s)
     functions = {"g": ca.Function("g", [X, p], [g]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet]),
@@ -369,8 +370,21 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
                                lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), groups, functions)
 
 
-def simpson_weights(N: int) -> np.ndarray:
-    """Weights of Simpson's rule over the 2 N + 1 points of N intervals, in units of h / 6."""
-    w = np.ones(2 * N + 1)
-    w[1::2], w[2:-1:2] = 4.0, 2.0
+def mesh(N: int, grading: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The collocation mesh: each interval's duration in units of h = T / N (they sum to N), and the
+    2 N + 1 points' times in units of T (knots t_k / T = phi(k / N), midpoints halfway)."""
+    x = np.linspace(0.0, 1.0, N + 1)
+    knots = x - grading * np.sin(2 * np.pi * x) / (2 * np.pi)
+    knots[0], knots[-1] = 0.0, 1.0
+    points = np.empty(2 * N + 1)
+    points[0::2], points[1::2] = knots, (knots[:-1] + knots[1:]) / 2
+    return N * np.diff(knots), points
+
+
+def simpson_weights(N: int, grading: float = 0.0) -> np.ndarray:
+    """Weights of Simpson's rule over the 2 N + 1 points of the mesh, in units of h / 6."""
+    fractions, _ = mesh(N, grading)
+    w = np.zeros(2 * N + 1)
+    for k, c in enumerate(fractions):
+        w[2 * k : 2 * k + 3] += c * np.array([1.0, 4.0, 1.0])
     return w

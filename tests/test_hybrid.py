@@ -1,0 +1,149 @@
+"""The hybrid transcription: a collocated single-support phase and a rigid impact, seeded from a
+contact-implicit optimum (refine_gait), and checked by forward integration with numeric Pinocchio."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ernie_rws.errors import ConfigError
+from ernie_rws.integrate import _Plant, integrate_gait
+from ernie_rws.model import build_model
+from ernie_rws.refine import hybrid_config, refine_gait
+from ernie_rws.robot import load_description
+from ernie_rws.transcription.constraints import clearance
+
+N_H = 10  # the smallest grid that shows each property here
+
+
+@pytest.fixture(scope="module")
+def refined(point_mass_gait):
+    """The N = 20 point-mass optimum at v* 0.18 (conftest) refined on 10 Hermite-Simpson intervals."""
+    return refine_gait(point_mass_gait, N_H)
+
+
+@pytest.fixture(scope="module")
+def plant(refined):
+    return _Plant(build_model(load_description(refined.urdf)))
+
+
+def test_refined_gait_converges_and_meets_every_constraint(refined, point_mass_gait):
+    """IPOPT converges, every constraint group holds to 1e-7, the speed is the source's, and the file
+    records the transcription."""
+    assert refined.is_optimal(), refined.status
+    assert refined.config.transcription == "hybrid" and refined.config.N == N_H and refined.N == 2 * N_H + 1
+    assert refined.max_constraint_violation < 1e-7, {k: v for k, v in refined.violations.items() if v >= 1e-7}
+    assert refined.speed == pytest.approx(point_mass_gait.speed, abs=1e-9)
+    assert refined.seed.startswith("refined:contact-implicit:")
+
+
+def test_duration_bounds_are_the_sources(point_mass_gait):
+    """The half step's duration keeps the source's bounds (N - 1) [h_min, h_max], spread over N_h intervals."""
+    cfg = hybrid_config(point_mass_gait.config, N_H)
+    src = point_mass_gait.config
+    assert N_H * cfg.h_min == pytest.approx((src.N - 1) * src.h_min)
+    assert N_H * cfg.h_max == pytest.approx((src.N - 1) * src.h_max)
+
+
+def test_swing_foot_clears_and_lands_and_stance_force_is_in_the_cone(refined, plant):
+    """Numeric Pinocchio: the swing foot keeps the clearance parabola (11) at every point and lands at
+    z = 0; the stance force is in the friction cone with at least lambda_min."""
+    cfg = refined.config
+    swing = np.array([plant.foot(q, 1) for q in refined.q])
+    s = refined.t / refined.duration
+    assert np.all(swing[:, 1] >= clearance(s, cfg.clearance_max, cfg.clearance_scale) - 1e-7)
+    assert abs(swing[-1, 1]) < 1e-7
+    lx, lz = refined.lam[:, 0], refined.lam[:, 1]
+    assert np.all(lz >= cfg.lambda_min - 1e-6) and np.all(np.abs(lx) <= cfg.mu * lz + 1e-6)
+    assert np.all(refined.lam[:, 2:] == 0.0)  # no force on the swing foot, no knee stop
+
+
+def test_impact_is_the_rigid_plastic_map_and_the_old_stance_foot_lifts(refined, plant):
+    """The plan's velocity after touchdown equals numeric Pinocchio's rigid, perfectly plastic impact map
+    of its pre-impact state; the impulse is in the cone and pushes up; the old stance foot leaves the ground."""
+    v_plus = plant.impact(refined.q[-1], refined.v[-1])
+    np.testing.assert_allclose(refined.impact["v_plus"], v_plus, atol=1e-7)
+    Lx, Lz = refined.impact["impulse"]
+    assert Lz > 0.0 and abs(Lx) <= refined.config.mu * Lz + 1e-9
+    _, J1, _, _ = plant._kinematics(refined.q[-1], v_plus, 0)
+    assert (J1 @ v_plus)[1] >= -1e-8  # [m/s] old stance foot's vertical velocity after the impact
+
+
+def test_torques_integrated_over_each_interval_return_the_plan(refined, point_mass_gait):
+    """Each interval's torques, integrated from the plan's state at its start, return the plan's next knot:
+    on the coarse N_h = 10 grid to 1e-2 rad and 2e-2 rad/s (measured 4.0e-3 and 7.8e-3), but for the
+    first two intervals and the last, where the impact's transients are (measured up to 2.8e-2 rad and
+    0.7 rad/s there: a uniform grid does not resolve them); and at least 5x closer than the contact-implicit
+    optimum it was refined from (N = 20 backward-Euler intervals, measured 0.23 rad/s)."""
+    check = integrate_gait(refined)
+    assert check.interval_q_errors[2:-1].max() < 1e-2, check.interval_q_errors
+    assert check.interval_v_errors[2:-1].max() < 2e-2, check.interval_v_errors
+    source = integrate_gait(point_mass_gait)
+    assert check.interval_v_errors[2:-1].max() < source.interval_v_errors[2:-1].max() / 5
+    assert check.stance_drift < 1e-9  # the integrator's own pin holds
+
+
+def test_a_distorted_plan_fails_the_integration_check(refined):
+    """Scaling the torques by 0.8 makes the local integration error several times the true plan's."""
+    from dataclasses import replace
+
+    true = integrate_gait(refined).interval_v_errors[2:-1].max()
+    wrong = integrate_gait(replace(refined, u=0.8 * refined.u)).interval_v_errors[2:-1].max()
+    assert wrong > 5 * true
+
+
+@pytest.mark.parametrize("field, value", [("knee_flex", 0.0), ("energy", "blend")])
+def test_what_the_hybrid_transcription_does_not_model_is_refused(point_mass_gait, field, value):
+    """A straight-knee (hardstop) gait and the eta blend are refused, naming the field."""
+    from ernie_rws.refine import build_hybrid_solver
+
+    cfg = hybrid_config(point_mass_gait.config, N_H, **{field: value})
+    with pytest.raises(ConfigError, match=field):
+        build_hybrid_solver(cfg)
+
+
+def test_hybrid_gait_file_round_trip(refined, tmp_path):
+    """A hybrid gait file keeps its transcription, its 2 N + 1 points and its impact."""
+    from ernie_rws.result import load_gait, save_gait
+
+    back = load_gait(save_gait(refined, tmp_path / "h.npz"))
+    assert back.config == refined.config and back.N == refined.N
+    for k in ("v_plus", "impulse", "a"):
+        np.testing.assert_array_equal(back.impact[k], refined.impact[k])
+    assert back.cost_of_transport == refined.cost_of_transport
+
+
+def test_cli_optimize_hybrid_refines_a_seed_and_says_so(point_mass_gait, tmp_path, capsys):
+    """`ernie-rws optimize --transcription hybrid --seed GAIT` refines the seed and prints a hybrid summary."""
+    import json
+
+    from ernie_rws.cli import main
+    from ernie_rws.result import load_gait, save_gait
+
+    seed = save_gait(point_mass_gait, tmp_path / "pm.npz")
+    out = tmp_path / "hyb.npz"
+    code = main(["optimize", "--robot", "point-mass", "--speed", "0.18", "-N", "20", "--transcription", "hybrid",
+                 "--intervals", str(N_H), "--seed", str(seed), "--out", str(out), "--json"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[-1])
+    assert code == 0 and summary["transcription"] == "hybrid" and summary["success"] is True
+    assert "Hermite-Simpson" in "\n".join(lines)
+    assert load_gait(out).config.transcription == "hybrid"
+
+
+def test_plan_inconsistency_is_small_for_a_hybrid_plan_and_grows_with_a_distorted_path(refined):
+    """u_ID along the plan's path (continuous-time inverse dynamics, stance pinned) is within 8 % of the
+    hybrid plan's torques in mid-stance (measured 4.8 % at N_h = 10, 0.5 % at N_h = 20); bending the hips' path by 0.05 rad
+    makes it several times larger."""
+    from dataclasses import replace
+
+    from ernie_rws.integrate import plan_inconsistency
+
+    true = plan_inconsistency(refined, samples=100)
+    q = refined.q.copy()
+    s = refined.t / refined.duration
+    for name in ("left_hip", "right_hip"):
+        q[:, refined.coordinate_names.index(name)] += 0.05 * np.sin(np.pi * s)
+    bent = plan_inconsistency(replace(refined, q=q), samples=100)
+    assert true["inconsistency"] < 0.08
+    assert bent["inconsistency"] > 5 * true["inconsistency"]
