@@ -8,7 +8,7 @@ derivative mode of the per-waypoint functions:
 
 it prints the generated C of each NLP function (MB), the C compiler's CPU time for the whole library
 at -O0 and -O1 (seconds of one core, the compiler's own user + system time), and one cold solve's
-wall time and iterations on the compiled library against CasADi's virtual machine.
+CPU time and iterations on the compiled library against CasADi's virtual machine.
 
     python benchmarks/compile.py [--N 60] [--cases wheel] [--modes rev-only] [--no-solve]
 """
@@ -56,9 +56,9 @@ def _solve(cfg: ProblemConfig, library: str | None) -> tuple[float, int, bool]:
         solver.library = library
         solver._solvers.clear()
         solver._shared.clear()
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: the machine's load moves wall time, not this
     result = solver.solve(cfg)
-    return time.perf_counter() - t0, result.iterations, result.success
+    return time.process_time() - t0, result.iterations, result.success
 
 
 def bench(name: str, mode: str, N: int, solve: bool, workdir: Path) -> dict:
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(rows[-1], file=sys.stderr, flush=True)
     cols = ["case", "mode", "N", *FUNCTIONS, "C MB", "generate s", "cc -O0 s", "cc -O1 s"]
     if not args.no_solve:
-        cols += ["solve -O0 s", "solve -O1 s", "solve VM s", "iterations", "converged"]
+        cols += ["solve -O0 s", "solve -O1 s", "solve VM s", "iterations", "converged"]  # CPU seconds
     print(f"load average {os.getloadavg()[0]:.2f}, CPU affinity {sorted(os.sched_getaffinity(0))}, CasADi {ca.__version__}")
     print("(function columns: MB of C generated for that function alone; cc: the compiler's CPU seconds for the library)")
     print("| " + " | ".join(cols) + " |")
