@@ -9,9 +9,14 @@ times
 - a warm solve seeded from the optimum at v* = 0.20 (itself solved cold, not timed here), read back
   from its gait file (what ``ernie-rws optimize --seed FILE`` and a sweep's continuation do);
 
-and splits each solve's wall time between the NLP's function evaluations and IPOPT's own work
-(nearly all of it the KKT factorizations). It then times one whole ``ernie-rws optimize`` process
-(start to exit, cache warm). Every row reports c_et and whether it converged. Markdown output.
+and splits each solve's wall and CPU time between the NLP's function evaluations and IPOPT's own
+work (nearly all of it the KKT factorizations, "linear algebra"), with the number of iterations whose
+KKT matrix IPOPT had to regularize (inertia corrections). It then times one whole ``ernie-rws optimize``
+process (start to exit, cache warm). Every row reports c_et and whether it converged. Markdown output.
+
+``--levers`` adds the table of issue 21's alternatives (the stage-wise form under Fatrop and under
+IPOPT, the velocity-eliminated form) on the same cases, cold, beside the default's
+(``benchmarks/levers.py``; none of them is the default, see README).
 
 Run on one core, e.g. ``OMP_NUM_THREADS=1 taskset -c 1 python benchmarks/solve.py``; the CPU
 affinity and the load average are printed with the table.
@@ -67,19 +72,25 @@ def run(name: str, cfg: ProblemConfig, workdir: str) -> dict:
 
 def table(rows: list[dict]) -> str:
     lines = ["| robot | build [s] cold / warm cache | start | converged | IPOPT iterations | stages | wall [s] | "
-             "functions [s] | IPOPT [s] | c_et |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "functions [s] | IPOPT [s] | CPU [s] | functions CPU [s] | linear algebra CPU [s] | inertia-corrected iterations | c_et |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         cold_s = row["runs"][0][2]
+        cold_cpu = sum(s.get("cpu_seconds", 0.0) for s in row["runs"][0][1].stages)
         for k, (label, r, seconds) in enumerate(row["runs"]):
             stages = " + ".join(str(s["iterations"]) for s in r.stages)
             functions = sum(s.get("function_seconds", 0.0) for s in r.stages)
             ipopt = sum(s["seconds"] for s in r.stages) - functions
+            cpu = sum(s.get("cpu_seconds", 0.0) for s in r.stages)
+            functions_cpu = sum(s.get("function_cpu_seconds", 0.0) for s in r.stages)
+            corrections = sum(s.get("inertia_corrections", 0) for s in r.stages)
             build = f"{row['build'][0]:.1f} / {row['build'][1]:.2f}" if k == 0 else ""
             ratio = f" ({seconds / cold_s:.2f} of cold)" if k == 1 else ""
+            cpu_ratio = f" ({sum(s.get('cpu_seconds', 0.0) for s in r.stages) / cold_cpu:.2f} of cold)" if k == 1 and cold_cpu else ""
             lines.append(f"| {row['name'] if k == 0 else ''} | {build} | {label} | "
                          f"{'yes' if r.is_optimal() else 'NO: ' + r.status} | {r.iterations} | {stages} | "
-                         f"{seconds:.2f}{ratio} | {functions:.2f} | {ipopt:.2f} | {r.cost_of_transport:.5f} |")
+                         f"{seconds:.2f}{ratio} | {functions:.2f} | {ipopt:.2f} | {cpu:.2f}{cpu_ratio} | {functions_cpu:.2f} | "
+                         f"{cpu - functions_cpu:.2f} | {corrections} | {r.cost_of_transport:.5f} |")
     return "\n".join(lines)
 
 
@@ -96,6 +107,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="*", choices=list(CASES), default=list(CASES))
     parser.add_argument("--keep-cache", action="store_true", help="use the user's compiled-library cache (build times: warm only)")
+    parser.add_argument("--levers", action="store_true", help="also measure issue 21's alternatives (benchmarks/levers.py)")
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as workdir:
@@ -112,6 +124,12 @@ def main(argv=None) -> int:
           f"CPU affinity {cpus}; OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}; "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min).")
     print(f"Warm starts are seeded from the optimum at v* = {NEIGHBOUR_SPEED} (primal and dual); every solve ends at eps = 0.9e-6.")
+    if args.levers:
+        import levers  # benchmarks/levers.py, beside this file
+
+        print("\nIssue 21's alternatives, cold from the built-in seed (the first row of each case is the default above, "
+              "rerun by the same harness):\n")
+        levers.main(["--cases", *args.cases])
     return 0 if all(r.is_optimal() for row in rows for _, r, _ in row["runs"]) and cli_rc == 0 else 1
 
 

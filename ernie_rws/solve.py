@@ -90,6 +90,9 @@ class Stage:
     cost_of_transport: float
     delta: float = math.nan  # [W] eta-blend half-width of the stage
     function_seconds: float = 0.0  # [s] of ``seconds`` spent evaluating the NLP's functions (the rest is IPOPT's)
+    cpu_seconds: float = 0.0  # [s] CPU time of the stage (this process): hardly depends on the machine's load
+    function_cpu_seconds: float = 0.0  # [s] of ``cpu_seconds`` in the NLP's functions (the rest: IPOPT, mostly MUMPS)
+    inertia_corrections: int = 0  # iterations whose KKT matrix IPOPT had to regularize (each costs extra factorizations)
 
 
 @dataclass
@@ -260,14 +263,17 @@ class GaitSolver:
             args.update(lam_x0=lam_x, lam_g0=lam_g)
         self.adopt_library()
         solver = self.nlpsol(kind)
-        ts = time.perf_counter()
+        ts, cs = time.perf_counter(), time.process_time()
         sol = solver(**args)
+        cpu = time.process_time() - cs
         stats = solver.stats()
         x_new = np.asarray(sol["x"]).ravel()
         cet = float(tr.functions["cost_of_transport"](x_new, p)) if np.all(np.isfinite(x_new)) else math.nan
         functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+        functions_cpu = sum(v for k, v in stats.items() if k.startswith("t_proc_nlp_"))
+        corrections = sum(1 for r in stats.get("iterations", {}).get("regularization_size", []) if r > 0.0)
         rec = Stage(eps, stats.get("return_status", "unknown"), int(stats.get("iter_count", 0)), time.perf_counter() - ts, cet,
-                    delta if cfg.energy == "blend" else math.nan, functions)
+                    delta if cfg.energy == "blend" else math.nan, functions, cpu, functions_cpu, corrections)
         return rec, x_new, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
 
     def _plan(self, cfg: ProblemConfig, stages, start: str) -> list[tuple[float, float]]:
