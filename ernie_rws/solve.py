@@ -7,10 +7,10 @@ on the complementarity constraints, warm-started stage to stage with primal and 
 The plans (measured; ``benchmarks/solve.py``):
 
 - from a constructed seed (``Seed.start == "cold"``, the built-in pendulum seed or a wheel-kick
-  seed): eps = 0.1, then 1e-3, then the final stage at 0.9 tol, each stage after the first warm
+  seed): eps = 0.1, then 1e-4, then the final stage at 0.9 tol, each stage after the first warm
   started with the previous primal and dual solution;
-- from a neighbouring optimum with its IPOPT multipliers (same layout): straight to the final eps
-  as a primal-dual warm start with a small barrier parameter; if that fails, the primal plan;
+- from a neighbouring optimum with its IPOPT multipliers (same layout): eps = 1e-4, then the final
+  stage, as a primal-dual warm start with a small barrier parameter; if that fails, the primal plan;
 - from a neighbouring optimum without multipliers: eps = 1e-3, then the final stage.
 
 With ``energy="blend"`` (the paper's smoothed eta) a cold start solves its first stage with a wide
@@ -45,12 +45,18 @@ FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold
 PLANS = {  # eps of the homotopy stages before the final one, by start
     COLD: (1e-1, 1e-4),  # measured (N = 60, three variants): 157-203 iterations against 177-219 with (1e-1, 1e-3)
     NEIGHBOUR: (1e-3,),
-    "dual": (1e-5,),  # measured: 49 iterations against 89 straight to the final stage (its constr_viol_tol 1e-10 from afar)
+    # a neighbouring optimum with its multipliers. Measured (issue 21; from the optimum at v* 0.20 to 0.18; base,
+    # point mass, wheel): 49, 80, 63 iterations at eps 1e-4 against 70, 97, 76 at 1e-5; straight to the final
+    # stage: 100 (wheel). benchmarks/warm_chain.py compares the two along a speed chain
+    "dual": (1e-4,),
+    # a feasible point with its multipliers: kept at 1e-5 (a wider relaxation can leave the point's basin, see below)
+    "dual-feasible": (1e-5,),
     # straight to the final stage. Measured (10 kg wheel, eta_neg 1, v* 0.18, w_i = v_i, from the eta_neg
     # 0.5 optimum at 0.08699): 37 iterations to 0.08637; the neighbour plan's eps 1e-3 stage reopened the
     # problem and ended at 0.08853, above the point it started from
     FEASIBLE: (),
 }
+DUAL_STARTS = ("dual", "dual-feasible")  # the plans of a start from an optimum with its IPOPT multipliers
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
 MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
@@ -171,11 +177,11 @@ class GaitSolver:
             guess = seed
         x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
         duals = guess.duals if guess.start in (NEIGHBOUR, FEASIBLE) and self._fits(guess.duals) else None
-        start = "dual" if duals is not None else guess.start
+        start = guess.start if duals is None else "dual" if guess.start == NEIGHBOUR else "dual-feasible"
         t0 = time.perf_counter()
         records: list[Stage] = []
         x, status, done, plan = self._run(cfg, start, stages, x0, duals, records, progress)
-        if start in ("dual", FEASIBLE) and not (status in SUCCESS and done == len(plan)) and stages is None:
+        if start in (*DUAL_STARTS, FEASIBLE) and not (status in SUCCESS and done == len(plan)) and stages is None:
             # the neighbour's duals did not carry over (another active set), or the final stage failed
             # from the feasible point: the primal neighbour plan
             x, status, done, plan = self._run(cfg, NEIGHBOUR, None, x0, None, records, progress)
@@ -198,7 +204,7 @@ class GaitSolver:
         """
         plan = self._plan(cfg, PLANS[start] if stages is None else stages, start)
         lam_x, lam_g = (None, None) if duals is None else duals
-        first = {COLD: "cold", NEIGHBOUR: "neighbour", FEASIBLE: "neighbour", "dual": "final"}[start]
+        first = {COLD: "cold", NEIGHBOUR: "neighbour", FEASIBLE: "neighbour", **{d: "final" for d in DUAL_STARTS}}[start]
         status = "not started"
         retries = 0 if _user_capped(cfg) else MAX_RETRIES
         queue = list(plan)
@@ -229,7 +235,7 @@ class GaitSolver:
                 if (eps, delta) == plan[done]:
                     done += 1
                 continue
-            if start == "dual":
+            if start in DUAL_STARTS:
                 break  # the caller falls back to the primal plan
             if retries > 0 and finite and status in RESUMABLE:
                 # IPOPT stalled near a solution: resume the same stage from its last iterate and duals
