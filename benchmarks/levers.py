@@ -6,11 +6,14 @@ the full form under IPOPT (what ``ernie_rws.solve`` runs):
 - ``stagewise`` + Fatrop: the stage-wise form (:func:`build_stagewise`) under Fatrop's Riccati
   recursion (``nlpsol(..., "fatrop")``, shipped with CasADi), with the structure given manually;
 - ``stagewise`` + IPOPT: the same form under IPOPT, to tell the form from the solver;
-- ``eliminated`` + IPOPT: v_i = (q_i - q_{i-1}) / h substituted (:func:`build_eliminated`).
+- ``eliminated`` + IPOPT: v_i = (q_i - q_{i-1}) / h substituted (:func:`build_eliminated`);
+- ``deduplicated`` + IPOPT: the full form without waypoint 1's rows that repeat waypoint N's under the
+  periodicity (:func:`build_deduplicated`; the stage-wise form drops them too), the inertia-correction lever.
 
 None of them is kept in the package (see README, "The solver, in short"); they live here so that the
 measurement can be repeated. Each form's functions are compiled like the package's (same compiler and
-flags), into a temporary folder. Run ``python benchmarks/levers.py`` (``--help``).
+flags) into ``levers/`` under the package's library cache (``--cache`` elsewhere). Run
+``python benchmarks/levers.py`` (``--help``).
 """
 
 from __future__ import annotations
@@ -307,15 +310,47 @@ def build_eliminated(tr: Transcription) -> Eliminated:
     return Eliminated(tr, nlp, tr.lbx[keep], tr.ubx[keep], lbg, ubg, ca.Function("to_full", [Y], [X]), keep)
 
 
+# -- the full form without waypoint 1's duplicate rows ----------------------------------------------
+# Under the periodicity (u_1 = P u_N, lam_1 = P lam_N, q_N = P q_1, v_N = P v_1) waypoint 1's cone, normal force,
+# heights, complementarity products (eq. (10)'s slip included) and limb angles repeat waypoint N's with the legs
+# swapped: where active, they make the active constraints' Jacobian rank deficient.
+PER_WAYPOINT = ("friction_cone", "min_normal_force", "foot_height", "swing_clearance", "complementarity_height",
+                "complementarity_knee", "thigh_angle", "shank_angle")
+
+
+@dataclass
+class Deduplicated:
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+def build_deduplicated(tr: Transcription) -> Deduplicated:
+    """``tr`` without waypoint 1's rows of the per-waypoint groups and of eq. (10) (same variables, same optima)."""
+    drop = []
+    for grp in tr.groups:
+        n = grp.stop - grp.start
+        if grp.name in PER_WAYPOINT:  # rows ordered waypoint by waypoint
+            drop += range(grp.start, grp.start + n // tr.N)
+        elif grp.name == "complementarity_slip":  # (slip - eps, -slip - eps), four rows per waypoint each
+            drop += [*range(grp.start, grp.start + 4), *range(grp.start + n // 2, grp.start + n // 2 + 4)]
+    rows = np.setdiff1d(np.arange(tr.lbg.size), drop)
+    return Deduplicated({**tr.nlp, "g": tr.nlp["g"][rows.tolist()]}, tr.lbx, tr.ubx, tr.lbg[rows], tr.ubg[rows])
+
+
 # -- measuring ------------------------------------------------------------------------------
 CASES = {
     "base": ProblemConfig(robot="base", speed=0.18),
     "point mass 10 kg": ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18),
     "wheel 10 kg, eta_neg 1": ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=0.18),
 }
-LEVERS = ("full/ipopt", "stagewise/fatrop", "stagewise/ipopt", "eliminated/ipopt")
+LEVERS = ("full/ipopt", "stagewise/fatrop", "stagewise/ipopt", "eliminated/ipopt", "deduplicated/ipopt")
 COLD_PLAN = ((1e-1, "cold"), (1e-4, "warm"))  # then the final stage, as ernie_rws.solve's cold plan
-FATROP_OPTIONS = {"tol": 1e-8, "max_iter": 3000, "print_level": 0}  # Fatrop has no dual warm start: a small mu_init
+# Fatrop has no dual warm start (later stages: a small mu_init); measured: 841 iterations for the first stage of the
+# base case at N = 60 (IPOPT: 91), so each stage is capped at 1000
+FATROP_OPTIONS = {"tol": 1e-8, "max_iter": 1000, "print_level": 0}
 FATROP_WARM = {"mu_init": 1e-5, "bound_push": 1e-9, "bound_frac": 1e-9}  # after the first stage
 
 
@@ -360,6 +395,9 @@ def run_lever(lever: str, cfg: ProblemConfig, tr: Transcription, folder: Path) -
     x = np.clip(tr.pack(seed.q, seed.v, seed.u, seed.lam, seed.h), tr.lbx, tr.ubx)
     if form == "full":
         F, to_form, to_full = tr, (lambda x, p: x), (lambda z, p: z)
+    elif form == "deduplicated":
+        F = build_deduplicated(tr)
+        to_form, to_full = (lambda x, p: x), (lambda z, p: z)
     elif form == "stagewise":
         F = build_stagewise(tr)
         to_form, to_full = F.to_stagewise, F.to_full
@@ -417,16 +455,17 @@ def main(argv=None) -> int:
     parser.add_argument("--cases", nargs="*", choices=list(CASES), default=list(CASES))
     parser.add_argument("--levers", nargs="*", choices=LEVERS, default=list(LEVERS))
     parser.add_argument("-N", type=int, default=60, help="waypoints (default 60)")
+    parser.add_argument("--cache", type=Path, default=None, help="folder of the compiled forms (default: levers/ in the library cache)")
     args = parser.parse_args(argv)
+    folder = args.cache or codegen.cache_dir() / "levers"
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for case in args.cases:
-            cfg = CASES[case].replace(N=args.N)
-            robot = model_of(cfg)
-            tr = build_transcription(cfg, robot, build_dynamics(robot))
-            for lever in args.levers:
-                rows.append((case, run_lever(lever, cfg, tr, Path(tmp))))
-                print(f"{case}: {rows[-1][1]}", file=sys.stderr, flush=True)
+    for case in args.cases:
+        cfg = CASES[case].replace(N=args.N)
+        robot = model_of(cfg)
+        tr = build_transcription(cfg, robot, build_dynamics(robot))
+        for lever in args.levers:
+            rows.append((case, run_lever(lever, cfg, tr, folder)))
+            print(f"{case}: {rows[-1][1]}", file=sys.stderr, flush=True)
     print(table(rows))
     print(f"\nCold homotopy eps {', '.join(str(e) for e, _ in COLD_PLAN)}, then 0.9 complementarity_tol; N = {args.N}; "
           f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min).")

@@ -62,3 +62,12 @@ def test_eliminated_form_has_the_full_forms_cost(seeded):
     assert y.size == x.size - (tr.N - 1) * tr.layout.nv
     assert np.allclose(el.to_full(y), x, rtol=0.0, atol=1e-9)
     assert _objective(el.nlp, y, p) == pytest.approx(_objective(tr.nlp, x, p), rel=1e-9)
+
+
+def test_deduplicated_form_drops_only_rows_that_repeat_waypoint_n(seeded):
+    """Without waypoint 1's rows that mirror waypoint N's, the periodic seed keeps its cost and its largest violation."""
+    tr, x, p = seeded
+    dd = levers.build_deduplicated(tr)
+    assert dd.lbg.size < tr.lbg.size
+    assert _objective(dd.nlp, x, p) == pytest.approx(_objective(tr.nlp, x, p), rel=1e-12)
+    assert _max_violation(dd, x, p) == pytest.approx(_max_violation(tr, x, p), rel=1e-9)
