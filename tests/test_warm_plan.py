@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from test_optimizer import _assert_passes_independent_check
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.solve import PLANS, build_solver
@@ -23,7 +24,8 @@ def runs():
 def test_warm_start_at_eps_1e4_beats_the_plan_it_replaced(runs):
     """From the v* = 0.20 optimum with its multipliers, the v* = 0.18 problem takes the plan eps 1e-4, then the final
     stage, and needs under 0.6 of the iterations of the former plan (eps 1e-5; measured 41 against 101 here, 57-80
-    against 70-97 at N = 60) and under half those of a cold solve, reaching the same optimum."""
+    against 70-97 at N = 60) and under half those of a cold solve, reaching the same optimum, which passes the
+    independent check (verify.py)."""
     assert PLANS["dual"] == (1e-4,)
     new, old, cold = runs["new"], runs["old"], runs["cold"]
     assert new.is_optimal() and old.is_optimal() and cold.is_optimal()
@@ -32,6 +34,7 @@ def test_warm_start_at_eps_1e4_beats_the_plan_it_replaced(runs):
     assert new.iterations < 0.5 * cold.iterations, (new.iterations, cold.iterations)
     assert new.cost_of_transport == pytest.approx(old.cost_of_transport, rel=1e-6)
     assert new.complementarity_residual <= CONFIG.complementarity_tol
+    _assert_passes_independent_check("wheel, warm from v* 0.20", new)
 
 
 def test_stage_records_count_cpu_time_and_inertia_corrections(runs):
