@@ -45,9 +45,10 @@ FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold
 PLANS = {  # eps of the homotopy stages before the final one, by start
     COLD: (1e-1, 1e-4),  # measured (N = 60, three variants): 157-203 iterations against 177-219 with (1e-1, 1e-3)
     NEIGHBOUR: (1e-3,),
-    # a neighbouring optimum with its multipliers. Measured (issue 21; from the optimum at v* 0.20 to 0.18; base,
-    # point mass, wheel): 49, 80, 63 iterations at eps 1e-4 against 70, 97, 76 at 1e-5; straight to the final
-    # stage: 100 (wheel). benchmarks/warm_chain.py compares the two along a speed chain
+    # a neighbouring optimum with its multipliers. Measured (issue 21; benchmarks/solve.py, from the optimum at
+    # v* 0.20 to 0.18; base, point mass, wheel): 58, 80, 60 iterations at eps 1e-4 against 60, 116, 87 at 1e-5;
+    # straight to the final stage: 100 (wheel); a 20-point speed chain (benchmarks/warm_chain.py, base): 1087
+    # iterations against 1405, every point converged under both
     "dual": (1e-4,),
     # a feasible point with its multipliers: kept at 1e-5 (a wider relaxation can leave the point's basin, see below)
     "dual-feasible": (1e-5,),
