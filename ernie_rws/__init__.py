@@ -9,8 +9,7 @@ from .errors import ConfigError, ErnieError, GaitFileError, RobotDescriptionErro
 from .model import ErnieModel, build_model
 from .result import GaitResult, load_gait, save_gait
 from .robot import robot_description, robot_urdf
-
-__version__ = "0.1.0"
+from .version import __version__ as __version__
 
 __all__ = [
     "ConfigError", "ErnieError", "ErnieModel", "GaitFileError", "GaitResult", "ProblemConfig", "RobotDescriptionError",

@@ -12,11 +12,8 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from .errors import ConfigError
-from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, WHEEL_RADIUS
+from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, RPM, WHEEL_RADIUS, WHEEL_RATE_MAX, WHEEL_TORQUE_MAX
 
-RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
-WHEEL_TORQUE_MAX = 20.0  # [N m] Table I
-WHEEL_RATE_MAX = 240 * RPM  # [rad/s] Table I, relative to the torso
 ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
 RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
 

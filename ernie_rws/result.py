@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +17,7 @@ import numpy as np
 
 from .config import ProblemConfig
 from .errors import GaitFileError
+from .files import atomic_write
 from .model import GRAVITY, LEG_LENGTH
 
 FORMAT = "ernie-rws-gait"
@@ -189,30 +188,11 @@ class GaitResult:
 
 
 def save_gait(result: GaitResult, path: str | Path) -> Path:
-    """Write a gait file atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write a gait file atomically (:func:`~ernie_rws.files.atomic_write`: temporary file, fsync, rename)."""
     meta = json.dumps(result.metadata(), default=json_default)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp.npz")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            duals = {} if result.duals is None else {"dual_x": result.duals[0], "dual_g": result.duals[1]}
-            np.savez(fh, t=result.t, q=result.q, v=result.v, u=result.u, lam=result.lam, metadata=np.array(meta), **duals)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; a gait file is an ordinary file
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+    duals = {} if result.duals is None else {"dual_x": result.duals[0], "dual_g": result.duals[1]}
+    return atomic_write(path, lambda fh: np.savez(fh, t=result.t, q=result.q, v=result.v, u=result.u, lam=result.lam,
+                                                  metadata=np.array(meta), **duals), binary=True)
 
 
 def json_default(x):

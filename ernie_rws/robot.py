@@ -32,6 +32,9 @@ WHEEL_LINK, WHEEL_JOINT = "wheel", "wheel_joint"
 
 WHEEL_REDUCTION = 45.5  # Section II-A: half the limb reduction on the wheel motor
 WHEEL_RADIUS = 0.10  # [m] Table I
+RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+WHEEL_TORQUE_MAX = 20.0  # [N m] Table I; the default of ProblemConfig.wheel_torque_max
+WHEEL_RATE_MAX = 240 * RPM  # [rad/s] Table I, relative to the torso; the default of ProblemConfig.wheel_rate_max
 
 
 @dataclass(frozen=True)
@@ -258,8 +261,6 @@ def wheel_axle_inertia(mass: float, radius: float) -> float:
 
 def _add_wheel(urdf: yourdfpy.URDF, mass: float, radius: float) -> None:
     """A disc on the hip axis with all of its mass at ``radius`` (Section II-A), with Table I's limits."""
-    from .config import WHEEL_RATE_MAX, WHEEL_TORQUE_MAX  # the configuration owns the limits
-
     axle = wheel_axle_inertia(mass, radius)
     inertial = yourdfpy.Inertial(origin=np.eye(4), mass=mass, inertia=np.diag([axle / 2, axle, axle / 2]))
     disc = np.eye(4)

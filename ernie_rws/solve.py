@@ -113,7 +113,6 @@ class GaitSolver:
     _cache_key: tuple = field(default=(), repr=False)
     _solvers: dict = field(default_factory=dict, repr=False)
     _shared: dict = field(default_factory=dict, repr=False)  # derivative functions shared by the VM instances
-    _last_duals: tuple = field(default=(None, None), repr=False)  # IPOPT's multipliers at the last converged point
 
     # -- IPOPT instances -------------------------------------------------------------------
     def adopt_library(self) -> bool:
@@ -171,15 +170,15 @@ class GaitSolver:
         start = "dual" if duals is not None else guess.start
         t0 = time.perf_counter()
         records: list[Stage] = []
-        x, status, done, plan = self._run(cfg, start, stages, x0, duals, records, progress)
+        x, status, done, plan, duals = self._run(cfg, start, stages, x0, duals, records, progress)
         if start in ("dual", FEASIBLE) and not (status in SUCCESS and done == len(plan)) and stages is None:
             # the neighbour's duals did not carry over (another active set), or the final stage failed
             # from the feasible point: the primal neighbour plan
-            x, status, done, plan = self._run(cfg, NEIGHBOUR, None, x0, None, records, progress)
+            x, status, done, plan, duals = self._run(cfg, NEIGHBOUR, None, x0, None, records, progress)
         seconds = time.perf_counter() - t0
         success = status in SUCCESS and done == len(plan)
         result = self._result(cfg, x, tr.parameters(plan[-1][0], cfg, plan[-1][1]), success, status,
-                              sum(r.iterations for r in records), seconds, records, guess.label)
+                              sum(r.iterations for r in records), seconds, records, guess.label, duals)
         if raise_on_failure and not result.is_optimal():
             raise SolveError(f"IPOPT did not converge: {status} (after {len(records)} of {len(plan)} homotopy stages)", result)
         return result
@@ -191,7 +190,8 @@ class GaitSolver:
     def _run(self, cfg: ProblemConfig, start: str, stages, x, duals, records: list, progress):
         """The stages of one plan from x (and, for the "dual" start, the neighbour's duals).
 
-        Returns the last point, the last status, the number of the plan's stages completed, the plan.
+        Returns the last point, the last status, the number of the plan's stages completed, the plan, and
+        IPOPT's multipliers ``(lam_x, lam_g)`` at the last converged point (``(None, None)`` if none).
         """
         plan = self._plan(cfg, PLANS[start] if stages is None else stages, start)
         lam_x, lam_g = (None, None) if duals is None else duals
@@ -245,8 +245,7 @@ class GaitSolver:
             else:
                 x = x_new
             break
-        self._last_duals = (lam_x, lam_g)
-        return x, status, done, plan
+        return x, status, done, plan, (lam_x, lam_g)
 
     def _stage(self, kind: str, cfg: ProblemConfig, x, lam_x, lam_g, eps: float, delta: float):
         """One IPOPT solve at (eps, delta) from x (and, for the warm kinds, IPOPT's duals lam_x, lam_g).
@@ -283,7 +282,7 @@ class GaitSolver:
         plan.append((FINAL_EPS_MARGIN * cfg.complementarity_tol, cfg.eta_band))
         return plan
 
-    def _result(self, cfg, x, p, success, status, iterations, seconds, stages, seed_label) -> GaitResult:
+    def _result(self, cfg, x, p, success, status, iterations, seconds, stages, seed_label, duals) -> GaitResult:
         tr, robot = self.transcription, self.robot
         x = tr.project(x)
         z = tr.unpack(x)
@@ -300,7 +299,6 @@ class GaitSolver:
         cet_smooth = energy_smooth / (weight * d_s) if d_s > 0 else math.nan
         violations = tr.violations(x, p)
         residual = float(tr.functions["complementarity"](x, p))
-        duals = self._last_duals
         return GaitResult(
             config=cfg, t=t, q=z["q"], v=z["v"], u=z["u"], lam=z["lam"],
             coordinate_names=robot.coordinate_names, actuator_names=robot.actuator_names,

@@ -13,8 +13,10 @@ tables and the findings; ``reproduce`` runs the lot. The names of every module b
 
 from importlib import import_module
 
+from ..files import atomic_write
 from .execution import ChainError, RunReport, run_chains, seed_label, solve_chain
-from .store import ResultStore, atomic_write, attempt_record
+from .records import attempt_record
+from .store import ResultStore
 
 _LAZY = {
     "Case": ".sweep", "Study": ".sweep", "apply_axis": ".sweep", "continuation_chain": ".sweep",

@@ -62,9 +62,11 @@ from pathlib import Path
 
 from ..config import ProblemConfig
 from ..errors import ChainError, ClusterError, ConfigError, ErnieError, StoreError
+from ..files import atomic_write
 from ..processes import die_with_parent
 from ..result import GaitResult
-from .store import ResultStore, _key, atomic_write, attempt_record
+from .records import attempt_record, store_key
+from .store import ResultStore
 
 POLL_INTERVAL = 0.5  # [s] between two looks at the store (or the cluster) for the progress bar
 CONNECT_TIMEOUT = 30.0  # [s] for the client to reach the scheduler
@@ -477,11 +479,11 @@ class WorkerStore(ResultStore):
 
     def fetch(self, configs: Sequence[ProblemConfig | str]) -> None:
         """Copy the points not seen yet from the client's store (FETCH_BATCH points per request)."""
-        wanted = [k for k in dict.fromkeys(_key(c) for c in configs) if k not in self._seen]
+        wanted = [k for k in dict.fromkeys(store_key(c) for c in configs) if k not in self._seen]
         for start in range(0, len(wanted), FETCH_BATCH):
             batch = wanted[start:start + FETCH_BATCH]
             for point in self._channel.fetch(batch):
-                key = _key(point["key"])
+                key = store_key(point["key"])
                 for name, path in (("record", self.record_path(key)), ("gait", self.gait_path(key))):
                     data = point[name]
                     if data is not None:

@@ -29,137 +29,43 @@ which compares every gait file with the hash in its record (``ernie-rws store ch
 from __future__ import annotations
 
 import csv
-import dataclasses
 import hashlib
 import io
 import json
-import math
-import os
-import re
-import tempfile
 import time
-import zipfile
-from collections.abc import Callable, Iterable
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO
 
 import filelock
-import numpy as np
+import pandas as pd
 
 from ..config import ProblemConfig
 from ..errors import GaitFileError, StoreError
-from ..result import ARRAYS, GaitResult, load_gait, save_gait
-from ..result import json_default as _json_default
+from ..files import atomic_write, file_sha256
+from ..result import GaitResult, load_gait, save_gait
+from ..result import json_default as json_default
+from .integrity import CheckReport, check_store, repair_damage
+from .records import (
+    DIAGNOSTICS,
+    GAITS_DIR,
+    INDEX_NAME,
+    LOCK_NAME,
+    LOCK_TIMEOUT,
+    RECORDS_DIR,
+    SEARCH_DIR,
+    STALE_TEMP_AGE,
+    attempt_record,
+    index_row,
+    is_finite,
+    keys_in,
+    point_record,
+    rows_to_csv,
+    search_record,
+    standard_columns,
+    store_key,
+)
 
-INDEX_NAME = "index.csv"
-LOCK_NAME = ".lock"
-GAITS_DIR, RECORDS_DIR, DAMAGED_DIR, SEARCH_DIR = "gaits", "records", "damaged", "search"
-LOCK_TIMEOUT = 300.0  # [s] a put holds the lock for milliseconds; this only guards against a hung writer
-STALE_TEMP_AGE = 3600.0  # [s] temporary files older than this are leftovers of a killed writer
-_KEY = re.compile(r"^[0-9a-f]{20}$")
-
-# leading index columns; then config.<field>, then the figures of GaitResult.summary()
-BASE_COLUMNS = ("key", "status", "success", "has_gait", "timestamp", "n_attempts", "attempts")
-# GaitResult.summary() figures, always present as columns (NaN for an infeasible point)
-FIGURE_COLUMNS = ("robot", "added_mass", "cost_of_transport", "cost_of_transport_smooth", "energy", "speed",
-                  "step_length", "step_length_m", "h", "total_mass", "iterations", "solve_time_s",
-                  "complementarity_residual", "max_constraint_violation", "seed")
-# figures an infeasible point keeps from its last iterate: solver diagnostics, never a cost
-DIAGNOSTICS = ("iterations", "solve_time_s", "complementarity_residual", "max_constraint_violation", "seed")
-
-
-def atomic_write(path: str | Path, write: Callable[[IO], None], *, binary: bool = False) -> Path:
-    """Write ``path`` through ``write(fh)`` atomically: temporary file in the same folder, fsync, rename.
-
-    If ``write`` raises (or the process dies) the final name keeps its previous content, or stays
-    absent; the temporary file is removed on an exception.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; a store's files are ordinary files
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _fsync_dir(folder: Path) -> None:
-    """Make a rename durable (POSIX); a no-op where directories cannot be opened."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def file_sha256(path: str | Path) -> str:
-    """The SHA-256 of a file's bytes, as hex."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-@dataclasses.dataclass
-class CheckReport:
-    """What :meth:`ResultStore.check` found. Each problem is ``(key, what is wrong)``.
-
-    damaged: a gait file whose SHA-256 differs from its record's, or (where no hash is known) that
-        does not load or holds another configuration; also a record that does not parse.
-    missing: a record names a gait file that is not there; an index row names a point with no files.
-    unverified: keys of gait files whose record has no hash (a store written before hashes): each was
-        checked by loading it instead, and it loads.
-    rebuilt: keys of gait files without a record that load (a writer killed between its two writes):
-        :meth:`ResultStore.reindex` rebuilds their records, nothing is re-solved.
-    search_damaged: seeds of multi-start searches, as ``("<key>/<index>", what is wrong)``: a record
-        that does not parse, or names a gait file that is missing or whose SHA-256 differs.
-    """
-
-    n_points: int = 0
-    damaged: list[tuple[str, str]] = dataclasses.field(default_factory=list)
-    missing: list[tuple[str, str]] = dataclasses.field(default_factory=list)
-    unverified: list[str] = dataclasses.field(default_factory=list)
-    rebuilt: list[str] = dataclasses.field(default_factory=list)
-    search_damaged: list[tuple[str, str]] = dataclasses.field(default_factory=list)
-
-    @property
-    def ok(self) -> bool:
-        """Nothing damaged or missing (unverified and rebuildable points are fine)."""
-        return not self.damaged and not self.missing and not self.search_damaged
-
-
-def attempt_record(result: GaitResult, seed: str | None = None) -> dict:
-    """One attempt at a point, as stored in its record: seed label, success, status, cost, effort."""
-    return {
-        "seed": result.seed if seed is None else seed,
-        "success": bool(result.success),
-        "status": result.status,
-        "cost_of_transport": float(result.cost_of_transport) if result.success else None,
-        "iterations": int(result.iterations),
-        "solve_time_s": float(result.solve_time),
-    }
+__all__ = ["INDEX_NAME", "CheckReport", "ResultStore", "atomic_write", "attempt_record", "file_sha256"]
 
 
 class ResultStore:
@@ -190,10 +96,10 @@ class ResultStore:
 
     # -- paths -------------------------------------------------------------------------------
     def gait_path(self, config: ProblemConfig | str) -> Path:
-        return self.gaits_dir / f"{_key(config)}.npz"
+        return self.gaits_dir / f"{store_key(config)}.npz"
 
     def record_path(self, config: ProblemConfig | str) -> Path:
-        return self.records_dir / f"{_key(config)}.json"
+        return self.records_dir / f"{store_key(config)}.json"
 
     # -- reading -------------------------------------------------------------------------------
     def has(self, config: ProblemConfig | str) -> bool:
@@ -242,12 +148,12 @@ class ResultStore:
 
     def keys(self) -> list[str]:
         """Keys of every stored point (from the record and gait files, not the index)."""
-        return sorted(_keys_in(self.records_dir, ".json") | _keys_in(self.gaits_dir, ".npz"))
+        return sorted(keys_in(self.records_dir, ".json") | keys_in(self.gaits_dir, ".npz"))
 
     def records(self) -> list[dict]:
         """Every stored record, oldest first; ``config`` as a :class:`ProblemConfig`."""
         out = []
-        for key in _keys_in(self.records_dir, ".json"):
+        for key in keys_in(self.records_dir, ".json"):
             record = self.record(key)
             if record is not None:
                 out.append({**record, "config": ProblemConfig.from_dict(record["config"])})
@@ -273,14 +179,12 @@ class ResultStore:
         :meth:`GaitResult.summary` (``energy_per_motor.<motor>`` flattened). An infeasible point has
         NaN figures: its cost is never reported.
         """
-        import pandas as pd
-
         try:
             text = self.index_path.read_text(encoding="utf-8")
         except FileNotFoundError:
             text = ""
         if not text.strip():
-            return pd.DataFrame(columns=_standard_columns())
+            return pd.DataFrame(columns=standard_columns())
         df = pd.read_csv(io.StringIO(text), dtype={"key": str, "status": str, "attempts": str})
         for column in ("success", "has_gait"):
             df[column] = df[column].astype(str) == "True"
@@ -298,7 +202,7 @@ class ResultStore:
             self.put_infeasible(result.config, result.status, result, attempts=attempts)
             return self.gait_path(result.config)
         attempts = [attempt_record(result)] if attempts is None else list(attempts)
-        record = _record(result.config, result.status, True, True, attempts, result.summary())
+        record = point_record(result.config, result.status, True, True, attempts, result.summary())
         path = self.gait_path(result.config)
         with self._locked():
             save_gait(result, path)
@@ -320,7 +224,7 @@ class ResultStore:
             raise StoreError(f"last iterate of configuration {last_iterate.config.key()} given for {config.key()}")
         if attempts is None and last_iterate is not None:
             attempts = [attempt_record(last_iterate)]
-        if last_iterate is not None and not all(np.all(np.isfinite(getattr(last_iterate, k))) for k in ARRAYS):
+        if last_iterate is not None and not is_finite(last_iterate):
             last_iterate = None
         if attempts is None:
             attempts = [{"seed": None, "success": False, "status": status, "cost_of_transport": None}]
@@ -328,7 +232,7 @@ class ResultStore:
         if last_iterate is not None:
             summary = last_iterate.summary()
             figures = {k: summary[k] for k in DIAGNOSTICS}
-        record = _record(config, status, False, last_iterate is not None, list(attempts), figures)
+        record = point_record(config, status, False, last_iterate is not None, list(attempts), figures)
         with self._locked():
             path = self.gait_path(config)
             if last_iterate is not None:
@@ -348,7 +252,7 @@ class ResultStore:
         a point damaged on its way is refused (:class:`StoreError`) rather than stored. Atomic like
         :meth:`put`; a point stored again replaces its files and its index row.
         """
-        key = _key(str(record.get("key")))
+        key = store_key(str(record.get("key")))
         if bool(record.get("has_gait")) != (gait is not None):
             raise StoreError(f"point {key}: has_gait={record.get('has_gait')!r} but gait file bytes "
                              f"{'given' if gait is not None else 'not given'}; allowed: bytes exactly when has_gait")
@@ -369,7 +273,7 @@ class ResultStore:
     # -- multi-start searches ---------------------------------------------------------------------
     def search_dir(self, config: ProblemConfig | str) -> Path:
         """The folder of a configuration's multi-start search (``search/<key>/``)."""
-        return self.root / SEARCH_DIR / _key(config)
+        return self.root / SEARCH_DIR / store_key(config)
 
     def put_search(self, result: GaitResult, index: int, seed: dict) -> Path:
         """Store one seed's result of a multi-start search, converged or not; returns its record's path.
@@ -381,23 +285,15 @@ class ResultStore:
         if not (isinstance(index, int) and index >= 0):
             raise StoreError(f"search index {index!r} is not allowed; allowed: an integer >= 0")
         folder = self.search_dir(result.config)
-        finite = all(np.all(np.isfinite(getattr(result, k))) for k in ARRAYS)
-        summary = result.summary()
-        record = {
-            "key": result.config.key(), "index": index, "seed": seed, "config": result.config.to_dict(),
-            "status": str(result.status), "success": bool(result.success), "has_gait": bool(finite),
-            "cost_of_transport": float(result.cost_of_transport) if result.success else None,
-            "timestamp": datetime.now(timezone.utc).isoformat(),
-            "figures": summary if result.success else {k: summary[k] for k in DIAGNOSTICS}, "gait_sha256": None,
-        }
+        record = search_record(result, index, seed)
         with self._locked():
             gait = folder / f"{index}.npz"
-            if finite:
+            if record["has_gait"]:
                 save_gait(result, gait)
                 record["gait_sha256"] = file_sha256(gait)
             elif gait.is_file():
                 gait.unlink()
-            text = json.dumps(record, indent=1, default=_json_default)
+            text = json.dumps(record, indent=1, default=json_default)
             return atomic_write(folder / f"{index}.json", lambda fh: fh.write(text))
 
     def search_records(self, config: ProblemConfig | str) -> list[dict]:
@@ -447,7 +343,7 @@ class ResultStore:
         except (OSError, csv.Error, UnicodeDecodeError):
             return False
         keys = [row.get("key") for row in rows]
-        gait_keys, record_keys = _keys_in(self.gaits_dir, ".npz"), _keys_in(self.records_dir, ".json")
+        gait_keys, record_keys = keys_in(self.gaits_dir, ".npz"), keys_in(self.records_dir, ".json")
         return len(keys) == len(set(keys)) and set(keys) == gait_keys | record_keys and gait_keys <= record_keys
 
     def repair(self) -> bool:
@@ -459,126 +355,14 @@ class ResultStore:
             return True
 
     def check(self) -> CheckReport:
-        """Verify every gait file against its record's SHA-256 and list what is damaged or missing.
-
-        A record without a hash (a store written before hashes) cannot be verified that way: its
-        gait file is loaded instead, and listed as ``unverified`` if it loads. Reads only; takes no lock.
-        See :class:`CheckReport`; :meth:`repair_damage` acts on it.
-        """
-        report = CheckReport()
-        gait_keys = _keys_in(self.gaits_dir, ".npz")
-        record_keys = _keys_in(self.records_dir, ".json")
-        for key in sorted(gait_keys | record_keys):
-            report.n_points += 1
-            path = self.gait_path(key)
-            try:
-                record = self.record(key)
-            except StoreError as exc:
-                report.damaged.append((key, f"records/{key}.json: {exc}"))
-                continue
-            if record is None:
-                problem = self._gait_problem(key)
-                if problem is None:
-                    report.rebuilt.append(key)
-                else:
-                    report.damaged.append((key, f"gaits/{key}.npz (no record): {problem}"))
-                continue
-            if not record.get("has_gait"):
-                continue
-            if key not in gait_keys:
-                report.missing.append((key, f"records/{key}.json names gaits/{key}.npz, which is missing"))
-            elif record.get("gait_sha256") is None:
-                problem = self._gait_problem(key)
-                if problem is None:
-                    report.unverified.append(key)
-                else:
-                    report.damaged.append((key, f"gaits/{key}.npz (no hash in its record): {problem}"))
-            elif file_sha256(path) != record["gait_sha256"]:
-                reason = f"gaits/{key}.npz: SHA-256 {file_sha256(path)[:12]}... differs from its record's {record['gait_sha256'][:12]}..."
-                report.damaged.append((key, reason))
-        try:
-            index_keys = [row.get("key") for row in self.index_rows()]
-        except (OSError, csv.Error, UnicodeDecodeError):
-            index_keys = []
-        for key in sorted(set(index_keys) - gait_keys - record_keys):
-            report.missing.append((key, f"index.csv has a row for {key}, which has neither record nor gait file"))
-        report.search_damaged = self._check_searches()
-        return report
-
-    def _check_searches(self) -> list[tuple[str, str]]:
-        """``("<key>/<index>", what is wrong)`` of every damaged seed of the stored searches."""
-        problems = []
-        for folder in sorted((self.root / SEARCH_DIR).glob("*")):
-            if not (folder.is_dir() and _KEY.match(folder.name)):
-                continue
-            for path in sorted(folder.glob("*.json")):
-                if not path.stem.isdigit():
-                    continue
-                name, gait = f"{folder.name}/{path.stem}", path.with_suffix(".npz")
-                try:
-                    record = json.loads(path.read_text(encoding="utf-8"))
-                except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-                    problems.append((name, f"search/{name}.json: not a readable search record ({exc})"))
-                    continue
-                if not record.get("has_gait"):
-                    continue
-                if not gait.is_file():
-                    problems.append((name, f"search/{name}.json names search/{name}.npz, which is missing"))
-                elif file_sha256(gait) != record.get("gait_sha256"):
-                    problems.append((name, f"search/{name}.npz: SHA-256 differs from its record's"))
-        return problems
+        """Verify every gait file against its record's SHA-256 and list what is damaged or missing
+        (:func:`~ernie_rws.studies.integrity.check_store`; reads only, takes no lock)."""
+        return check_store(self)
 
     def repair_damage(self, report: CheckReport | None = None) -> list[Path]:
-        """Move every damaged file (and the record of every missing or damaged gait) aside into
-        ``damaged/<UTC time>/``, so that a re-run of the study re-solves exactly those points; never deletes.
-
-        Also records the hash of every ``unverified`` gait file (it loaded), and rebuilds the index
-        (a lone intact gait file gets its record back). Returns the paths moved aside, at their new place.
-        """
-        with self._locked():
-            report = self.check() if report is None else report
-            stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S.%fZ")
-            moved = []
-            for key, _ in report.damaged + report.missing:
-                for path in (self.gait_path(key), self.record_path(key)):
-                    if path.is_file():
-                        target = self.root / DAMAGED_DIR / stamp / path.parent.name / path.name
-                        target.parent.mkdir(parents=True, exist_ok=True)
-                        os.replace(path, target)
-                        moved.append(target)
-            for name, _ in report.search_damaged:  # "<key>/<index>": a re-run of the search solves the seed again
-                key, index = name.split("/")
-                for path in (self.search_dir(key) / f"{index}.npz", self.search_dir(key) / f"{index}.json"):
-                    if path.is_file():
-                        target = self.root / DAMAGED_DIR / stamp / SEARCH_DIR / key / path.name
-                        target.parent.mkdir(parents=True, exist_ok=True)
-                        os.replace(path, target)
-                        moved.append(target)
-            for key in report.unverified:
-                record = self.record(key)
-                if record is not None and record.get("gait_sha256") is None and self._gait_problem(key) is None:
-                    record["gait_sha256"] = file_sha256(self.gait_path(key))
-                    self._write_record(record)
-            self.reindex()
-            return moved
-
-    def _gait_problem(self, key: str) -> str | None:
-        """Why a gait file is not usable (does not load, or holds another configuration), or None."""
-        path = self.gait_path(key)
-        try:  # the zip's own CRCs first: numpy leaves a broken zip's file open when it fails to load it
-            with zipfile.ZipFile(path) as archive:
-                bad = archive.testzip()
-        except (OSError, zipfile.BadZipFile) as exc:
-            return f"not a readable gait file ({type(exc).__name__}: {exc})"
-        if bad is not None:
-            return f"not a readable gait file (member {bad} fails its CRC)"
-        try:
-            result = load_gait(path)
-        except GaitFileError as exc:
-            return exc.reason
-        if result.config.key() != key:
-            return f"holds configuration {result.config.key()}, not {key}"
-        return None
+        """Move every damaged file aside into ``damaged/<UTC time>/`` and rebuild the index
+        (:func:`~ernie_rws.studies.integrity.repair_damage`); returns the paths moved aside."""
+        return repair_damage(self, report)
 
     def reindex(self) -> int:
         """Rebuild ``index.csv`` from the record and gait files; returns the number of rows.
@@ -588,8 +372,8 @@ class ResultStore:
         """
         with self._locked():
             self._remove_stale_temporaries()
-            gait_keys = _keys_in(self.gaits_dir, ".npz")
-            record_keys = _keys_in(self.records_dir, ".json")
+            gait_keys = keys_in(self.gaits_dir, ".npz")
+            record_keys = keys_in(self.records_dir, ".json")
             records = []
             for key in sorted(gait_keys | record_keys):
                 record = self.record(key)
@@ -600,7 +384,7 @@ class ResultStore:
                     raise StoreError(f"{self.root}: record {key} names a gait file but gaits/{key}.npz is missing")
                 records.append(record)
             records.sort(key=lambda r: (r["timestamp"], r["key"]))
-            self._write_index([_index_row(r) for r in records])
+            self._write_index([index_row(r) for r in records])
             return len(records)
 
     # -- internals -------------------------------------------------------------------------------
@@ -624,22 +408,22 @@ class ResultStore:
         summary = result.summary()
         figures = summary if result.success else {k: summary[k] for k in DIAGNOSTICS}
         timestamp = datetime.fromtimestamp(path.stat().st_mtime, timezone.utc).isoformat()
-        record = _record(result.config, result.status, bool(result.success), True, [attempt], figures, timestamp)
+        record = point_record(result.config, result.status, bool(result.success), True, [attempt], figures, timestamp)
         record["gait_sha256"] = file_sha256(path)
         return record
 
     def _write_record(self, record: dict) -> None:
-        text = json.dumps(record, indent=1, default=_json_default)
+        text = json.dumps(record, indent=1, default=json_default)
         atomic_write(self.record_path(record["key"]), lambda fh: fh.write(text))
 
     def _write_index_row(self, record: dict) -> None:
         """Replace the point's row (or append it) and rewrite the index atomically; hold the lock."""
         rows = [row for row in self.index_rows() if row["key"] != record["key"]]
-        rows.append(_index_row(record))
+        rows.append(index_row(record))
         self._write_index(rows)
 
     def _write_index(self, rows: list[dict]) -> None:
-        text = _rows_to_csv(rows)
+        text = rows_to_csv(rows)
         atomic_write(self.index_path, lambda fh: fh.write(text))
 
     def _remove_stale_temporaries(self) -> None:
@@ -651,84 +435,4 @@ class ResultStore:
                         path.unlink()
                 except FileNotFoundError:
                     pass
-
-
-def _key(config: ProblemConfig | str) -> str:
-    key = config.key() if isinstance(config, ProblemConfig) else str(config)
-    if not _KEY.match(key):
-        raise StoreError(f"{key!r} is not a store key; allowed: a ProblemConfig or the 20 hex digits of its key()")
-    return key
-
-
-def _keys_in(folder: Path, suffix: str) -> set[str]:
-    """Keys of the final (not temporary) files of one kind in a folder."""
-    try:
-        names = os.listdir(folder)
-    except FileNotFoundError:
-        return set()
-    return {name[: -len(suffix)] for name in names if name.endswith(suffix) and _KEY.match(name[: -len(suffix)])}
-
-
-def _record(config: ProblemConfig, status: str, success: bool, has_gait: bool, attempts: list[dict], figures: dict,
-            timestamp: str | None = None) -> dict:
-    return {
-        "key": config.key(),
-        "config": config.to_dict(),
-        "status": str(status),
-        "success": bool(success),
-        "has_gait": bool(has_gait),
-        "timestamp": timestamp or datetime.now(timezone.utc).isoformat(),
-        "attempts": attempts,
-        "figures": figures,
-        "gait_sha256": None,  # set once the gait file is written
-    }
-
-
-def _index_row(record: dict) -> dict:
-    """A record flattened to one row of strings."""
-    row = {
-        "key": record["key"], "status": record["status"], "success": record["success"],
-        "has_gait": record["has_gait"], "timestamp": record["timestamp"],
-        "n_attempts": len(record["attempts"]), "attempts": json.dumps(record["attempts"], default=_json_default),
-    }
-    for name, value in record["config"].items():
-        row[f"config.{name}"] = json.dumps(value) if isinstance(value, (list, tuple, dict)) else value
-    for name, value in record["figures"].items():
-        if name in ("success", "status"):
-            continue
-        if isinstance(value, dict):
-            row.update({f"{name}.{k}": v for k, v in value.items()})
-        else:
-            row[name] = value
-    return {k: _cell(v) for k, v in row.items()}
-
-
-def _cell(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, np.generic):
-        value = value.item()  # repr(np.float64(x)) is "np.float64(x)"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else repr(value))
-    return str(value)
-
-
-def _standard_columns() -> list[str]:
-    return [*BASE_COLUMNS, *(f"config.{f.name}" for f in dataclasses.fields(ProblemConfig)), *FIGURE_COLUMNS]
-
-
-def _rows_to_csv(rows: Iterable[dict]) -> str:
-    rows = list(rows)
-    columns = _standard_columns()
-    seen = set(columns)
-    for row in rows:
-        for name in row:
-            if name not in seen:
-                seen.add(name)
-                columns.append(name)
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=columns, restval="", lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return buffer.getvalue()
 
