@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ernie_rws.studies.report import all_points, count_points
+from ernie_rws.studies.claims import all_points, count_points
 from ernie_rws.studies.reproduce import STORE_DIR, reproduce, reproduction_plan
 from ernie_rws.studies.store import ResultStore
 

@@ -12,7 +12,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from .errors import ConfigError
-from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, RPM, WHEEL_RADIUS, WHEEL_RATE_MAX, WHEEL_TORQUE_MAX
+from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, RPM, WHEEL, WHEEL_RADIUS, WHEEL_RATE_MAX, WHEEL_TORQUE_MAX
 
 ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
 RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
@@ -71,7 +71,7 @@ class ProblemConfig:
             complementarity product [N m] / [N m/s]; ipopt: extra IPOPT options as (name, value) pairs.
     """
 
-    robot: str = "wheel"
+    robot: str = WHEEL
     added_mass: float = 10.0
     wheel_radius: float = WHEEL_RADIUS
     eta_neg_wheel: float = 1.0
@@ -116,7 +116,7 @@ class ProblemConfig:
     # -- derived ---------------------------------------------------------------------------
     @property
     def has_wheel(self) -> bool:
-        return self.robot == "wheel"
+        return self.robot == WHEEL
 
     @property
     def extra_mass(self) -> float:
@@ -186,7 +186,7 @@ def validate(cfg: ProblemConfig) -> None:
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ConfigError(name, value, "a finite normalized value > 0, or None")
     for name in ("added_mass",):
-        _positive(cfg, name, strict=cfg.robot == "wheel")
+        _positive(cfg, name, strict=cfg.robot == WHEEL)
     for name in ("wheel_radius", "clearance_max", "clearance_scale", "mu", "h_min", "h_max", "hip_height_max",
                  "limb_angle_max", "pitch_max", "joint_rate_max", "wheel_rate_max", "joint_torque_max",
                  "wheel_torque_max", "step_min", "step_max", "ra_over_kt2", "eta_pos", "eta_band", "complementarity_tol"):

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .robot import FOOT_FRAMES, LEGS, RobotDescription, load_description, robot_description
+from .robot import FOOT_FRAMES, LEGS, WHEEL, RobotDescription, load_description, robot_description
 
 BASE_COORDINATES = ("x_h", "z_h", "pitch")
 BASE_JOINT = "base"
@@ -66,7 +66,7 @@ class ErnieModel:
 
     @property
     def has_wheel(self) -> bool:
-        return "wheel" in self.coordinate_names  # coordinate names drop the "_joint" suffix
+        return WHEEL in self.coordinate_names  # coordinate names drop the "_joint" suffix
 
     @property
     def total_mass(self) -> float:

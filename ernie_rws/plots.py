@@ -19,10 +19,10 @@ from matplotlib.figure import Figure
 from .errors import PlotError
 from .model import build_model
 from .result import GaitResult
+from .robot import WHEEL
 from .transcription.energy import motor_constants, motor_power, motor_rates
 
 BASE = ("x_h", "z_h")  # base translation: not a joint, left out of Fig. 6
-WHEEL = "wheel"
 DPI = 100
 GAIT_SIZE = (11.0, 8.0)  # [in]
 CONTACTS_SIZE = (9.0, 4.5)  # [in]

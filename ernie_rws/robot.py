@@ -22,13 +22,14 @@ from .errors import RobotDescriptionError
 ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 BASE_URDF = ROBOTS_DIR / "ernie.urdf"
 
-ROBOT_KINDS = ("base", "point-mass", "wheel")
+WHEEL = "wheel"  # the one home of the wheel's name: robot kind, link, coordinate and actuator
+ROBOT_KINDS = ("base", "point-mass", WHEEL)
 
 LEGS = ("left", "right")  # leg 1 (stance in the half step) is the left leg
 REQUIRED_LINKS = ("torso", "left_thigh", "left_shank", "left_foot", "right_thigh", "right_shank", "right_foot")
 REQUIRED_JOINTS = ("left_hip", "left_knee", "left_foot_joint", "right_hip", "right_knee", "right_foot_joint")
 FOOT_FRAMES = ("left_foot", "right_foot")
-WHEEL_LINK, WHEEL_JOINT = "wheel", "wheel_joint"
+WHEEL_LINK, WHEEL_JOINT = WHEEL, f"{WHEEL}_joint"
 
 WHEEL_REDUCTION = 45.5  # Section II-A: half the limb reduction on the wheel motor
 WHEEL_RADIUS = 0.10  # [m] Table I

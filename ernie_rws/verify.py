@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from .model import GRAVITY, LEG_LENGTH, build_model
 from .result import GaitResult
-from .robot import load_description
+from .robot import WHEEL, load_description
 
 
 def _clearance(s, c_max, k):
@@ -23,26 +23,36 @@ def _clearance(s, c_max, k):
     return np.minimum(c_max, k * 4.0 * c_max * s * (1.0 - s))
 
 
+class _Worst(dict):
+    """Constraint name -> its largest violation so far (0 when never violated)."""
+
+    def __call__(self, name: str, values) -> None:
+        values = np.atleast_1d(np.asarray(values, dtype=float))
+        self[name] = max(self.get(name, 0.0), float(np.max(values, initial=0.0)))
+
+
 def check_gait(result: GaitResult) -> dict[str, float]:
     """Largest violation of each constraint of the problem, recomputed independently."""
-    cfg = result.config
     robot = build_model(load_description(result.urdf))
-    model, data = robot.model, robot.model.createData()
     idx = {n: result.coordinate_names.index(n) for n in result.coordinate_names}
-    q, v, u, lam, h = result.q, result.v, result.u, result.lam, result.h
-    N = len(result.t)
     lam_idx = {n: result.contact_names.index(n) for n in result.contact_names}
-    feet = result.foot_frames
+    worst = _Worst()
+    pos = _check_dynamics(result, robot, idx, lam_idx, worst)
+    d_s = result.q[-1, idx["x_h"]] - result.q[0, idx["x_h"]]
+    _check_contacts(result, pos, idx, lam_idx, d_s, worst)
+    _check_bounds(result, idx, d_s, worst)
+    _check_periodicity(result, idx, worst)
+    return dict(worst)
+
+
+def _check_dynamics(result: GaitResult, robot, idx: dict, lam_idx: dict, worst: _Worst) -> np.ndarray:
+    """Eqs. (3) and (4) with numeric Pinocchio; returns the feet's (x, z) at every waypoint, [N, foot, 2]."""
+    q, v, u, lam, h = result.q, result.v, result.u, result.lam, result.h
+    model, data = robot.model, robot.model.createData()
+    N, feet = len(result.t), result.foot_frames
     B = np.zeros((robot.nv, len(result.actuator_names)))
     for k, name in enumerate(result.actuator_names):
         B[idx[name], k] = 1.0
-
-    report: dict[str, float] = {}
-
-    def worst(name, values):
-        values = np.atleast_1d(np.asarray(values, dtype=float))
-        report[name] = max(report.get(name, 0.0), float(np.max(values, initial=0.0)))
-
     pos = np.zeros((N, 2, 2))  # waypoint, foot, (x, z)
     for i in range(N):
         qp = robot.to_pinocchio_q(q[i])
@@ -66,11 +76,16 @@ def check_gait(result: GaitResult) -> dict[str, float]:
             gen_contact += J[f].T @ lam[i, [lam_idx[f"{side}_foot_x"], lam_idx[f"{side}_foot_z"]]]
             gen_contact[idx[f"{side}_knee"]] += lam[i, lam_idx[f"{side}_knee_stop"]]
         worst("eq4_momentum", np.abs(M @ (v[i] - v[i - 1]) + h * (b - B @ u[i] - gen_contact)))
+    return pos
 
+
+def _check_contacts(result: GaitResult, pos: np.ndarray, idx: dict, lam_idx: dict, d_s: float, worst: _Worst) -> None:
+    """Eqs. (5)-(11): contact forces, complementarity, no slip, swing clearance."""
+    cfg, q, lam, h = result.config, result.q, result.lam, result.h
+    N = len(result.t)
     s = np.arange(N) / (N - 1)
     c = _clearance(s, cfg.clearance_max, cfg.clearance_scale) if cfg.clearance else np.zeros(N)
-    d_s = q[-1, idx["x_h"]] - q[0, idx["x_h"]]
-    for f, foot in enumerate(feet):
+    for f, foot in enumerate(result.foot_frames):
         side = foot.split("_")[0]
         lx, lz = lam[:, lam_idx[f"{side}_foot_x"]], lam[:, lam_idx[f"{side}_foot_z"]]
         lk = lam[:, lam_idx[f"{side}_knee_stop"]]
@@ -94,7 +109,10 @@ def check_gait(result: GaitResult) -> dict[str, float]:
             worst("eq11_swing_clearance", c - phi)
     worst("eq7_min_normal_force", cfg.lambda_min - (lam[:, lam_idx["left_foot_z"]] + lam[:, lam_idx["right_foot_z"]]))
 
-    # Table I bounds
+
+def _check_bounds(result: GaitResult, idx: dict, d_s: float, worst: _Worst) -> None:
+    """Table I's bounds, the time step, the step length and a fixed speed or step length."""
+    cfg, q, v, u, h, N = result.config, result.q, result.v, result.u, result.h, len(result.t)
     worst("hip_height", np.maximum(cfg.hip_height_min - q[:, idx["z_h"]], q[:, idx["z_h"]] - cfg.hip_height_max))
     worst("torso_pitch", np.abs(q[:, idx["pitch"]]) - cfg.pitch_max)
     for side in ("left", "right"):
@@ -106,10 +124,10 @@ def check_gait(result: GaitResult) -> dict[str, float]:
         for j in ("hip", "knee"):
             worst("joint_rate", np.abs(v[:, idx[f"{side}_{j}"]]) - cfg.joint_rate_max)
     for k, name in enumerate(result.actuator_names):
-        limit = cfg.wheel_torque_max if name == "wheel" else cfg.joint_torque_max
+        limit = cfg.wheel_torque_max if name == WHEEL else cfg.joint_torque_max
         worst("torque", np.abs(u[:, k]) - limit)
-    if "wheel" in idx:
-        worst("wheel_rate", np.abs(v[:, idx["wheel"]]) - cfg.wheel_rate_max)
+    if WHEEL in idx:
+        worst("wheel_rate", np.abs(v[:, idx[WHEEL]]) - cfg.wheel_rate_max)
     worst("time_step", max(cfg.h_min - h, h - cfg.h_max))
     worst("step_length", max(cfg.step_min - d_s, d_s - cfg.step_max))
     if cfg.speed is not None:
@@ -117,11 +135,13 @@ def check_gait(result: GaitResult) -> dict[str, float]:
     if cfg.step_length is not None:
         worst("fixed_step_length", abs(d_s / LEG_LENGTH - cfg.step_length))
 
-    # periodicity: waypoint N = waypoint 1 with legs swapped (x_h advances; the wheel angle is cyclic)
+
+def _check_periodicity(result: GaitResult, idx: dict, worst: _Worst) -> None:
+    """Waypoint N = waypoint 1 with legs swapped (x_h advances; the wheel angle is cyclic)."""
+    q, v = result.q, result.v
     swap = {"left_hip": "right_hip", "right_hip": "left_hip", "left_knee": "right_knee", "right_knee": "left_knee"}
     for name, j in idx.items():
         mirrored = idx[swap.get(name, name)]
-        if name not in ("x_h", "wheel"):
+        if name not in ("x_h", WHEEL):
             worst("periodicity_q", abs(q[-1, j] - q[0, mirrored]))
         worst("periodicity_v", abs(v[-1, j] - v[0, mirrored]))
-    return report

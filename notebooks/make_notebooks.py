@@ -58,7 +58,7 @@ NOTEBOOKS = {
                "resumable results store."),
         ("code", QUICK),
         ("code", "import tempfile\nfrom ernie_rws import ProblemConfig\nfrom ernie_rws.studies import ResultStore, run_chains\n"
-                 "from ernie_rws.studies.sweep import Case, Study, continuation_chain\n"
+                 "from ernie_rws.studies.study import Case, Study\nfrom ernie_rws.studies.continuation import continuation_chain\n"
                  "speeds = (0.16, 0.2) if QUICK else (0.12, 0.15, 0.18, 0.21, 0.24, 0.27)\n"
                  "study = Study('wheel-vs-mass', 'speed', speeds, (\n"
                  "    Case('10 kg point mass', ProblemConfig(robot='point-mass', N=N)),\n"

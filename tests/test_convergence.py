@@ -15,11 +15,11 @@ from ernie_rws.studies.convergence import (
     ROBOTS,
     converged_from,
     convergence_chains,
-    convergence_report,
     convergence_rows,
-    plot_convergence,
     point_config,
 )
+from ernie_rws.studies.figures import plot_convergence
+from ernie_rws.studies.report import convergence_report
 
 from _fake_solve import make_result
 

@@ -13,15 +13,10 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
 from ernie_rws.model import GRAVITY, LEG_LENGTH, build_model
 from ernie_rws.robot import robot_description
-from ernie_rws.studies.limits import (
-    GROUP_NAMES,
-    binding_constraints,
-    binding_summary,
-    feasibility_limit,
-    limits_plan,
-    limits_section,
-    plot_limits,
-)
+from ernie_rws.studies.binding import GROUP_NAMES, binding_constraints, binding_summary
+from ernie_rws.studies.figures import plot_limits
+from ernie_rws.studies.limits import feasibility_limit, limits_plan
+from ernie_rws.studies.report import limits_section
 from ernie_rws.studies.store import ResultStore
 from ernie_rws.transcription.energy import gait_energy, motor_constants
 
@@ -67,7 +62,7 @@ def test_one_gear_ratio_changes_the_nlp_energy_by_the_wheel_resistive_term():
     """The NLP's c_et of one fixed trajectory with a torque on the wheel drops, under wheel_reduction 91, by
     exactly h sum u_w^2 R_a/k_t^2 (1/45.5^2 - 1/91^2) / (m g d_s), and matches gait_energy both ways."""
     from ernie_rws.dynamics import build_dynamics
-    from ernie_rws.studies.search import wheel_seeds
+    from ernie_rws.studies.seeds import wheel_seeds
     from ernie_rws.transcription import build_transcription
 
     robot = _wheel_robot()

@@ -148,7 +148,7 @@ def test_stage_cpu_time_cap_ends_a_solve_as_not_converged():
 def test_wheel_can_always_match_its_point_mass(point_mass_gait):
     """Seeded with the point-mass optimum and an idle wheel, the wheel biped costs no more than the point mass."""
     from ernie_rws.solve import solve_gait
-    from ernie_rws.studies.search import idle_wheel_seed
+    from ernie_rws.studies.seeds import idle_wheel_seed
 
     cfg = CASES["wheel"]
     seed = idle_wheel_seed(point_mass_gait, cfg)

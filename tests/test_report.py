@@ -10,9 +10,10 @@ import pytest
 from test_studies import REDUCTION, SMALL_WHEEL_REDUCTION, fill_store, plan_configs
 
 from ernie_rws.cli import main
+from ernie_rws.studies.claims import NOT_COMPUTED, all_points, claims, count_points, seed_wins
 from ernie_rws.studies.figures import draw_figures
 from ernie_rws.studies.paper import paper_studies
-from ernie_rws.studies.report import NOT_COMPUTED, all_points, claims, count_points, seed_wins, write_report
+from ernie_rws.studies.report import write_report
 from ernie_rws.studies.reproduce import reproduction_plan
 from ernie_rws.studies.sensitivity import sensitivity_rows, sensitivity_studies, sensitivity_variants
 from ernie_rws.studies.store import ResultStore

@@ -5,13 +5,8 @@ from __future__ import annotations
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.studies.paper import fig7, optimal_speed
-from ernie_rws.studies.sensitivity import (
-    FORMULATION,
-    LONG_STEP_CHAIN,
-    formulation_table,
-    formulation_variants,
-    sensitivity_variants,
-)
+from ernie_rws.studies.report import formulation_table
+from ernie_rws.studies.sensitivity import FORMULATION, LONG_STEP_CHAIN, formulation_variants, sensitivity_variants
 from ernie_rws.studies.store import ResultStore
 
 

@@ -11,7 +11,7 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.model import GRAVITY
 from ernie_rws.seed import COLD, NEIGHBOUR
 from ernie_rws.solve import build_solver
-from ernie_rws.studies.search import wheel_seeds
+from ernie_rws.studies.seeds import wheel_seeds
 
 from conftest import solved
 from problems import CASES

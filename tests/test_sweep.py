@@ -9,7 +9,8 @@ import pytest
 
 from ernie_rws.errors import ConfigError
 from ernie_rws.studies import ResultStore
-from ernie_rws.studies.sweep import Case, Study, apply_axis, continuation_chain
+from ernie_rws.studies.continuation import continuation_chain
+from ernie_rws.studies.study import Case, Study, apply_axis
 
 from _fake_solve import make_config, make_result
 
@@ -139,7 +140,8 @@ def test_ordering_pass_makes_both_orderings_hold_and_never_repeats_an_attempt(tm
     """A wheel above its point mass and a wheel above its lower-regeneration twin are both re-solved from
     their bounds in the group's order (point mass, then eta_neg rising); afterwards no ordering is broken,
     and a re-run tries nothing."""
-    from ernie_rws.studies.sweep import Case, Study, ordering_groups, ordering_pass, ordering_violations
+    from ernie_rws.studies.ordering import ordering_groups, ordering_pass, ordering_violations
+    from ernie_rws.studies.study import Case, Study
 
     pm_cost = 0.10
     store, configs = _group_store(tmp_path, {None: pm_cost, 0.0: 0.12, 0.5: 0.095, 1.0: 0.099})
@@ -176,7 +178,8 @@ def test_ordering_pass_makes_both_orderings_hold_and_never_repeats_an_attempt(tm
 
 def test_ordering_violations_name_the_broken_bound(tmp_path):
     """A wheel 1 % above its point mass is reported with its bound; one below is not."""
-    from ernie_rws.studies.sweep import Case, Study, ordering_violations
+    from ernie_rws.studies.ordering import ordering_violations
+    from ernie_rws.studies.study import Case, Study
 
     store, configs = _group_store(tmp_path, {None: 0.10, 0.0: 0.101, 0.5: 0.0999, 1.0: 0.0998})
     study = Study("s", "speed", (0.2,), (Case("pm", configs[None]),) + tuple(

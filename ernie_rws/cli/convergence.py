@@ -13,7 +13,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..studies.convergence import run_convergence
+    from ..studies.reproduce import run_convergence
 
     path = run_convergence(args.out, workers=args.workers, scheduler=args.scheduler, quick=args.quick)
     print(path.read_text())

@@ -10,7 +10,7 @@ from .optimize import add_problem_arguments, config_from_args
 
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="solve one case along one axis into a results store (re-running resumes)")
-    from ..studies.sweep import AXES
+    from ..studies.study import AXES
 
     p.add_argument("--axis", choices=AXES, required=True,
                    help="speed: normalized speed; step-length: normalized step length; mass-ratio: body-to-leg mass "
@@ -54,8 +54,8 @@ def solver_from_arg(value: str | None):
 
 
 def sweep_study(args):
-    """The one-case :class:`~ernie_rws.studies.sweep.Study` the arguments describe."""
-    from ..studies.sweep import Case, Study
+    """The one-case :class:`~ernie_rws.studies.study.Study` the arguments describe."""
+    from ..studies.study import Case, Study
 
     if not (isinstance(args.num, int) and args.num >= 1):
         raise ConfigError("--num", args.num, "a number of axis values >= 1")
@@ -70,11 +70,11 @@ def sweep_study(args):
 
 
 def run(args) -> int:
+    from ..studies.continuation import continuation_chain
     from ..studies.execution import ChainError, run_chains
-    from ..studies.figures import study_points
-    from ..studies.report import markdown_table
+    from ..studies.markdown import markdown_table
+    from ..studies.readback import study_points
     from ..studies.store import ResultStore
-    from ..studies.sweep import continuation_chain
 
     study = sweep_study(args)
     solve = solver_from_arg(args.solver)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from ..robot import ROBOT_KINDS, WHEEL_RADIUS, robot_urdf
+from ..robot import ROBOT_KINDS, WHEEL, WHEEL_RADIUS, robot_urdf
 
 
 def register(sub) -> None:
@@ -17,7 +17,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    kind = args.robot or ("wheel" if args.wheel_mass is not None else "base")
+    kind = args.robot or (WHEEL if args.wheel_mass is not None else "base")
     mass = 10.0 if args.wheel_mass is None else args.wheel_mass
     text = robot_urdf(kind, mass, args.wheel_radius)
     if args.out == "-":

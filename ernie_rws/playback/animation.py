@@ -15,9 +15,10 @@ from meshcat.animation import Animation
 
 from ..errors import PlaybackError
 from ..result import GaitResult
+from ..robot import WHEEL
 from .scene import RobotKinematics
 
-CYCLIC = ("x_h", "wheel")  # coordinates that advance from step to step instead of repeating
+CYCLIC = ("x_h", WHEEL)  # coordinates that advance from step to step instead of repeating
 FPS = 60  # [frames/s] of the animation clips (playback time)
 
 

@@ -9,15 +9,18 @@ the built-in seed at its own N and from the other rule's and the other robot's o
 rules, so the table shows what the other rule makes of it.
 
 ``ernie-rws convergence --out DIR`` runs it into ``DIR/store`` (resumable) and writes
-``DIR/convergence.md`` and ``DIR/convergence.png``.
+``DIR/convergence.md`` and ``DIR/convergence.png`` (:func:`ernie_rws.studies.reproduce.run_convergence`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 from ..config import RATE_RULES, ProblemConfig
+from .ordering import ordering_pass
+from .readback import reduction_percent
+from .records import attempt_record
+from .seeds import SeedKind, seed_label
 from .store import ResultStore
 
 GRIDS = (30, 60, 120, 240)  # waypoints N
@@ -65,26 +68,23 @@ def convergence_pass(group, store: ResultStore, solve) -> list[dict]:
     """The second pass over one (case, N): every point also from the built-in seed at this N (a chain
     along N follows one optimum; a finer grid can hold a better one), then from every other member's
     optimum (the other rule's optimum is feasible under this rule; the point mass, with the wheel
-    idling, bounds the wheel) - :func:`~ernie_rws.studies.sweep.ordering_pass`. The cheapest
+    idling, bounds the wheel) - :func:`~ernie_rws.studies.ordering.ordering_pass`. The cheapest
     converged attempt is kept."""
-    from .store import attempt_record
-    from .sweep import ordering_pass
-
-    outcomes = []
+    outcomes, built_in = [], seed_label(SeedKind.BUILT_IN)
     for config in group:
         record = store.record(config) or {}
         attempts = list(record.get("attempts", []))
-        if any(a.get("seed") == "built-in" for a in attempts):
+        if any(a.get("seed") == built_in for a in attempts):
             continue
         current, candidate = store.get(config), solve(config, seed=None)
-        attempts.append(attempt_record(candidate, seed="built-in"))
+        attempts.append(attempt_record(candidate, seed=built_in))
         better = candidate.success and (current is None or candidate.cost_of_transport < current.cost_of_transport)
         if better or current is not None:
             store.put(candidate if better else current, attempts=attempts)
         else:
             store.put_infeasible(config, candidate.status, last_iterate=candidate, attempts=attempts)
         if better:
-            outcomes.append({"key": config.key(), "outcome": "improved", "seed": "built-in"})
+            outcomes.append({"key": config.key(), "outcome": "improved", "seed": built_in})
     return outcomes + ordering_pass(group, store, solve)
 
 
@@ -100,6 +100,7 @@ class Row:
 
 
 def convergence_rows(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> list[Row]:
+    """One :class:`Row` per (case, optimised rule, N), from the store (a figure not converged: None)."""
     rows = []
     for case in CASES:
         for rule in rules:
@@ -111,7 +112,7 @@ def convergence_rows(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> list[
                     for other in RATE_RULES:
                         cost[robot, other] = by_rule.get(other)
                 pm, wh = cost["point mass", rule], cost["wheel", rule]
-                red = 100.0 * (1.0 - wh / pm) if pm and wh else None
+                red = reduction_percent(wh, pm) if pm and wh else None
                 rows.append(Row(case, rule, N, cost, red))
     return rows
 
@@ -128,75 +129,3 @@ def converged_from(values: list[tuple[int, float | None]], tol: float = TOLERANC
             break
         ok = N
     return ok
-
-
-def convergence_report(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> str:
-    """Markdown: the table of every grid and, per (case, rule), the N from which c_et and the reduction
-    are within 0.5 % (c_et relative; the reduction within 0.5 percentage point) of the finest grid."""
-    rows = convergence_rows(store, grids, rules)
-
-    def f(x, fmt=".5f"):
-        return "-" if x is None else format(x, fmt)
-
-    lines = ["| case | optimised under | N | point mass c_et (trapezoid / backward-Euler) | "
-             "wheel c_et (trapezoid / backward-Euler) | reduction [%] |", "|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r.case} | {r.rule} | {r.N} | {f(r.cost['point mass', 'trapezoid'])} / "
-                     f"{f(r.cost['point mass', 'backward-euler'])} | {f(r.cost['wheel', 'trapezoid'])} / "
-                     f"{f(r.cost['wheel', 'backward-euler'])} | {f(r.reduction, '.2f')} |")
-    lines += ["", "| case | optimised under | c_et within 0.5 % of the finest grid from N = (point mass / wheel) | "
-              "reduction within 0.5 point from N = |", "|---|---|---|---|"]
-    for case in CASES:
-        for rule in rules:
-            sel = [r for r in rows if r.case == case and r.rule == rule]
-            n_pm = converged_from([(r.N, r.cost["point mass", rule]) for r in sel])
-            n_wh = converged_from([(r.N, r.cost["wheel", rule]) for r in sel])
-            n_red = converged_from([(r.N, r.reduction) for r in sel], tol=0.5, relative=False)
-            lines.append(f"| {case} | {rule} | {n_pm or 'not converged'} / {n_wh or 'not converged'} | {n_red or 'not converged'} |")
-    return "\n".join(lines)
-
-
-def plot_convergence(store: ResultStore, grids=GRIDS, rules=RATE_RULES):
-    """c_et against N (log axis), one panel per case: both robots, optimised under each rule."""
-    from ..plots import new_figure
-
-    rows = convergence_rows(store, grids, rules)
-    fig = new_figure((10, 4))
-    axes = fig.subplots(1, len(CASES), squeeze=False)[0]
-    for ax, case in zip(axes, CASES, strict=True):
-        for k, (robot, rule) in enumerate((r, u) for r in ROBOTS for u in rules):
-            pts = [(r.N, r.cost[robot, rule]) for r in rows if r.case == case and r.rule == rule and r.cost[robot, rule]]
-            if pts:
-                xs, ys = zip(*pts, strict=True)
-                ax.plot(xs, ys, marker="o", ls="-" if rule == "trapezoid" else "--", color=f"C{k // len(rules)}",
-                        label=f"{robot}, {rule}", gid=f"convergence:{case}:{robot}:{rule}")
-        ax.set_xscale("log")
-        ax.minorticks_off()  # the log axis's minor labels (4 x 10^1, ...) would overprint the grids'
-        ax.set_xticks(list(grids), [str(n) for n in grids])
-        ax.set_xlabel("waypoints N")
-        ax.set_ylabel("c_et")
-        ax.set_title(case)
-        ax.grid(True, alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize="small")
-    return fig
-
-
-def run_convergence(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
-                    progress: bool = True, solve=None) -> Path:
-    """Solve every chain into ``out_dir/store``, then write ``convergence.md`` and ``convergence.png``."""
-    from .execution import run_chains
-    from .sweep import continuation_chain
-
-    out_dir = Path(out_dir)
-    grids = QUICK_GRIDS if quick else GRIDS
-    store = ResultStore(out_dir / "store")
-    run_chains(convergence_chains(grids), store, solve=solve, solve_chain=continuation_chain, workers=workers,
-               scheduler=scheduler, progress=progress, raise_on_error=False)
-    run_chains(convergence_groups(grids), store, solve=solve, solve_chain=convergence_pass, workers=workers,
-               scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
-    fig = plot_convergence(store, grids)
-    fig.savefig(out_dir / "convergence.png", dpi=120)
-    path = out_dir / "convergence.md"
-    path.write_text("# Grid convergence\n\n" + convergence_report(store, grids) + "\n")
-    return path

@@ -1,160 +1,46 @@
-"""Figs. 4-8 of the paper, drawn from any results store.
+"""The studies' figures, drawn from any results store: Figs. 4-8 of the paper and the further studies'.
 
-A study's points are read from the store (:func:`study_points`): each is *solved* (a converged
-gait, its c_et plotted), *infeasible* (stored with success False: marked with an ``x`` on the
-bottom of the axes, never plotted as a cost) or *missing* (not in the store: left out). A
-reduction of c_et, ``100 (c_baseline - c_case) / c_baseline`` [%] at the same axis value, is
-plotted only where both sides converged (:func:`study_reductions`).
+Points are read by :mod:`~ernie_rws.studies.readback`: a *solved* point's c_et is plotted, an
+*infeasible* one is marked with an ``x`` on the bottom of the axes (never plotted as a cost), a
+*missing* one is left out; a reduction is plotted only where both sides converged. Beyond the paper:
+the grid convergence (:func:`plot_convergence`), the feasibility limit (:func:`plot_limits`), the
+local optima of the searches (:func:`plot_search_histograms`) and the wheel's torque profiles
+(:func:`plot_wheel_strategies`).
 
 Figures are :class:`matplotlib.figure.Figure` objects drawn without pyplot (Agg backend), each
-written as PNG and SVG by :func:`draw_figures`.
+written as PNG and SVG by :func:`draw_figures` (Figs. 4-8).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
 
-from ..config import ProblemConfig
-from ..result import GaitResult
-from .paper import FIG6_SPEED
+from ..config import RATE_RULES
+from ..plots import new_figure, plot_gait
+from .convergence import CASES as CONVERGENCE_CASES
+from .convergence import GRIDS, ROBOTS, convergence_rows
+from .headline import by_case
+from .limits import FIG7_END, FeasibilityLimit
+from .optima import search_summary
+from .readback import INFEASIBLE, MISSING, SOLVED, Point, Reduction, fig6_result, study_points, study_reductions
 from .store import ResultStore
-from .sweep import Case, Study
+from .strategy import KICK_WINDOW, STRATEGY_CASES, wheel_strategies, wheel_torque
+from .study import AXES, Study
 
-SOLVED, INFEASIBLE, MISSING = "solved", "infeasible", "missing"
 FORMATS = ("png", "svg")
 DPI = 120
 SIZE = (7.0, 4.5)  # [in] one panel
 INFEASIBLE_Y = 0.03  # [axes fraction] where infeasible points are marked
-AXIS_LABELS = {
-    "speed": "normalized speed v / sqrt(g l) [-]",
-    "step-length": "normalized step length d_s / l [-]",
-    "mass-ratio": "body-to-leg mass ratio [-]",
-    "wheel-mass": "added mass [kg]",
-}
 COST_LABEL = "specific cost of transport c_et [-]"
 REDUCTION_LABEL = "c_et reduction vs baseline [%]"
-
-
-# ----------------------------------------------------------------------------- reading a study
-
-
-@dataclass(frozen=True)
-class Point:
-    """One point of a study as the store holds it.
-
-    state: ``"solved"``, ``"infeasible"`` or ``"missing"``; cost, speed, step_length: c_et [-],
-    v* [-] and d_s / l [-] of a solved point (None otherwise); status: the solver's status;
-    seed: the label of the attempt whose result was kept; attempts: the number of tries.
-    """
-
-    case: str
-    value: float
-    config: ProblemConfig
-    state: str
-    cost: float | None = None
-    speed: float | None = None
-    step_length: float | None = None
-    status: str | None = None
-    seed: str | None = None
-    attempts: int = 0
-
-    @property
-    def solved(self) -> bool:
-        return self.state == SOLVED
-
-
-def kept_seed(record: dict) -> str | None:
-    """The seed label of the attempt whose result a solved record keeps (its cost matches best)."""
-    cost = record.get("figures", {}).get("cost_of_transport")
-    tries = [a for a in record.get("attempts", []) if a.get("success") and a.get("cost_of_transport") is not None]
-    if not record.get("success") or not tries:
-        return record.get("figures", {}).get("seed") if record.get("success") else None
-    if cost is None or not math.isfinite(cost):
-        return tries[-1].get("seed")
-    return min(tries, key=lambda a: abs(a["cost_of_transport"] - cost)).get("seed")
-
-
-def read_point(store: ResultStore, case: Case, value: float, config: ProblemConfig) -> Point:
-    """The stored state of one configuration (a record, or a gait file whose record is not written)."""
-    record = store.record(config)
-    if record is None:
-        if not store.has(config):
-            return Point(case.label, value, config, MISSING)
-        result = store.get(config, infeasible=True)  # gait written, record not yet
-        if result is None or not result.success:
-            return Point(case.label, value, config, INFEASIBLE, status=None if result is None else result.status, attempts=1)
-        return Point(case.label, value, config, SOLVED, float(result.cost_of_transport), float(result.speed),
-                     float(result.step_length_normalized), result.status, result.seed, 1)
-    attempts = len(record.get("attempts", []))
-    if not record["success"]:
-        return Point(case.label, value, config, INFEASIBLE, status=record["status"], attempts=attempts)
-    fig = record["figures"]
-    return Point(case.label, value, config, SOLVED, float(fig["cost_of_transport"]), float(fig["speed"]),
-                 float(fig["step_length"]), record["status"], kept_seed(record), attempts)
-
-
-def study_points(store: ResultStore, study: Study) -> dict[str, list[Point]]:
-    """Every point of ``study``, by case label, in the order of the axis values."""
-    return {case.label: [read_point(store, case, v, study.config(case, v)) for v in study.values] for case in study.cases}
-
-
-def reduction_percent(cost: float, baseline: float) -> float:
-    """c_et reduction of ``cost`` relative to ``baseline`` [%]: 100 (c_baseline - c) / c_baseline."""
-    return 100.0 * (baseline - cost) / baseline
-
-
-@dataclass(frozen=True)
-class Reduction:
-    """The c_et reduction of a case against its baseline at one axis value.
-
-    state: ``"solved"`` (both converged: ``percent`` holds the reduction), ``"infeasible"``
-    (either side stored as infeasible) or ``"missing"`` (either side not in the store).
-    """
-
-    case: str
-    value: float
-    state: str
-    percent: float | None
-    point: Point
-    baseline: Point
-
-
-def pair_reduction(point: Point, baseline: Point) -> Reduction:
-    if point.solved and baseline.solved:
-        return Reduction(point.case, point.value, SOLVED, reduction_percent(point.cost, baseline.cost), point, baseline)
-    state = INFEASIBLE if INFEASIBLE in (point.state, baseline.state) else MISSING
-    return Reduction(point.case, point.value, state, None, point, baseline)
-
-
-def study_reductions(store: ResultStore, study: Study, points: dict[str, list[Point]] | None = None
-                     ) -> dict[str, list[Reduction]]:
-    """The reduction of every case that names a ``baseline``, by case label, along the axis."""
-    points = study_points(store, study) if points is None else points
-    out = {}
-    for case in study.cases:
-        if case.baseline is None:
-            continue
-        out[case.label] = [pair_reduction(p, b) for p, b in zip(points[case.label], points[case.baseline])]
-    return out
-
-
-def wheel_case(study: Study, regen: float = 1.0, mass: float = 10.0) -> Case | None:
-    """The case of a study whose robot is a wheel of ``mass`` [kg] with eta_neg ``regen``, if any."""
-    for case in study.cases:
-        cfg = case.config
-        if cfg.has_wheel and math.isclose(cfg.eta_neg_wheel, regen) and math.isclose(cfg.added_mass, mass):
-            return case
-    return None
-
-
-# ----------------------------------------------------------------------------- drawing
 
 
 def _new_axes(rows: int = 1, size: tuple[float, float] = SIZE, sharex: bool = True) -> list[Axes]:
@@ -222,7 +108,7 @@ def fig4(store: ResultStore, study: Study) -> Figure:
     """Fig. 4: c_et at the optimal speed and step length over the body-to-leg mass ratio."""
     (ax,) = _new_axes()
     marked = plot_costs(ax, study_points(store, study))
-    _finish(ax, AXIS_LABELS[study.axis], COST_LABEL, marked, study.title)
+    _finish(ax, AXES[study.axis].label, COST_LABEL, marked, study.title)
     return ax.figure
 
 
@@ -234,7 +120,7 @@ def case_colors(study: Study) -> dict[str, str]:
 def _reduction_figure(store: ResultStore, study: Study) -> Figure:
     (ax,) = _new_axes()
     marked = plot_reductions(ax, study_reductions(store, study), case_colors(study))
-    _finish(ax, AXIS_LABELS[study.axis], REDUCTION_LABEL, marked, study.title)
+    _finish(ax, AXES[study.axis].label, REDUCTION_LABEL, marked, study.title)
     return ax.figure
 
 
@@ -243,24 +129,11 @@ def fig5(store: ResultStore, study: Study) -> Figure:
     return _reduction_figure(store, study)
 
 
-def fig6_result(store: ResultStore, study: Study, speed: float = FIG6_SPEED) -> GaitResult | None:
-    """The Fig. 6 gait: the fig5 study's 10 kg, 100 % regenerative wheel at v* = ``speed``, if solved."""
-    case = wheel_case(study, 1.0, 10.0)
-    if case is None:
-        return None
-    value = min(study.values, key=lambda v: abs(v - speed))
-    if not math.isclose(value, speed, abs_tol=1e-9):
-        return None
-    return store.get(study.config(case, value))
-
-
 def fig6(store: ResultStore, study: Study) -> Figure | None:
     """Fig. 6: positions, velocities and torques of the 10 kg, eta_neg 1 wheel gait at v* = 0.18."""
     result = fig6_result(store, study)
     if result is None:
         return None
-    from ..plots import plot_gait
-
     return plot_gait(result)
 
 
@@ -272,7 +145,7 @@ def fig7(store: ResultStore, study: Study) -> Figure:
     _finish(top, None, COST_LABEL, marked, study.title)
     top.tick_params(labelbottom=True)
     marked = plot_reductions(bottom, study_reductions(store, study, points), case_colors(study))
-    _finish(bottom, AXIS_LABELS[study.axis], REDUCTION_LABEL, marked)
+    _finish(bottom, AXES[study.axis].label, REDUCTION_LABEL, marked)
     return top.figure
 
 
@@ -292,6 +165,7 @@ FIGURES = {
 
 
 def figure_paths(out_dir: str | Path, name: str) -> list[Path]:
+    """The PNG and SVG paths of figure ``name`` in ``out_dir``."""
     return [Path(out_dir) / f"{name}.{fmt}" for fmt in FORMATS]
 
 
@@ -320,3 +194,108 @@ def draw_figures(store: ResultStore | str | Path, out_dir: str | Path, studies: 
             fig.savefig(path, dpi=DPI)
             written.append(path)
     return written
+
+
+def plot_convergence(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> Figure:
+    """c_et against N (log axis), one panel per case: both robots, optimised under each rule."""
+    rows = convergence_rows(store, grids, rules)
+    fig = new_figure((10, 4))
+    axes = fig.subplots(1, len(CONVERGENCE_CASES), squeeze=False)[0]
+    for ax, case in zip(axes, CONVERGENCE_CASES, strict=True):
+        for k, (robot, rule) in enumerate((r, u) for r in ROBOTS for u in rules):
+            pts = [(r.N, r.cost[robot, rule]) for r in rows if r.case == case and r.rule == rule and r.cost[robot, rule]]
+            if pts:
+                xs, ys = zip(*pts, strict=True)
+                ax.plot(xs, ys, marker="o", ls="-" if rule == "trapezoid" else "--", color=f"C{k // len(rules)}",
+                        label=f"{robot}, {rule}", gid=f"convergence:{case}:{robot}:{rule}")
+        ax.set_xscale("log")
+        ax.minorticks_off()  # the log axis's minor labels (4 x 10^1, ...) would overprint the grids'
+        ax.set_xticks(list(grids), [str(n) for n in grids])
+        ax.set_xlabel("waypoints N")
+        ax.set_ylabel("c_et")
+        ax.set_title(case)
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize="small")
+    return fig
+
+
+def plot_limits(limits: list[FeasibilityLimit]) -> Figure:
+    """Fig. 7 extended: c_et of every feasible trial optimum over d_s / l per case, the first
+    infeasible step marked x on the axis; Fig. 7's range ends at the dotted line."""
+    fig = new_figure((6.0, 3.6))
+    ax = fig.add_subplot(1, 1, 1)
+    for lim in limits:
+        ok = sorted((t.step, t.cost_of_transport) for t in lim.trials if t.feasible and t.cost_of_transport is not None)
+        line, = ax.plot([s for s, _ in ok], [c for _, c in ok], "o-", label=lim.label)
+        if lim.first_infeasible is not None:
+            ax.plot([lim.first_infeasible], [0.0], "x", color=line.get_color(), clip_on=False)
+    ax.axvline(FIG7_END, color="0.5", ls=":", lw=1)
+    ax.set_xlabel("normalized step length d_s / l [-]")
+    ax.set_ylabel("c_et [-]")
+    ax.set_ylim(bottom=0.0)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    return fig
+
+
+def _panels(n: int, size: tuple[float, float] = (4.2, 3.0)):
+    cols = min(n, 2)
+    rows = max(1, math.ceil(n / cols))
+    fig = new_figure((size[0] * cols, size[1] * rows))
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False).ravel())
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
+def plot_search_histograms(store: ResultStore | str | Path, quick: bool = False) -> Figure:
+    """One panel per case: histograms of the distinct local optima's c_et of the point mass and of
+    the eta_neg = 1 wheel (each optimum counted once; the best marked by a vertical line)."""
+    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    cases = by_case(quick)
+    fig, axes = _panels(len(cases))
+    for ax, (case, items) in zip(axes, cases.items()):
+        shown = [i for i in items if not i.config.has_wheel or i.config.eta_neg_wheel == 1.0]  # point mass, eta_neg 1
+        summaries = {i.label: search_summary(store, i.config) for i in shown}
+        costs = {label: [o.cost for o in s.optima] for label, s in summaries.items()}
+        every = [c for cs in costs.values() for c in cs]
+        if every:
+            lo, hi = min(every), max(every)
+            bins = np.linspace(lo, hi if hi > lo else lo * 1.001 + 1e-9, 16)
+            for (label, cs), color in zip(costs.items(), ("C0", "C3")):
+                if cs:
+                    ax.hist(cs, bins=bins, alpha=0.55, color=color, label=f"{label} ({len(cs)} optima)")
+                    ax.axvline(min(cs), color=color, lw=1.0, ls="--")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "no converged result", ha="center", va="center", transform=ax.transAxes)
+        ax.set_title(case, fontsize=9)
+        ax.set_xlabel("c_et of a local optimum [-]")
+        ax.set_ylabel("local optima")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    return fig
+
+
+def plot_wheel_strategies(store: ResultStore | str | Path, quick: bool = False,
+                          cases: Sequence[str] = STRATEGY_CASES) -> Figure:
+    """The wheel torque over the step (normalised time) of the best optimum and of the best optimum
+    of the kick shape, if any, of the eta_neg = 1 wheel: one panel per case."""
+    found = wheel_strategies(store, quick, cases)
+    fig, axes = _panels(max(len(found), 1))
+    for ax, sc in zip(axes, found):
+        for result, index, style, what in ((sc.best, sc.best_index, "-", "best"), (sc.kick, sc.kick_index, "--", "best kick")):
+            if result is None or (what == "best kick" and index == sc.best_index):
+                continue
+            s, u_w = wheel_torque(result)
+            ax.plot(s, u_w, style, label=f"{what} (seed {index}), c_et {result.cost_of_transport:.5f}")
+        ax.axvspan(KICK_WINDOW, 1.0, color="0.9", zorder=0)
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_title(f"{sc.case}: {sc.best_strategy or 'no converged result'}" +
+                     ("" if sc.kick is not None else "; no kick-shaped optimum"), fontsize=9)
+        ax.set_xlabel("normalised time t / T [-]")
+        ax.set_ylabel("wheel torque u_w [N m]")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    return fig

@@ -9,24 +9,20 @@ closing notes) to argue.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
+from .claims import claims
 from .convergence import convergence_rows
-from .figures import SOLVED
-from .report import claims
-from .search_report import BASELINE, headline_search_configs, summaries
-from .sensitivity import LONG_STEP, optimal_reduction, step_reduction
+from .headline import by_case, summaries
+from .markdown import percent
+from .paper import LONG_STEP
+from .readback import SOLVED, optimal_reduction, reduction_percent, step_reduction
 from .store import ResultStore
-from .sweep import Study
+from .study import Study
 
 PAPER_OPTIMAL = 8.0  # [%] the paper's reduction at the optimal gait (eta_neg 1), "about 8 %"
 PAPER_LONG_STEP = 20.0  # [%] the paper's reduction at long steps, "more than 20 %"
 PAPER_POINT_MASS_LIMIT = 1.25  # [-] d_s/l at which the paper's point mass is infeasible
-
-
-def _pct(x: float | None) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:.1f} %"
 
 
 def _headline(store: ResultStore, studies: Sequence[Study]) -> tuple[float | None, float | None]:
@@ -44,10 +40,10 @@ def rule_sentences(store: ResultStore, studies: Sequence[Study], rule_studies: S
     trap, be = _headline(store, studies), _headline(store, rule_studies)
     if trap[0] is not None or trap[1] is not None:
         text = (f"Optimised under eq. (14)'s trapezoid rates, as in the paper, the 10 kg wheel (eta_neg 1) saves "
-                f"{_pct(trap[0])} at the optimal gait and {_pct(trap[1])} at d_s/l {LONG_STEP:.1f}")
+                f"{percent(trap[0])} at the optimal gait and {percent(trap[1])} at d_s/l {LONG_STEP:.1f}")
         if be[0] is not None or be[1] is not None:
             text += (f"; optimised under w_i = v_i, the rates at which the backward-Euler dynamics move the joints, "
-                     f"{_pct(be[0])} and {_pct(be[1])}")
+                     f"{percent(be[0])} and {percent(be[1])}")
         out.append(text + " (claims table; `ernie-rws reproduce`).")
     by_name = {s.name: s for s in studies}
     opt = by_name.get("optimal")
@@ -87,20 +83,16 @@ def search_sentences(store: ResultStore, quick: bool = False) -> list[str]:
     """The reduction three ways at each searched case, for the eta_neg 1 wheel."""
     found = summaries(store, quick)
     out = []
-    for case in dict.fromkeys(i.case for i in headline_search_configs(quick)):
-        base = found.get((case, BASELINE))
-        wheel = next((s for (c, label), s in found.items() if c == case and label.endswith("100 % regeneration")), None)
+    for case, items in by_case(quick).items():
+        base = next((found[case, i.label] for i in items if not i.config.has_wheel), None)
+        wheel = next((found[case, i.label] for i in items if i.config.has_wheel and i.config.eta_neg_wheel == 1.0), None)
         if base is None or wheel is None or not (base.n_converged and wheel.n_converged):
             continue
-
-        def red(a: float, b: float) -> float:
-            return 100.0 * (1.0 - a / b)
-
         out.append(f"{case}: over {base.n_seeds} and {wheel.n_seeds} seeds the point mass has {base.n_optima} and the "
                    f"eta_neg 1 wheel {wheel.n_optima} distinct local optima; the reduction is "
-                   f"{_pct(red(wheel.best_cost, base.best_cost))} best against best, "
-                   f"{_pct(red(wheel.best_cost, base.median_optimum_cost))} against the point mass's median optimum, "
-                   f"{_pct(red(wheel.median_optimum_cost, base.median_optimum_cost))} median against median "
+                   f"{percent(reduction_percent(wheel.best_cost, base.best_cost))} best against best, "
+                   f"{percent(reduction_percent(wheel.best_cost, base.median_optimum_cost))} against the point mass's median optimum, "
+                   f"{percent(reduction_percent(wheel.median_optimum_cost, base.median_optimum_cost))} median against median "
                    "(multi-start search; `ernie-rws search`).")
     return out
 
@@ -118,9 +110,9 @@ def paper_sizes_sentence(store: ResultStore, studies: Sequence[Study], rule_stud
     best_opt = max((o for _, o, _ in settings if o is not None), default=None)
     best_step = max((s for _, _, s in settings if s is not None), default=None)
     return (f"Of the {len(settings)} settings computed, {', '.join(reach_opt) if reach_opt else 'none'} reach the paper's "
-            f"{PAPER_OPTIMAL:g} % at the optimal gait (largest: {_pct(best_opt)}) and "
+            f"{PAPER_OPTIMAL:g} % at the optimal gait (largest: {percent(best_opt)}) and "
             f"{', '.join(reach_step) if reach_step else 'none'} its {PAPER_LONG_STEP:g} % at d_s/l {LONG_STEP:.1f} "
-            f"(largest: {_pct(best_step)}).")
+            f"(largest: {percent(best_step)}).")
 
 
 def longest_step_sentence(store: ResultStore, studies: Sequence[Study]) -> str | None:

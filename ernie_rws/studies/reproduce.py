@@ -11,40 +11,24 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..config import ProblemConfig
-from .convergence import (
-    GRIDS,
-    QUICK_GRIDS,
-    convergence_chains,
-    convergence_groups,
-    convergence_pass,
-    convergence_report,
-    plot_convergence,
-)
-from .execution import ChainError, default_solve, run_chains
-from .figures import SOLVED, draw_figures
+from .binding import limit_bindings
+from .continuation import continuation_chain
+from .convergence import GRIDS, QUICK_GRIDS, convergence_chains, convergence_groups, convergence_pass
+from .execution import ChainError, RunReport, default_solve, run_chains
+from .figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
 from .findings import why_section
-from .limits import LimitPlan, limit_bindings, limits_plan, limits_section, plot_limits, run_limits, stored_limits
+from .headline import run_headline_search
+from .limits import LimitPlan, limits_plan, run_limits, stored_limits
+from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
-from .report import write_report
-from .search_report import (
-    plot_search_histograms,
-    plot_wheel_strategies,
-    run_headline_search,
-    search_section,
-    wheel_strategy_table,
-)
-from .sensitivity import (
-    Variant,
-    formulation_table,
-    formulation_variants,
-    sensitivity_rows,
-    sensitivity_studies,
-    sensitivity_variants,
-)
+from .readback import SOLVED
+from .report import convergence_report, formulation_table, limits_section, search_section, wheel_strategy_table, write_report
+from .sensitivity import Variant, formulation_variants, sensitivity_rows, sensitivity_studies, sensitivity_variants
 from .store import ResultStore
-from .sweep import Study, continuation_chain, ordering_groups, ordering_pass, without_covered
+from .study import Study, without_covered
 
 STORE_DIR = "store"
+FIGURE_DPI = 120
 OTHER_RULE = "backward-euler"  # the rate rule the studies are also optimised under (w_i = v_i)
 QUICK_RULE_STUDIES = ("optimal", "fig5")  # in quick mode only the headline studies are repeated under it
 
@@ -98,7 +82,7 @@ def reproduction_plan(quick: bool = False) -> Plan:
 
 
 def _save(fig, out_dir: Path, name: str) -> str:
-    fig.savefig(out_dir / f"{name}.png", dpi=120)
+    fig.savefig(out_dir / f"{name}.png", dpi=FIGURE_DPI)
     fig.savefig(out_dir / f"{name}.svg")
     return f"{name}.png"
 
@@ -126,6 +110,11 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
         body = limits_section(store, found, limit_bindings(found, resolve=False), figure)
         sections.append(("The feasibility limit", body.split("\n", 2)[2] if body.startswith("## ") else body))
     sections += [("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
+    return [("Why these numbers differ from the paper", _why(store, plan, found)), *sections]
+
+
+def _why(store: ResultStore, plan: Plan, found: list) -> str:
+    """The findings, from the formulation variants' headline reductions and the complete bisections."""
     variants = [(r.label, r.optimal.percent if r.optimal is not None and r.optimal.state == SOLVED else None,
                  r.long_step.percent if r.long_step is not None and r.long_step.state == SOLVED else None)
                 for r in sensitivity_rows(store, plan.formulation, plan.studies)[1:]]
@@ -133,8 +122,7 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
              + (f", infeasible at {lim.first_infeasible:.3g} with every seed" if lim.first_infeasible is not None
                 else " (every trial feasible, up to the bracket's top)") + " (feasibility limit)."
              for lim in found if lim.last_feasible is not None and lim.complete]
-    why = why_section(store, plan.studies, plan.rule_studies, plan.grids, plan.quick, variants=variants, extra=extra)
-    return [("Why these numbers differ from the paper", why), *sections]
+    return why_section(store, plan.studies, plan.rule_studies, plan.grids, plan.quick, variants=variants, extra=extra)
 
 
 def redraw_studies(store: ResultStore | None = None) -> list[Study]:
@@ -146,11 +134,11 @@ def redraw_studies(store: ResultStore | None = None) -> list[Study]:
     full, quick = paper_studies(False), paper_studies(True)
     if store is None:
         return full
+    return quick if _held(store, quick) > _held(store, full) else full
 
-    def held(studies: list[Study]) -> int:
-        return sum(store.has(c) for s in studies for chain in s.chains() for c in chain)
 
-    return quick if held(quick) > held(full) else full
+def _held(store: ResultStore, studies: list[Study]) -> int:
+    return sum(store.has(c) for s in studies for chain in s.chains() for c in chain)
 
 
 def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Plan, run=None) -> Path:
@@ -185,27 +173,47 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     out_dir = Path(out_dir)
     plan = dataclasses.replace(reproduction_plan(quick), search_seeds=search_seeds)
     store = ResultStore(out_dir / STORE_DIR)
-    run = run_chains(plan.chains(), store, solve=solve, solve_chain=continuation_chain, workers=workers,
-                     scheduler=scheduler, progress=progress, raise_on_error=False)
+    run = run_passes(plan, store, solve=solve, workers=workers, scheduler=scheduler, progress=progress)
+    path = write_reproduction_report(store, out_dir, plan, run=run)
+    if run.errors:
+        raise ChainError(run)
+    return path
+
+
+def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | None = None, scheduler: str | None = None,
+               progress: bool = True) -> RunReport:
+    """Every pass of a reproduction into ``store`` (see :func:`reproduce`); returns the first pass's report
+    with the later passes' errors and time added."""
+    target = {"solve": solve, "workers": workers, "scheduler": scheduler, "progress": progress, "raise_on_error": False}
+    run = run_chains(plan.chains(), store, solve_chain=continuation_chain, **target)
     # the multi-start search of the headline configurations (points of the studies): each point keeps the
     # cheapest of its chain's result and the search's; the ordering pass then starts from those
-    run_headline_search(store, quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
-                        seeds=search_seeds)
-    second = run_chains(ordering_groups(plan.runs()), store, solve=solve, solve_chain=ordering_pass, workers=workers,
-                        scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
+    run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
+                        seeds=plan.search_seeds)
+    second = run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass, skip_stored=False, **target)
     # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
     # seed the wheels' trials with the wheel idling), one case after the other
     if plan.limits is not None:
         run_limits(plan.limits, store, solve=solve if solve is not None else default_solve())
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
-    third = run_chains(convergence_chains(plan.grids), store, solve=solve, solve_chain=continuation_chain,
-                       workers=workers, scheduler=scheduler, progress=progress, raise_on_error=False)
-    fourth = run_chains(plan.convergence_groups(), store, solve=solve, solve_chain=convergence_pass, workers=workers,
-                        scheduler=scheduler, progress=progress, raise_on_error=False, skip_stored=False)
+    third = run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target)
+    fourth = run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target)
     for later in (second, third, fourth):
         run.errors += later.errors
         run.elapsed += later.elapsed
-    path = write_reproduction_report(store, out_dir, plan, run=run)
-    if run.errors:
-        raise ChainError(run)
+    return run
+
+
+def run_convergence(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
+                    progress: bool = True, solve=None) -> Path:
+    """The grid convergence alone: every chain into ``out_dir/store``, then ``convergence.md`` and ``convergence.png``."""
+    out_dir = Path(out_dir)
+    grids = QUICK_GRIDS if quick else GRIDS
+    store = ResultStore(out_dir / STORE_DIR)
+    target = {"solve": solve, "workers": workers, "scheduler": scheduler, "progress": progress, "raise_on_error": False}
+    run_chains(convergence_chains(grids), store, solve_chain=continuation_chain, **target)
+    run_chains(convergence_groups(grids), store, solve_chain=convergence_pass, skip_stored=False, **target)
+    plot_convergence(store, grids).savefig(out_dir / "convergence.png", dpi=FIGURE_DPI)
+    path = out_dir / "convergence.md"
+    path.write_text("# Grid convergence\n\n" + convergence_report(store, grids) + "\n")
     return path

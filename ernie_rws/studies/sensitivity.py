@@ -18,22 +18,21 @@ results the paper's studies hold.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
-from .figures import Reduction, pair_reduction, read_point, wheel_case
-from .paper import fig7, optimal_speed
+from ..config import ProblemConfig
+from .paper import LONG_STEP, fig7, optimal_speed
+from .readback import Reduction, optimal_reduction, step_reduction, wheel_case
 from .store import ResultStore
-from .sweep import Case, Study
+from .study import Case, Study
 
 # field -> values tried (the default of each is in the paper's studies)
 PARAMETERS: dict[str, tuple[float, ...]] = {"ra_over_kt2": (200.0, 350.0), "eta_pos": (1.25,), "clearance_scale": (1.0, 3.0)}
 QUICK_PARAMETERS: dict[str, tuple[float, ...]] = {"ra_over_kt2": (200.0,), "eta_pos": (1.25,), "clearance_scale": (3.0,)}
-DEFAULTS = {"ra_over_kt2": 319.0, "eta_pos": 1.0, "clearance_scale": 2.0}
+DEFAULTS = {name: getattr(ProblemConfig(), name) for name in PARAMETERS}  # the configuration's own defaults
 NAMES = {"ra_over_kt2": "R_a / k_t^2", "eta_pos": "eta_pos", "clearance_scale": "clearance scale k"}
 UNITS = {"ra_over_kt2": " W/(N m)^2", "eta_pos": "", "clearance_scale": ""}
-LONG_STEP = 1.0  # normalized step length of claim (b)
-LONG_STEP_CHAIN = (0.6, LONG_STEP)  # continuation towards it (points of the Fig. 7 grid)
+LONG_STEP_CHAIN = (0.6, LONG_STEP)  # continuation towards claim (b)'s step (points of the Fig. 7 grid)
 
 
 def _text(value) -> str:
@@ -45,17 +44,23 @@ class Variant:
     """One configuration field set to ``value`` (a number or a string); ``studies`` recompute the
     headline claims.
 
-    studies: an ``optimal`` study (claim a) and, unless only the optimal claim is recomputed, a
-    ``long-step`` study along LONG_STEP_CHAIN (claim b); each with a point-mass and a wheel case.
+    optimal: the study of claim (a); long_step: unless only the optimal claim is recomputed, the
+    study along LONG_STEP_CHAIN of claim (b); each with a point-mass and a wheel case.
     name: a label of its own (the formulation variants), else ``parameter = value``; wheel_only: the
     point-mass baseline keeps the default configuration (the field concerns the wheel alone).
     """
 
     parameter: str
     value: float | str
-    studies: tuple[Study, ...]
+    optimal: Study  # claim (a)
+    long_step: Study | None = None  # claim (b), None when only the optimal claim is recomputed
     name: str = ""
     wheel_only: bool = False
+
+    @property
+    def studies(self) -> tuple[Study, ...]:
+        """The variant's studies, to run."""
+        return (self.optimal,) if self.long_step is None else (self.optimal, self.long_step)
 
     @property
     def label(self) -> str:
@@ -69,7 +74,7 @@ class Variant:
 
     def study(self, kind: str) -> Study | None:
         """The variant's ``"optimal"`` or ``"long-step"`` study, if it has one."""
-        return next((s for s in self.studies if s.name.split("[")[0] == kind), None)
+        return {"optimal": self.optimal, "long-step": self.long_step}[kind]
 
 
 def _headline_cases(study: Study, default: Study | None = None) -> tuple[Case, ...]:
@@ -79,20 +84,20 @@ def _headline_cases(study: Study, default: Study | None = None) -> tuple[Case, .
 
 
 def variant_studies(parameter: str, value: float | str, quick: bool = False, long_step: bool = True,
-                    wheel_only: bool = False) -> tuple[Study, ...]:
+                    wheel_only: bool = False) -> tuple[Study, Study | None]:
     """The studies of one variant: the optimal gait and (``long_step``) the chain to d_s/l = 1.0;
     ``wheel_only``: the point-mass baseline at the default configuration."""
     tag = f"[{parameter}={_text(value)}]"
     optimal = optimal_speed(quick, **{parameter: value})
-    studies = [replace(optimal, name=f"optimal{tag}",
-                       cases=_headline_cases(optimal, optimal_speed(quick) if wheel_only else None),
-                       title=f"{optimal.title}, {parameter} = {_text(value)}")]
-    if long_step:
-        steps = fig7(quick, **{parameter: value})
-        studies.append(Study(f"long-step{tag}", "step-length", LONG_STEP_CHAIN,
-                             _headline_cases(steps, fig7(quick) if wheel_only else None),
-                             f"c_et towards d_s/l = {LONG_STEP:g}, {parameter} = {_text(value)}"))
-    return tuple(studies)
+    optimal = replace(optimal, name=f"optimal{tag}",
+                      cases=_headline_cases(optimal, optimal_speed(quick) if wheel_only else None),
+                      title=f"{optimal.title}, {parameter} = {_text(value)}")
+    if not long_step:
+        return optimal, None
+    steps = fig7(quick, **{parameter: value})
+    return optimal, Study(f"long-step{tag}", "step-length", LONG_STEP_CHAIN,
+                          _headline_cases(steps, fig7(quick) if wheel_only else None),
+                          f"c_et towards d_s/l = {LONG_STEP:g}, {parameter} = {_text(value)}")
 
 
 def sensitivity_variants(quick: bool = False, long_step: bool = False) -> list[Variant]:
@@ -103,40 +108,12 @@ def sensitivity_variants(quick: bool = False, long_step: bool = False) -> list[V
     chains more per variant; the full reproduction does, the quick one does not).
     """
     params = QUICK_PARAMETERS if quick else PARAMETERS
-    return [Variant(p, v, variant_studies(p, v, quick, long_step=long_step)) for p, values in params.items() for v in values]
+    return [Variant(p, v, *variant_studies(p, v, quick, long_step=long_step)) for p, values in params.items() for v in values]
 
 
 def sensitivity_studies(variants: list[Variant]) -> list[Study]:
     """Every study of the variants, to run."""
     return [s for v in variants for s in v.studies]
-
-
-# ----------------------------------------------------------------------------- the headline claims
-
-
-def optimal_reduction(store: ResultStore, study: Study | None) -> Reduction | None:
-    """Claim (a): the wheel's reduction at the optimal gait; None if the study has no such case."""
-    if study is None or wheel_case(study) is None:
-        return None
-    case = wheel_case(study)
-    base = study.case(case.baseline)
-    value = study.values[0]
-    return pair_reduction(read_point(store, case, value, study.config(case, value)),
-                          read_point(store, base, value, study.config(base, value)))
-
-
-def step_reduction(store: ResultStore, study: Study | None, step: float = LONG_STEP) -> Reduction | None:
-    """Claim (b): the wheel's reduction at normalized step ``step``; None if the study does not
-    hold that step (or that wheel)."""
-    if study is None or wheel_case(study) is None or study.axis != "step-length":
-        return None
-    value = next((v for v in study.values if math.isclose(v, step, abs_tol=1e-9)), None)
-    if value is None:
-        return None
-    case = wheel_case(study)
-    base = study.case(case.baseline)
-    return pair_reduction(read_point(store, case, value, study.config(case, value)),
-                          read_point(store, base, value, study.config(base, value)))
 
 
 @dataclass(frozen=True)
@@ -161,8 +138,6 @@ def sensitivity_rows(store: ResultStore, variants: list[Variant], studies: list[
     return rows
 
 
-# ----------------------------------------------------------------------------- formulation variants
-
 # (label, field, value, wheel only) of issue 10, item 7; the default of each field is the paper's row
 FORMULATION: tuple[tuple[str, str, float | str, bool], ...] = (
     ("(a) one N_r for every motor: wheel 91:1", "wheel_reduction", 91.0, True),
@@ -183,26 +158,5 @@ def formulation_variants(quick: bool = False) -> list[Variant]:
     """The labelled formulation variants of issue 10, item 7, each at the optimal gait and at
     d_s/l 1.0 (eta_neg 1); quick (CI): one variant each of (a), (d) and (f) at N = 30, optimal gait only."""
     rows = [r for r in FORMULATION if not quick or r[1] in QUICK_FORMULATION]
-    return [Variant(field, value, variant_studies(field, value, quick, long_step=not quick, wheel_only=wheel_only),
+    return [Variant(field, value, *variant_studies(field, value, quick, long_step=not quick, wheel_only=wheel_only),
                     name=label, wheel_only=wheel_only) for label, field, value, wheel_only in rows]
-
-
-def _cost_text(red: Reduction | None) -> tuple[str, str, str]:
-    """(reduction, point-mass c_et, wheel c_et) of a claim as table cells."""
-    if red is None:
-        return "not computed", "-", "-"
-    cost = [f"{p.cost:.4f}" if p.solved else p.state for p in (red.baseline, red.point)]
-    return (f"{red.percent:.1f} %" if red.state == "solved" else red.state), cost[0], cost[1]
-
-
-def formulation_table(store: ResultStore, variants: list[Variant], studies: list[Study]) -> str:
-    """Markdown: per formulation variant (and the default, from the paper's ``optimal`` and ``fig7``
-    studies) the wheel's c_et reduction at the optimal gait and at d_s/l 1.0 (eta_neg 1), with the
-    c_et of the point mass and of the wheel beside each."""
-    rows = sensitivity_rows(store, variants, studies)
-    header = ["variant", "reduction, optimal gait", "c_et point mass", "c_et RWS",
-              f"reduction, d_s/l {LONG_STEP:.1f}", "c_et point mass", "c_et RWS"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for r in rows:
-        lines.append("| " + " | ".join([r.label, *_cost_text(r.optimal), *_cost_text(r.long_step)]) + " |")
-    return "\n".join(lines) + "\n"
