@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from .errors import ConfigError
 from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, RPM, WHEEL, WHEEL_RADIUS, WHEEL_RATE_MAX, WHEEL_TORQUE_MAX
 
+MOTOR_RA_OVER_KT2 = 319.0  # [W/(N m)^2] R_a / k_t^2 of the Maxon RE 40 148877, the stand-in for the paper's 136212
 ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
 RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
 
@@ -100,7 +101,7 @@ class ProblemConfig:
     step_min: float = 0.1
     step_max: float = 2.0
 
-    ra_over_kt2: float = 319.0
+    ra_over_kt2: float = MOTOR_RA_OVER_KT2
     eta_pos: float = 1.0
     eta_neg_limbs: float = 0.0
     energy: str = "split"

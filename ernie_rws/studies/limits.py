@@ -233,9 +233,12 @@ class _Bisection:
 class LimitCase:
     """One configuration template of the limit study; ``baseline``: its point mass (wheels only)."""
 
-    label: str
     config: ProblemConfig
     baseline: ProblemConfig | None = None
+
+    @property
+    def label(self) -> str:
+        return case_label(self.config)
 
 
 @dataclass(frozen=True)
@@ -255,7 +258,7 @@ def limits_plan(quick: bool = False) -> LimitPlan:
     kw = {"N": QUICK_N} if quick else {}
     pm = point_mass(10.0, speed=None, **kw)
     wheels = [wheel(10.0, r, speed=None, **kw) for r in ((1.0,) if quick else REGENS)]
-    cases = (LimitCase(case_label(pm), pm),) + tuple(LimitCase(case_label(w), w, pm) for w in wheels)
+    cases = (LimitCase(pm),) + tuple(LimitCase(w, pm) for w in wheels)
     return LimitPlan(cases, LO, QUICK_HI if quick else HI, QUICK_TOL if quick else TOL, fig7(quick).values)
 
 
