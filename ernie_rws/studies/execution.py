@@ -102,6 +102,17 @@ class RunReport:
         """Points of the study that are not in the store after the run."""
         return self.n_points - self.n_stored
 
+    def absorb(self, later: RunReport) -> None:
+        """Add a later pass over the same store: its new points (those not stored before it), what it
+        solved, its errors and its time; a pass that revisits stored points adds only its work."""
+        self.n_points += later.n_points - later.n_done_before
+        self.n_stored += later.n_stored - later.n_done_before
+        self.n_solved += later.n_solved
+        self.n_infeasible += later.n_infeasible
+        self.elapsed += later.elapsed
+        self.pool_restarts += later.pool_restarts
+        self.errors += later.errors
+
 
 def run_chains(chains: Sequence[Sequence[ProblemConfig]], store: ResultStore | str | Path, *,
                solve: Solve | None = None, solve_chain: SolveChain = solve_chain, workers: int | None = None,

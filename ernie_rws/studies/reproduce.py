@@ -182,8 +182,8 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
 
 def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | None = None, scheduler: str | None = None,
                progress: bool = True) -> RunReport:
-    """Every pass of a reproduction into ``store`` (see :func:`reproduce`); returns the first pass's report
-    with the later passes' errors and time added."""
+    """Every pass of a reproduction into ``store`` (see :func:`reproduce`); returns one report of them all
+    (:meth:`RunReport.absorb`: the later passes' new points, solves, errors and time added to the first's)."""
     target = {"solve": solve, "workers": workers, "scheduler": scheduler, "progress": progress, "raise_on_error": False}
     run = run_chains(plan.chains(), store, solve_chain=continuation_chain, **target)
     # the multi-start search of the headline configurations (points of the studies): each point keeps the
@@ -199,8 +199,7 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
     third = run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target)
     fourth = run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target)
     for later in (second, third, fourth):
-        run.errors += later.errors
-        run.elapsed += later.elapsed
+        run.absorb(later)
     return run
 
 
