@@ -44,7 +44,8 @@ class ProblemConfig:
         wheel_radius: radius at which all of the wheel's mass sits [m].
         eta_neg_wheel: regenerative efficiency of the wheel motor, eta_neg in [0, 1] [-].
         wheel_reduction: gear ratio N_r of the wheel motor in eq. (12) [-], or None for the robot
-            description's (45.5, robots/ernie.urdf); 91 is eq. (14) as printed, one N_r for every motor.
+            description's (45.5, robots/ernie.urdf: the paper's text halves the wheel's reduction); 91 gives
+            the wheel the limbs' ratio (eq. (14) writes one symbol N_r for every motor).
     Transcription
         N: waypoints of the half step [-] (>= 3; 60 in the paper).
         speed: normalized speed v* = d_s / (T sqrt(g l)) [-], or None.
