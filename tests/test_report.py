@@ -10,13 +10,16 @@ import pytest
 from test_studies import REDUCTION, SMALL_WHEEL_REDUCTION, fill_store, plan_configs
 
 from ernie_rws.cli import main
-from ernie_rws.studies.claims import NOT_COMPUTED, all_points, claims, count_points, seed_wins
+from ernie_rws.studies.claims import NOT_COMPUTED, all_points, claims, count_points, seed_wins, time_step_census
 from ernie_rws.studies.figures import draw_figures
 from ernie_rws.studies.paper import paper_studies
-from ernie_rws.studies.report import write_report
+from ernie_rws.studies.report import time_step_section, write_report
 from ernie_rws.studies.reproduce import reproduction_plan
 from ernie_rws.studies.sensitivity import sensitivity_rows, sensitivity_studies, sensitivity_variants
 from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.study import Case, Study
+
+from _fake_solve import make_config, make_result
 
 NUMBER = re.compile(r"-?\d+(\.\d+)?")
 # the claims of Section III, each a row of the table (a substring of its first cell)
@@ -241,3 +244,17 @@ def test_why_section_states_the_headline_under_both_rules_and_what_reaches_the_p
             "paper's 8 % at the optimal gait (largest: 21.0 %)") in text
     assert "variant x its 20 % at d_s/l 1.0 (largest: 25.0 %)" in text
     assert "longest feasible step on the Fig. 7 grid: d_s/l 1.00 (infeasible at 1.25)" in text
+
+
+def test_time_step_census_lists_exactly_the_optima_on_h_max(tmp_path):
+    """An optimum whose time step equals h_max is listed by study and axis value; one below its h_max is not."""
+    store = ResultStore(tmp_path)
+    # the fake gait's time step is 0.4 s / (N - 1) = 0.1 s
+    study = Study("s", "speed", (0.2,), (Case("on the bound", make_config(h_max=0.1)),
+                                          Case("below it", make_config(h_max=0.2, added_mass=5.0))))
+    for case in study.cases:
+        store.put(make_result(study.config(case, 0.2)))
+    (census,) = time_step_census(store, [study])
+    assert census.n_solved == 2 and census.on_bound == {0.2: ["on the bound"]}
+    section = time_step_section(store, [study])
+    assert "| s | 1 of 2 | v* 0.2: on the bound |" in section and "below it" not in section

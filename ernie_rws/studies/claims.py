@@ -29,6 +29,7 @@ from .store import ResultStore
 from .study import Study
 
 NOT_COMPUTED = "not computed"
+H_MAX_RTOL = 1e-6  # [-] an optimum's time step this close to h_max sits on the bound
 SATURATION = 0.999  # |wheel rate| / wheel_rate_max at or above which the wheel is saturated
 
 
@@ -237,3 +238,33 @@ def seed_wins(store: ResultStore, studies: list[Study]) -> Counter:
     """How often each seed label produced the kept result of a wheel point (unique configurations)."""
     unique = {p.config.key(): p for p in all_points(store, studies) if p.config.has_wheel and p.solved}
     return Counter(label_kind(p.seed) for p in unique.values())  # the kind, not the source
+
+
+def on_time_step_bound(point: Point, rtol: float = H_MAX_RTOL) -> bool:
+    """Whether a solved point's time step sits on its configuration's h_max (Table I's bound on h)."""
+    return point.solved and point.h is not None and point.h >= point.config.h_max * (1 - rtol)
+
+
+@dataclass(frozen=True)
+class BoundCensus:
+    """The solved points of one study and, by axis value, those on h_max: ``{value: [case labels]}``."""
+
+    study: Study
+    n_solved: int
+    on_bound: dict[float, list[str]]
+
+    @property
+    def n_on_bound(self) -> int:
+        return sum(len(cases) for cases in self.on_bound.values())
+
+
+def time_step_census(store: ResultStore, studies: list[Study]) -> list[BoundCensus]:
+    """Per study, which optima sit on the time-step bound h_max (their c_et holds with that bound active)."""
+    out = []
+    for study in studies:
+        points = [p for pts in study_points(store, study).values() for p in pts]
+        on = {}
+        for p in sorted((p for p in points if on_time_step_bound(p)), key=lambda p: p.value):
+            on.setdefault(p.value, []).append(p.case)
+        out.append(BoundCensus(study, sum(p.solved for p in points), on))
+    return out

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .claims import claims
+from .claims import claims, time_step_census
 from .convergence import convergence_rows
 from .headline import by_case, summaries
 from .markdown import percent
@@ -124,12 +124,27 @@ def longest_step_sentence(store: ResultStore, studies: Sequence[Study]) -> str |
             f"infeasible at {PAPER_POINT_MASS_LIMIT:g}).")
 
 
+def time_step_sentences(studies: Sequence[Study], rule_studies: Sequence[Study], store: ResultStore) -> list[str]:
+    """Where Fig. 7's optima sit on the time-step bound h_max, under each rate rule."""
+    out = []
+    for group in (studies, rule_studies):
+        fig7 = next((s for s in group if s.name == "fig7"), None)
+        census = time_step_census(store, [fig7])[0] if fig7 is not None else None
+        if census is None or not census.n_on_bound:
+            continue
+        where = ", ".join(f"{v:g} ({len(cases)} of {len(fig7.cases)} cases)" for v, cases in census.on_bound.items())
+        out.append(f"Fig. 7, optimised under {fig7.cases[0].config.rate_rule}: the optima at d_s/l {where} sit on the "
+                   f"time-step bound h_max = {fig7.cases[0].config.h_max:g} s; the long-step costs and reductions there "
+                   "hold with that bound active (time-step bound section).")
+    return out
+
+
 def why_section(store: ResultStore, studies: Sequence[Study], rule_studies: Sequence[Study], grids: Sequence[int],
                 quick: bool = False, variants: Sequence[tuple[str, float | None, float | None]] = (),
                 extra: Sequence[str] = ()) -> str:
     """Markdown: the findings, one bullet each, from the store (see the module's docstring)."""
     bullets = [*rule_sentences(store, studies, rule_studies), *convergence_sentences(store, grids),
-               *search_sentences(store, quick)]
+               *search_sentences(store, quick), *time_step_sentences(studies, rule_studies, store)]
     step = longest_step_sentence(store, studies)
     if step is not None:
         bullets.append(step)

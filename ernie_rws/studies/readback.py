@@ -26,7 +26,8 @@ class Point:
 
     state: ``"solved"``, ``"infeasible"`` or ``"missing"``; cost, speed, step_length: c_et [-],
     v* [-] and d_s / l [-] of a solved point (None otherwise); status: the solver's status;
-    seed: the label of the attempt whose result was kept; attempts: the number of tries.
+    seed: the label of the attempt whose result was kept; attempts: the number of tries;
+    h: the time step of a solved point [s].
     """
 
     case: str
@@ -39,6 +40,7 @@ class Point:
     status: str | None = None
     seed: str | None = None
     attempts: int = 0
+    h: float | None = None
 
     @property
     def solved(self) -> bool:
@@ -66,13 +68,14 @@ def read_point(store: ResultStore, case: Case, value: float, config: ProblemConf
         if result is None or not result.success:
             return Point(case.label, value, config, INFEASIBLE, status=None if result is None else result.status, attempts=1)
         return Point(case.label, value, config, SOLVED, float(result.cost_of_transport), float(result.speed),
-                     float(result.step_length_normalized), result.status, result.seed, 1)
+                     float(result.step_length_normalized), result.status, result.seed, 1, float(result.h))
     attempts = len(record.get("attempts", []))
     if not record["success"]:
         return Point(case.label, value, config, INFEASIBLE, status=record["status"], attempts=attempts)
     fig = record["figures"]
     return Point(case.label, value, config, SOLVED, float(fig["cost_of_transport"]), float(fig["speed"]),
-                 float(fig["step_length"]), record["status"], kept_seed(record), attempts)
+                 float(fig["step_length"]), record["status"], kept_seed(record), attempts,
+                 None if fig.get("h") is None else float(fig["h"]))
 
 
 def study_points(store: ResultStore, study: Study) -> dict[str, list[Point]]:

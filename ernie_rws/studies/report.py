@@ -17,7 +17,17 @@ from pathlib import Path
 
 from ..config import RATE_RULES
 from .binding import Binding, binding_summary
-from .claims import NOT_COMPUTED, Claim, all_points, claims, count_points, reduction_text, seed_wins
+from .claims import (
+    H_MAX_RTOL,
+    NOT_COMPUTED,
+    Claim,
+    all_points,
+    claims,
+    count_points,
+    reduction_text,
+    seed_wins,
+    time_step_census,
+)
 from .convergence import CASES as CONVERGENCE_CASES
 from .convergence import GRIDS, converged_from, convergence_rows
 from .figures import figure_paths
@@ -294,7 +304,8 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
     lines = _head(store, out_dir, run) + _claims_sections(store, studies, rule_studies, every)
     if sensitivity is not None:
         note = ("Each variant changes one number the paper leaves open (PROBLEM.md); the default row is the paper's "
-                "studies above. 'not computed' at d_s/l 1.0: that run recomputed the optimal-gait claim only.")
+                "studies above." + (" 'not computed' at d_s/l 1.0: that run recomputed the optimal-gait claim only."
+                                    if any(v.long_step is None for v in sensitivity) else ""))
         lines += ["## Sensitivity of the headline claims", "", note, "", sensitivity_table(store, sensitivity, studies), ""]
     for title, body in sections:
         lines += [f"## {title}", "", body, ""]
@@ -356,3 +367,20 @@ def _counts_section(store: ResultStore, every: list[Study]) -> list[str]:
     return ["## Counts", "", counts_table(store, every), "", "Seed of the kept result, wheel points:", "",
             markdown_table(["seed", "wheel points"], [[k, n] for k, n in wins.most_common()]) if wins
             else f"*{NOT_COMPUTED}*", ""]
+
+
+def time_step_section(store: ResultStore, studies: list[Study]) -> str:
+    """Markdown: the optima of every study whose time step sits on Table I's bound h_max, by axis value."""
+    census = [c for c in time_step_census(store, studies) if c.n_on_bound]
+    intro = (f"Optima whose time step h sits on its bound h_max (within a relative {H_MAX_RTOL:g}; Table I's "
+             "0.05 s at N = 60, a half step of (N - 1) h_max = 2.95 s): there the optimum holds with that bound "
+             "active, and a larger h_max could lower its c_et.")
+    if not census:
+        return intro + "\n\nNo optimum of the studies sits on h_max."
+    rows = [[c.study.name + ("" if c.study.cases[0].config.rate_rule == "trapezoid"
+                             else f" [{c.study.cases[0].config.rate_rule}]"),
+             f"{c.n_on_bound} of {c.n_solved}",
+             "; ".join(f"{AXES[c.study.axis].symbol} {v:g}: {', '.join(cases)}" for v, cases in c.on_bound.items())]
+            for c in census]
+    return "\n".join([intro, "", markdown_table(["study", "optima on h_max", "where (axis value: cases)"], rows), "",
+                      "No other study's optimum sits on h_max."])

@@ -22,7 +22,15 @@ from .limits import LimitPlan, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
 from .readback import SOLVED
-from .report import convergence_report, formulation_table, limits_section, search_section, wheel_strategy_table, write_report
+from .report import (
+    convergence_report,
+    formulation_table,
+    limits_section,
+    search_section,
+    time_step_section,
+    wheel_strategy_table,
+    write_report,
+)
 from .sensitivity import Variant, formulation_variants, sensitivity_rows, sensitivity_studies, sensitivity_variants
 from .store import ResultStore
 from .study import Study, without_covered
@@ -104,6 +112,7 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
                    "where the change applies to it. The default row is the paper's studies.\n\n"
                    + formulation_table(store, plan.formulation, plan.studies))
     sections = [("Grid convergence", convergence), ("Formulation variants", formulation)]
+    sections.append(("The time-step bound", time_step_section(store, plan.runs())))
     found = stored_limits(plan.limits, store) if plan.limits is not None else []
     if found:
         figure = _save(plot_limits(found), out_dir, "limits")
@@ -115,9 +124,11 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
 
 def _why(store: ResultStore, plan: Plan, found: list) -> str:
     """The findings, from the formulation variants' headline reductions and the complete bisections."""
+    # a variant that is the rule studies' setting (optimised under w_i = v_i) is that setting, not another
+    rows = zip(sensitivity_rows(store, plan.formulation, plan.studies)[1:], plan.formulation)
     variants = [(r.label, r.optimal.percent if r.optimal is not None and r.optimal.state == SOLVED else None,
                  r.long_step.percent if r.long_step is not None and r.long_step.state == SOLVED else None)
-                for r in sensitivity_rows(store, plan.formulation, plan.studies)[1:]]
+                for r, v in rows if not (plan.rule_studies and v.parameter == "rate_rule")]
     extra = [f"{lim.label}: longest feasible d_s/l {lim.last_feasible:.3g}"
              + (f", infeasible at {lim.first_infeasible:.3g} with every seed" if lim.first_infeasible is not None
                 else " (every trial feasible, up to the bracket's top)") + " (feasibility limit)."

@@ -1,0 +1,110 @@
+"""The elastic (phase-1) feasibility problem: is there any gait of a configuration at all?
+
+The gait NLP's objective is switched off and every constraint row gets two slacks, s+ and s- >= 0,
+so that g(x) - s+ + s- lies within [lbg, ubg]; the problem minimises the l1 violation sum(s+ + s-)
+(each row in its own units) under the variable bounds, at the final complementarity relaxation.
+It always has a feasible point, so IPOPT converges rather than wandering (a gait solve from an
+infeasible configuration ran 3000-5000 iterations before giving up). A configuration is judged
+infeasible from a seed when the optimal violation stays above a tolerance; the rows still violated
+name the constraints that make it so.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..config import FINAL_EPS_MARGIN, ProblemConfig
+from ..result import GaitResult
+from ..seed import Seed, pendulum_seed, seed_from_result
+from ..solve import GaitSolver, build_solver
+from ..transcription import Transcription
+from .binding import GROUP_NAMES
+
+VIOLATION_TOL = 1e-6  # l1 violation (sum over the rows, each in its own units) above which no gait exists
+ELASTIC_IPOPT = {"mu_strategy": "adaptive", "max_iter": 1000, "max_cpu_time": 60.0}  # [s] CPU time per verdict
+_ELASTIC: dict[int, ca.Function] = {}  # the elastic IPOPT instance of each transcription (by id)
+
+
+@dataclass(frozen=True)
+class ElasticVerdict:
+    """The elastic problem of one configuration from one seed.
+
+    violation: the optimal l1 violation; worst: ``(constraint group, its l1 violation)`` of the groups
+    still violated, largest first; status and iterations: IPOPT's; seconds: wall time of the solve [s].
+    """
+
+    config: ProblemConfig
+    seed: str
+    violation: float
+    status: str
+    iterations: int
+    seconds: float
+    worst: tuple[tuple[str, float], ...]
+    tol: float = VIOLATION_TOL
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the constraints can be met (to ``tol``) from this seed's basin."""
+        return self.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and self.violation <= self.tol
+
+    @property
+    def converged(self) -> bool:
+        """Whether IPOPT found the elastic optimum (only then does a violation above ``tol`` prove anything)."""
+        return self.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def elastic_solver(solver: GaitSolver) -> ca.Function:
+    """The elastic problem's IPOPT instance for ``solver``'s transcription (built on first use)."""
+    tr = solver.transcription
+    if id(tr) not in _ELASTIC:
+        x, p, g = tr.nlp["x"], tr.nlp["p"], tr.nlp["g"]
+        n = g.shape[0]
+        sp, sm = ca.MX.sym("s_plus", n), ca.MX.sym("s_minus", n)
+        nlp = {"x": ca.vertcat(x, sp, sm), "p": p, "f": ca.sum1(sp + sm), "g": g - sp + sm}
+        opts = {"ipopt": {**solver.config.ipopt_options(), **ELASTIC_IPOPT}, "print_time": False}
+        _ELASTIC[id(tr)] = ca.nlpsol("ernie_elastic", "ipopt", nlp, opts)
+    return _ELASTIC[id(tr)]
+
+
+def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None, label: str = "built-in",
+                    tol: float = VIOLATION_TOL) -> ElasticVerdict:
+    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed)."""
+    solver = build_solver(config, compiled=False)
+    tr = solver.transcription
+    guess = pendulum_seed(config, solver.robot) if seed is None else (
+        seed_from_result(seed, config, solver.robot) if isinstance(seed, GaitResult) else seed)
+    x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
+    p = tr.parameters(FINAL_EPS_MARGIN * config.complementarity_tol, config)
+    g0 = np.asarray(tr.functions["g"](x0, p)).ravel()
+    sp0, sm0 = np.maximum(g0 - tr.ubg, 0.0), np.maximum(tr.lbg - g0, 0.0)
+    n = len(g0)
+    ipopt = elastic_solver(solver)
+    t0 = time.perf_counter()
+    sol = ipopt(x0=np.concatenate([x0, sp0, sm0]), p=p, lbg=tr.lbg, ubg=tr.ubg,
+                lbx=np.concatenate([tr.lbx, np.zeros(2 * n)]), ubx=np.concatenate([tr.ubx, np.full(2 * n, np.inf)]))
+    seconds = time.perf_counter() - t0
+    stats = ipopt.stats()
+    x = np.asarray(sol["x"]).ravel()[: len(x0)]
+    return ElasticVerdict(config, label, _violation(tr, x, p), stats.get("return_status", "unknown"),
+                          int(stats.get("iter_count", 0)), seconds, _worst_groups(tr, x, p), tol)
+
+
+def _row_violations(tr: Transcription, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    g = np.asarray(tr.functions["g"](x, p)).ravel()
+    return np.maximum(np.maximum(tr.lbg - g, g - tr.ubg), 0.0)
+
+
+def _violation(tr: Transcription, x: np.ndarray, p: np.ndarray) -> float:
+    """The l1 violation of the constraints at ``x`` (the slacks' optimum, recomputed from x itself)."""
+    return float(_row_violations(tr, x, p).sum())
+
+
+def _worst_groups(tr: Transcription, x: np.ndarray, p: np.ndarray, top: int = 3) -> tuple[tuple[str, float], ...]:
+    viol = _row_violations(tr, x, p)
+    by_group = [(GROUP_NAMES.get(grp.name, (grp.name, False))[0], float(viol[grp.start:grp.stop].sum()))
+                for grp in tr.groups]
+    return tuple(sorted((g for g in by_group if g[1] > 0.0), key=lambda g: -g[1])[:top])
