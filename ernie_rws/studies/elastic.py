@@ -24,8 +24,15 @@ from ..solve import GaitSolver, build_solver
 from ..transcription import Transcription
 from .binding import GROUP_NAMES
 
-VIOLATION_TOL = 1e-6  # l1 violation (sum over the rows, each in its own units) above which no gait exists
-ELASTIC_IPOPT = {"mu_strategy": "adaptive", "max_iter": 1000, "max_cpu_time": 60.0}  # [s] CPU time per verdict
+# l1 violation (sum over the rows, each in its own units) above which no gait exists. Measured (N = 20, 30):
+# feasible steps end at 1e-7-2e-6 (IPOPT's per-row tolerances summed over ~2000 rows), infeasible ones at 0.1-1.3
+VIOLATION_TOL = 1e-4
+# IPOPT on the elastic problem: started near the seed with a small barrier parameter and tight bound pushes,
+# no gradient scaling (the slacks are in the rows' own units). Measured from a converged N = 20 optimum:
+# 193 iterations to 9e-8 (20 s); with IPOPT's defaults 611 iterations to 0.04 (127 s), an elastic local optimum
+ELASTIC_IPOPT = {"mu_strategy": "adaptive", "mu_init": 1e-6, "warm_start_init_point": "yes", "bound_push": 1e-9,
+                 "bound_frac": 1e-9, "slack_bound_push": 1e-9, "slack_bound_frac": 1e-9, "nlp_scaling_method": "none",
+                 "max_iter": 1000, "max_cpu_time": 300.0}  # [s] CPU time per verdict
 _ELASTIC: dict[int, ca.Function] = {}  # the elastic IPOPT instance of each transcription (by id)
 
 

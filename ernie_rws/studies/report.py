@@ -226,7 +226,9 @@ def wheel_strategy_table(store: ResultStore | str | Path, quick: bool = False) -
         rows.append([sc.case, number(best), sc.best_strategy or "-", number(kick), str(sc.n_kick), extra, str(sc.n_reversed)])
     rule = (f"A profile counts as a kick before touchdown when its largest positive wheel torque in the last "
             f"{int(round(100 * (1 - KICK_WINDOW)))} % of the step is at least {int(100 * KICK_FRACTION)} % of its "
-            "largest |u_w| over the step (10 kg wheel, eta_neg 1).")
+            "largest |u_w| over the step (10 kg wheel, eta_neg 1). u_w is the motor's torque on the wheel about +y; "
+            "the torso receives -u_w, so a torque that pitches the body forward over the stance foot (about +y) is "
+            "u_w < 0, a reversed kick.")
     return "\n".join([rule, "", markdown_table(
         ["case", "best c_et", "best's shape", "best kick c_et", "kick-shaped results", "kick vs best",
          "reversed-kick results"], rows)])
