@@ -131,7 +131,7 @@ def long_functions(max_lines: int = MAX_LINES) -> list[tuple[str, int]]:
     for path in sorted(PACKAGE.rglob("*.py")):
         tree = ast.parse(path.read_text(encoding="utf-8"))
 
-        def walk(node, prefix=""):
+        def walk(node, prefix="", path=path):
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
                     start = min([child.lineno] + [d.lineno for d in child.decorator_list])
