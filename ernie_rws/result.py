@@ -35,6 +35,13 @@ class GaitResult:
     ``cost_of_transport_smooth`` the value with the C1 eta blend of width ``config.eta_band``.
     ``energy_by_rule``: E [J] under each rate rule of eq. (14) ("trapezoid", "backward-euler").
     ``duals``: IPOPT's multipliers (bounds, constraints) at the last iterate, for warm starts.
+
+    A gait of the hybrid transcription (``config.transcription == "hybrid"``) holds its 2 N + 1
+    collocation points (knots and midpoints, spacing h / 2: ``h`` is that spacing), the last one just
+    before the touchdown; ``impact`` holds the rest of its solution: ``v_plus`` (nv) the velocity after
+    the impact [m/s, rad/s], ``impulse`` (2) the touchdown impulse (x, z) [N s], ``a`` (2 N + 1, nv) the
+    accelerations at the points [m/s^2, rad/s^2]. Its energy is Simpson's rule along the collocation
+    polynomials; ``energy_by_rule`` is then empty (there is no rate rule).
     """
 
     config: ProblemConfig
@@ -63,6 +70,7 @@ class GaitResult:
     seed: str = ""
     energy_by_rule: dict[str, float] = field(default_factory=dict)
     duals: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    impact: dict | None = field(default=None, repr=False)
 
     # -- derived figures -------------------------------------------------------------------
     @property
@@ -122,6 +130,7 @@ class GaitResult:
             "added_mass": float(self.config.extra_mass),
             "energy_model": self.config.energy,
             "rate_rule": self.config.rate_rule,
+            "transcription": self.config.transcription,
             "cost_of_transport": float(self.cost_of_transport),
             "cost_of_transport_smooth": float(self.cost_of_transport_smooth),
             "energy": float(self.energy),
@@ -145,11 +154,13 @@ class GaitResult:
         verdict = "OPTIMAL" if self.is_optimal() else "NOT CONVERGED (not an optimum)"
         rules = self.cost_of_transport_by_rule()
         other = "".join(f", {rule} {c:.5f}" for rule, c in rules.items() if rule != self.config.rate_rule)
+        energy_model = (f"{self.config.rate_rule} rates, {self.config.energy} energy{other}; smoothed eta {s['cost_of_transport_smooth']:.5f}"
+                        if self.config.transcription == "contact-implicit" else
+                        f"hybrid transcription, {self.config.N} Hermite-Simpson intervals: Simpson's rule along the collocation polynomials")
         lines = [
             f"{verdict}: {s['status']} after {s['iterations']} IPOPT iterations in {s['solve_time_s']:.1f} s",
             f"  robot {s['robot']} (+{s['added_mass']:g} kg), total mass {s['total_mass']:.1f} kg, seed {s['seed'] or 'built-in'}",
-            f"  cost of transport c_et  {s['cost_of_transport']:.5f}   ({self.config.rate_rule} rates, {self.config.energy} energy"
-            f"{other}; smoothed eta {s['cost_of_transport_smooth']:.5f})",
+            f"  cost of transport c_et  {s['cost_of_transport']:.5f}   ({energy_model})",
             f"  normalized speed        {s['speed']:.4f}",
             f"  normalized step length  {s['step_length']:.4f}   ({s['step_length_m']:.3f} m, h = {1000 * s['h']:.2f} ms)",
             f"  energy per half step    {s['energy']:.3f} J   ("
@@ -183,6 +194,7 @@ class GaitResult:
             "total_mass": self.total_mass,
             "energy_per_motor": [float(e) for e in self.energy_per_motor],
             "energy_by_rule": {k: float(v) for k, v in self.energy_by_rule.items()},
+            **({"impact": {k: np.asarray(v, dtype=float).tolist() for k, v in self.impact.items()}} if self.impact else {}),
             "urdf": self.urdf,
         }
 
@@ -253,8 +265,10 @@ def load_gait(path: str | Path) -> GaitResult:
             if not np.all(np.isfinite(arrays[k])):
                 raise GaitFileError(path, f"array {k!r} holds NaN or inf")
         config = ProblemConfig.from_dict(meta["config"])
-        if config.N != N:
-            raise GaitFileError(path, f"{N} waypoints in the arrays but N={config.N} in the configuration")
+        points = 2 * config.N + 1 if config.transcription == "hybrid" else config.N
+        if points != N:
+            raise GaitFileError(path, f"{N} points in the arrays but N={config.N} in the configuration "
+                                      f"({config.transcription}: {points} points)")
         solver, figures = meta["solver"], meta["figures"]
         return GaitResult(
             config=config, **arrays, **names, urdf=meta["urdf"], total_mass=float(meta["total_mass"]),
@@ -266,6 +280,7 @@ def load_gait(path: str | Path) -> GaitResult:
             cost_of_transport_smooth=float(figures["cost_of_transport_smooth"]),
             stages=list(solver.get("stages", [])), seed=str(solver.get("seed", "")),
             energy_by_rule={str(k): float(v) for k, v in meta.get("energy_by_rule", {}).items()}, duals=duals,
+            impact={k: np.asarray(v, dtype=float) for k, v in meta["impact"].items()} if "impact" in meta else None,
         )
     except GaitFileError:
         raise
