@@ -10,7 +10,8 @@ The modules, each importing only those before it in this list (``python tools/ch
   ``execution`` (``run_chains`` on a pool or a Dask cluster), ``search`` (multi-start),
   ``optima`` (distinct local optima), ``headline`` (the searched configurations), ``strategy``
   (the wheel's torque profile), ``limits`` (feasibility bisection), ``binding`` (binding
-  constraints), ``convergence`` (grid study), ``sensitivity`` (variants);
+  constraints), ``elastic`` (the phase-1 feasibility verdict), ``convergence`` (grid study),
+  ``sensitivity`` (variants);
 - what is read back: ``readback`` (points, reductions), ``figures``, ``claims`` (claims and counts
   as data), ``report`` (all the markdown), ``findings`` (the "why" sentences), ``reproduce``
   (the plan and its passes).
