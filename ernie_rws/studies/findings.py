@@ -54,8 +54,8 @@ def rule_sentences(store: ResultStore, studies: Sequence[Study], rule_studies: S
             e = result.energy_by_rule
             hidden = 100.0 * (e["backward-euler"] / e["trapezoid"] - 1.0)
             out.append(f"The point mass's optimal gait does {e['backward-euler']:.1f} J per half step at w_i = v_i, "
-                       f"{hidden:.0f} % more than the {e['trapezoid']:.1f} J the trapezoid rule books: the optimiser "
-                       "is paid for work it does not count, mostly around touchdown.")
+                       f"{hidden:.0f} % more than the {e['trapezoid']:.1f} J the trapezoid rule books for the same "
+                       "gait (optimal-gait table).")
     return out
 
 
