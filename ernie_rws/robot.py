@@ -22,16 +22,20 @@ from .errors import RobotDescriptionError
 ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 BASE_URDF = ROBOTS_DIR / "ernie.urdf"
 
-ROBOT_KINDS = ("base", "point-mass", "wheel")
+WHEEL = "wheel"  # the one home of the wheel's name: robot kind, link, coordinate and actuator
+ROBOT_KINDS = ("base", "point-mass", WHEEL)
 
 LEGS = ("left", "right")  # leg 1 (stance in the half step) is the left leg
 REQUIRED_LINKS = ("torso", "left_thigh", "left_shank", "left_foot", "right_thigh", "right_shank", "right_foot")
 REQUIRED_JOINTS = ("left_hip", "left_knee", "left_foot_joint", "right_hip", "right_knee", "right_foot_joint")
 FOOT_FRAMES = ("left_foot", "right_foot")
-WHEEL_LINK, WHEEL_JOINT = "wheel", "wheel_joint"
+WHEEL_LINK, WHEEL_JOINT = WHEEL, f"{WHEEL}_joint"
 
 WHEEL_REDUCTION = 45.5  # Section II-A: half the limb reduction on the wheel motor
 WHEEL_RADIUS = 0.10  # [m] Table I
+RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+WHEEL_TORQUE_MAX = 20.0  # [N m] Table I; the default of ProblemConfig.wheel_torque_max
+WHEEL_RATE_MAX = 240 * RPM  # [rad/s] Table I, relative to the torso; the default of ProblemConfig.wheel_rate_max
 
 
 @dataclass(frozen=True)
@@ -258,8 +262,6 @@ def wheel_axle_inertia(mass: float, radius: float) -> float:
 
 def _add_wheel(urdf: yourdfpy.URDF, mass: float, radius: float) -> None:
     """A disc on the hip axis with all of its mass at ``radius`` (Section II-A), with Table I's limits."""
-    from .config import WHEEL_RATE_MAX, WHEEL_TORQUE_MAX  # the configuration owns the limits
-
     axle = wheel_axle_inertia(mass, radius)
     inertial = yourdfpy.Inertial(origin=np.eye(4), mass=mass, inertia=np.diag([axle / 2, axle, axle / 2]))
     disc = np.eye(4)
