@@ -17,7 +17,8 @@ def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gai
 
     save_gait(point_mass_gait, seed)
     out = tmp_path / "pm.npz"
-    code = main(["optimize", "--robot", "point-mass", "--speed", "0.19", "--seed", str(seed), "--out", str(out), "--json"])
+    code = main(["optimize", "--robot", "point-mass", "--speed", "0.19", "-N", str(point_mass_gait.N), "--seed", str(seed),
+                 "--out", str(out), "--json"])  # the fixture's grid: its solver is built already
     last = capsys.readouterr().out.strip().splitlines()[-1]
     summary = json.loads(last)
     for key in ("success", "status", "cost_of_transport", "speed", "step_length", "iterations", "solve_time_s",

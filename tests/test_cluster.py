@@ -179,6 +179,7 @@ def test_this_machine_can_hide_the_client_folder_from_the_workers():
                     "the cluster tests ran with workers that could see it")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cluster", [0.3], indirect=True)  # [s] per fake solve: the kill lands mid-chain
 def test_a_worker_killed_mid_run_is_replaced_and_nothing_is_lost_or_duplicated(cluster):
     """SIGKILL of the worker running the chain: Dask reschedules it on the other worker, which resumes from
@@ -205,6 +206,7 @@ def test_a_worker_killed_mid_run_is_replaced_and_nothing_is_lost_or_duplicated(c
     assert len(after) == len(set(after))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cluster", [0.3], indirect=True)
 def test_a_killed_client_leaves_its_chain_stopped_on_the_cluster(cluster):
     """SIGKILL of the client mid-sweep: within seconds no worker runs its chain any more, and a re-run of

@@ -27,7 +27,6 @@ MAX_LINES = 60
 ALLOWED = {
     "simulate/run.py:Walker.run": "the walking loop of ernie_rws/simulate/, refactored by the simulation work",
     "simulate/report.py:_markdown": "the stability report of ernie_rws/simulate/, refactored by the simulation work",
-    "transcription/hybrid.py:build_hybrid_transcription": "the hybrid transcription, new on main (the lead's work)",
 }
 
 

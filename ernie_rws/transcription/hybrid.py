@@ -37,7 +37,7 @@ and unpack), so it compiles through :mod:`ernie_rws.codegen` and its cache.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -49,7 +49,7 @@ from ..errors import ConfigError
 from ..model import GRAVITY, LEG_LENGTH, ErnieModel
 from . import constraints as C
 from .energy import WHEEL_JOINT_NAME, motor_constants, motor_reductions, split_power
-from .problem import DERIVATIVE_OPTIONS, H_SCALE, LAM_SCALE, OBJECTIVE_SCALE, PARAMETERS, SLACK_SCALE, U_SCALE, Group
+from .problem import DERIVATIVE_OPTIONS, H_SCALE, LAM_SCALE, NLP, OBJECTIVE_SCALE, PARAMETERS, SLACK_SCALE, U_SCALE, stack_groups
 
 A_SCALE = 10.0  # [rad/s^2, m/s^2] accelerations
 IMPULSE_SCALE = 10.0  # [N s] the touchdown impulse
@@ -107,21 +107,8 @@ class HybridLayout:
 
 
 @dataclass
-class HybridTranscription:
-    """The hybrid NLP of one problem structure, with bounds and (un)packing."""
-
-    config: ProblemConfig
-    robot: ErnieModel
-    dyn: Dynamics
-    mode: str
-    layout: HybridLayout
-    nlp: dict
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    groups: list[Group]
-    functions: dict[str, ca.Function] = field(default_factory=dict)
+class HybridTranscription(NLP):
+    """The hybrid NLP of one problem structure, with bounds and (un)packing (``layout``: a :class:`HybridLayout`)."""
 
     @property
     def points(self) -> int:
@@ -158,14 +145,6 @@ class HybridTranscription:
         target = cfg.speed if self.mode == "speed" else cfg.step_length if self.mode == "step_length" else 0.0
         return np.array([0.0, target, cfg.eta_band, *[getattr(cfg, name) for name in PARAMETERS[3:]]], dtype=float)
 
-    def violations(self, x, p) -> dict[str, float]:
-        """Largest violation of each named constraint group (0 when satisfied)."""
-        g = np.asarray(self.functions["g"](x, p)).ravel()
-        viol = np.maximum(np.maximum(self.lbg - g, 0.0), np.maximum(g - self.ubg, 0.0))
-        out = {grp.name: float(viol[grp.start : grp.stop].max(initial=0.0)) for grp in self.groups}
-        xv = np.asarray(x, dtype=float).ravel()
-        out["variable_bounds"] = float(np.maximum(np.maximum(self.lbx - xv, xv - self.ubx), 0.0).max())
-        return out
 
 
 def hybrid_layout(config: ProblemConfig, robot: ErnieModel) -> HybridLayout:
@@ -307,22 +286,28 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     v_plus = X[n * L.block : n * L.block + L.nv]
     impulse = IMPULSE_SCALE * X[n * L.block + L.nv : n * L.block + L.nv + 2]
     h = H_SCALE * X[-1]
-    c = p[3:]
-    Pt = point_function(config, robot, dyn, L).map(n)(w=W, c=c)
-    fractions, times = mesh(N, config.mesh_grading)
-    defects = interval_function(L).map(N)(w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h * ca.DM(fractions).T)["defect"]
-    q_end, v_end = W[L.q, -1], W[L.v, -1]
-    imp = impact_function(config, robot, dyn)(q=q_end, v_minus=v_end, v_plus=v_plus, Lambda=impulse, m=p[PARAMETERS.index("added_mass")])
+    Pt = point_function(config, robot, dyn, L).map(n)(w=W, c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
-    T = N * h
+    g, groups, lbg, ubg = stack_groups(_phase(config, L, W, h, Pt) + _impact(config, robot, dyn, L, W, v_plus, impulse, p)
+                                       + _progress(config, d_s, N * h, p))
+    E = h / 6.0 * ca.mtimes(Pt["power"], ca.DM(simpson_weights(N, config.mesh_grading)))  # Simpson's rule [J]
+    mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
+    cet = E / (mass * GRAVITY * d_s)
+    functions = {"g": ca.Function("g", [X, p], [g]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet]),
+                 "energy": ca.Function("energy", [X, p], [E])}
+    lbx, ubx = _bounds(config, robot, L)
+    return HybridTranscription(config, robot, dyn, _mode(config), L, {"x": X, "p": p, "f": OBJECTIVE_SCALE * cet, "g": g},
+                               lbx, ubx, lbg, ubg, groups, functions)
 
-    clearance = C.clearance(times, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(n)
-    P = robot.swap_legs()
-    skip = {ix} | ({robot.index("wheel")} if robot.has_wheel else set())
-    keep = [j for j in range(L.nv) if j not in skip]
-    dq = W[L.q, 0] - ca.DM(P) @ q_end
-    mu = p[PARAMETERS.index("mu")]
+
+def _phase(config: ProblemConfig, L: HybridLayout, W, h, Pt) -> list:
+    """The single-support phase: collocation, pinned-stance dynamics, contact force (6)-(7), swing
+    clearance (11) and touchdown, Table I's limb angles, the energy split."""
+    N = config.N
+    fractions, times = mesh(N, config.mesh_grading)
+    defects = interval_function(L).map(N)(w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h * ca.DM(fractions).T)["defect"]
+    clearance = C.clearance(times, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(2 * N + 1)
     parts = [
         ("collocation", defects, 0.0, 0.0),
         ("dynamics", Pt["dynamics"], 0.0, 0.0),
@@ -333,41 +318,36 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
         ("touchdown", Pt["feet"][2 * SWING + 1, -1], 0.0, 0.0),
         ("thigh_angle", Pt["thigh"], -config.limb_angle_max, config.limb_angle_max),
         ("shank_angle", Pt["shank"], -config.limb_angle_max, config.limb_angle_max),
+    ]
+    return parts + ([("energy_split", Pt["slack"], 0.0, np.inf)] if L.ns else [])
+
+
+def _impact(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: HybridLayout, W, v_plus, impulse, p) -> list:
+    """The rigid, perfectly plastic touchdown, then the leg swap into periodicity (but x_h and the wheel angle)."""
+    q_end, v_end = W[L.q, -1], W[L.v, -1]
+    imp = impact_function(config, robot, dyn)(q=q_end, v_minus=v_end, v_plus=v_plus, Lambda=impulse, m=p[PARAMETERS.index("added_mass")])
+    P = robot.swap_legs()
+    skip = {robot.index("x_h")} | ({robot.index("wheel")} if robot.has_wheel else set())
+    keep = [j for j in range(L.nv) if j not in skip]
+    dq = W[L.q, 0] - ca.DM(P) @ q_end
+    return [
         ("impact_momentum", imp["momentum"], 0.0, 0.0),
         ("impact_new_stance_at_rest", imp["new_stance_velocity"], 0.0, 0.0),
         ("impact_old_stance_lifts", imp["old_stance_lift"], 0.0, np.inf),
-        ("impact_friction_cone", C.friction_cone(impulse[0], impulse[1], mu), 0.0, np.inf),
+        ("impact_friction_cone", C.friction_cone(impulse[0], impulse[1], p[PARAMETERS.index("mu")]), 0.0, np.inf),
         ("periodicity", ca.vertcat(dq[keep], W[L.v, 0] - ca.DM(P) @ v_plus), 0.0, 0.0),
-        ("step_length", d_s, config.step_min, config.step_max),
     ]
+
+
+def _progress(config: ProblemConfig, d_s, T, p) -> list:
+    """Table I's step bounds, and the study's fixed speed or step length (p[1])."""
+    parts = [("step_length", d_s, config.step_min, config.step_max)]
     mode = _mode(config)
     if mode == "speed":
         parts.append(("speed", d_s - p[1] * T * math.sqrt(GRAVITY * LEG_LENGTH), 0.0, 0.0))
     elif mode == "step_length":
         parts.append(("fixed_step_length", d_s - p[1] * LEG_LENGTH, 0.0, 0.0))
-    if L.ns:
-        parts.append(("energy_split", Pt["slack"], 0.0, np.inf))
-
-    groups, exprs, lbg, ubg, start = [], [], [], [], 0
-    for name, expr, lo, hi in parts:
-        expr = ca.vec(expr)
-        k = expr.shape[0]
-        groups.append(Group(name, start, start + k))
-        exprs.append(expr)
-        lbg.append(np.broadcast_to(lo, k).astype(float))
-        ubg.append(np.broadcast_to(hi, k).astype(float))
-        start += k
-    g = ca.vertcat(*exprs)
-
-    power = Pt["power"]  # (1, n) [W]
-    E = h / 6.0 * ca.mtimes(power, ca.DM(simpson_weights(N, config.mesh_grading)))  # Simpson's rule on each interval [J]
-    mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
-    cet = E / (mass * GRAVITY * d_s)
-    functions = {"g": ca.Function("g", [X, p], [g]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet]),
-                 "energy": ca.Function("energy", [X, p], [E])}
-    lbx, ubx = _bounds(config, robot, L)
-    return HybridTranscription(config, robot, dyn, mode, L, {"x": X, "p": p, "f": OBJECTIVE_SCALE * cet, "g": g},
-                               lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), groups, functions)
+    return parts
 
 
 def mesh(N: int, grading: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -99,14 +99,15 @@ class Group:
 
 
 @dataclass
-class Transcription:
-    """The NLP of one problem structure, with bounds, parameters and (un)packing."""
+class NLP:
+    """What every transcription's NLP has: its CasADi graph (``nlp``: x, p, f, g), bounds, named
+    constraint groups and numeric functions."""
 
     config: ProblemConfig
     robot: ErnieModel
     dyn: Dynamics
     mode: str  # "speed", "step_length" or "free"
-    layout: Layout
+    layout: object
     nlp: dict
     lbx: np.ndarray
     ubx: np.ndarray
@@ -114,6 +115,20 @@ class Transcription:
     ubg: np.ndarray
     groups: list[Group]
     functions: dict[str, ca.Function] = field(default_factory=dict)
+
+    def violations(self, x, p) -> dict[str, float]:
+        """Largest violation of each named constraint group and of the variable bounds (0 when satisfied)."""
+        g = np.asarray(self.functions["g"](x, p)).ravel()
+        viol = np.maximum(np.maximum(self.lbg - g, 0.0), np.maximum(g - self.ubg, 0.0))
+        out = {grp.name: float(viol[grp.start : grp.stop].max(initial=0.0)) for grp in self.groups}
+        xv = np.asarray(x, dtype=float).ravel()
+        out["variable_bounds"] = float(np.maximum(np.maximum(self.lbx - xv, xv - self.ubx), 0.0).max())
+        return out
+
+
+@dataclass
+class Transcription(NLP):
+    """The contact-implicit NLP of one problem structure, with bounds, parameters and (un)packing."""
 
     # layout ------------------------------------------------------------------------------
     @property
@@ -178,16 +193,18 @@ class Transcription:
         constants = [getattr(cfg, name) for name in PARAMETERS[3:]]
         return np.array([eps, target, cfg.eta_band if delta is None else delta, *constants], dtype=float)
 
-    def violations(self, x, p) -> dict[str, float]:
-        """Largest violation of each named constraint group (0 when satisfied)."""
-        g = np.asarray(self.functions["g"](x, p)).ravel()
-        lo = np.maximum(self.lbg - g, 0.0)
-        hi = np.maximum(g - self.ubg, 0.0)
-        viol = np.maximum(lo, hi)
-        out = {grp.name: float(viol[grp.start : grp.stop].max(initial=0.0)) for grp in self.groups}
-        xv = np.asarray(x, dtype=float).ravel()
-        out["variable_bounds"] = float(np.maximum(np.maximum(self.lbx - xv, xv - self.ubx), 0.0).max())
-        return out
+def stack_groups(parts) -> tuple[ca.MX, list[Group], np.ndarray, np.ndarray]:
+    """(name, expression, lower, upper) parts to the constraint vector g, its named groups and bounds."""
+    groups, exprs, lbg, ubg, start = [], [], [], [], 0
+    for name, expr, lb, ub in parts:
+        expr = ca.vec(expr)
+        n = expr.shape[0]
+        groups.append(Group(name, start, start + n))
+        exprs.append(expr)
+        lbg.append(np.broadcast_to(lb, n).astype(float))
+        ubg.append(np.broadcast_to(ub, n).astype(float))
+        start += n
+    return ca.vertcat(*exprs), groups, np.concatenate(lbg), np.concatenate(ubg)
 
 
 def mode_of(config: ProblemConfig) -> str:
@@ -401,16 +418,7 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     grid = _Grid(config, robot, L, W, h, p[0], p[1], P, Iv, slip, d_s)
 
     parts = [part for builder in GROUPS for part in builder(grid)]
-    groups, exprs, lbg, ubg, start = [], [], [], [], 0
-    for name, expr, lb, ub in parts:
-        expr = ca.vec(expr)
-        n = expr.shape[0]
-        groups.append(Group(name, start, start + n))
-        exprs.append(expr)
-        lbg.append(np.broadcast_to(lb, n).astype(float))
-        ubg.append(np.broadcast_to(ub, n).astype(float))
-        start += n
-    g = ca.vertcat(*exprs)
+    g, groups, lbg, ubg = stack_groups(parts)
 
     E = h * ca.sum2(Iv["power"])  # eqs. (12)-(14) [J]
     mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
@@ -423,4 +431,4 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     }
     lbx, ubx = _bounds(config, robot, L)
     return Transcription(config, robot, dyn, mode_of(config), L, {"x": X, "p": p, "f": OBJECTIVE_SCALE * cet, "g": g},
-                         lbx, ubx, np.concatenate(lbg), np.concatenate(ubg), groups, functions)
+                         lbx, ubx, lbg, ubg, groups, functions)
