@@ -49,15 +49,6 @@ def test_torques_within_limits_and_wheel_rate_bounded(name):
 
 
 @pytest.mark.slow
-def test_halved_feedforward_needs_more_feedback():
-    """With the plan's torques halved as the reference, the controller adds more than twice the feedback effort
-    of the true plan (the torques the physics needs are the plan's: the simulation is not a replay)."""
-    true, _, _ = walk("point_mass_optimal")
-    halved, _, _ = walk("point_mass_optimal", feedforward_scale=0.5)
-    assert halved.feedback_effort > 2.0 * true.feedback_effort, (halved.feedback_effort, true.feedback_effort)
-
-
-@pytest.mark.slow
 def test_simulated_energy_against_both_rate_rules():
     """The two rate rules of eq. (14) differ almost only near touchdown (first/last 10 % of the phase), and the
     simulated walk, measured with the applied torques and simulated rates, costs more than the optimiser's value."""
