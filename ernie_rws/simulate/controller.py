@@ -27,14 +27,30 @@ The law, at every control step (canonical frame: leg 1 in stance):
 - output dynamics: ydd = S a + h_d'(theta) (Jdot v)_x - h_d''(theta) thetad^2 with S = H - h_d' J_theta;
 - solve (S A) u = -Kp y - Kd yd - (the rest) for the four limb torques.
 
-The wheel robot's fifth row (its fifth motor) is one of two:
+The wheel robot's fifth row (its fifth motor) is one of ``WHEEL_MODES``:
 
-- ``wheel_feedback=False``: the wheel's rate follows the plan's rate at the current phase,
+- ``"plan"``: the wheel's rate follows the plan's rate at the current phase,
   wd = d/dt w_plan(theta) - k_w (w - w_plan) (the wheel does only what the optimiser planned);
-- ``wheel_feedback=True``: the wheel regulates the zero dynamics, the one state the limb motors
+- ``"phase"``: the wheel regulates the zero dynamics, the one state the limb motors
   cannot reach: wd = d/dt w_plan(theta) - k_w (w - w_plan) - k_theta (thetad_plan(theta) - thetad). A slow
   robot spins the wheel backwards, whose reaction torque tips the body forwards over the stance foot.
-  The k_w term returns the wheel to its planned rate, which bounds it.
+  The k_w term returns the wheel to its planned rate, which bounds it;
+- ``"balance"``: the wheel balances the body about the stance foot: it takes up the body's angular
+  momentum error. With L the robot's angular momentum about the stance foot and S = I_w (pitchd + w)
+  the wheel's spin about its axle, the body's share L - S should be the nominal orbit's L_b(theta) at
+  the same phase, and the wheel's rate the nominal orbit's w_n(theta). The nominal orbit is the
+  undisturbed closed loop of the ``"plan"`` mode on the nominal model (``run.balance_reference``), not
+  the backward-Euler plan: along the plan, the simulated L - S differs from the plan's by up to 1.2
+  kg m^2/s within a half step (measured), half the wheel's whole capacity I_w w_max = 2.5 kg m^2/s, and
+  a wheel balancing against it ran at its rate bound and fell. With the wheel at w_n the body's error
+  would be E = L - L_b(theta) - I_w (pitchd + w_n(theta)); the wheel takes it up: its rate target is
+  w_des = w_n + (E - E_bias) / I_w, held within ``gains.wheel_rate_use`` of its rate limit, tracked as
+  wd = d/dt w_n + k_bal (w_des - w). E_bias is a washout: at each section it moves by ``gains.washout``
+  towards that section's E, so that a lasting error (a changed ground height, a model error) is handed
+  back to the body over a few half steps instead of parking the wheel at its rate limit. With the body
+  held at its nominal momentum, the phase rate no longer shows an energy deficit; the push-off's PI
+  (``update_push_off``) therefore acts on -E / L_b in this mode, so that the deficit the wheel holds is
+  made up by the stance knee. The wheel torque saturates at its limit like every other.
 
 Every torque saturates at its Table I limit (``limits``). The plan's torques at the current phase
 are the feedforward against which the feedback effort is measured: computed torque does not use them,
@@ -48,8 +64,20 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ConfigError
 from ..model import ErnieModel
-from .reference import Reference
+from .reference import Reference, wheel_axle_inertia
+
+WHEEL_MODES = ("plan", "phase", "balance")
+
+
+@dataclass(frozen=True)
+class BalanceReference:
+    """The nominal closed-loop orbit the ``"balance"`` mode holds: functions of theta [m] of the body's angular
+    momentum about the stance foot without the wheel's spin [kg m^2/s] and of the wheel's rate [rad/s]."""
+
+    body_momentum: object
+    wheel_rate: object
 
 
 @dataclass(frozen=True)
@@ -58,7 +86,7 @@ class ControllerGains:
 
     kp [1/s^2], kd [1/s]: ydd = -kp y - kd yd (critically damped at 20 rad/s by default).
     k_wheel [1/s]: wheel-rate return to the plan. k_theta [rad/s^2 per m/s]: wheel feedback on the
-    phase rate (used with ``wheel_feedback``).
+    phase rate (``"phase"`` mode). k_balance, washout, wheel_rate_use: the ``"balance"`` mode.
     """
 
     kp: float = 400.0
@@ -70,6 +98,9 @@ class ControllerGains:
     k_push_p: float = 0.1  # [rad per unit relative phase-rate error] its proportional gain
     push_max: float = 0.35  # [rad] bound of the push-off offset
     push_start: float = 0.5  # [-] phase progress where the push-off offset starts to ramp in
+    k_balance: float = 20.0  # [1/s] wheel-rate tracking of the balance target ("balance" mode)
+    washout: float = 0.3  # [-] share of the momentum error moved into the balance mode's bias at each section
+    wheel_rate_use: float = 0.8  # [-] share of the wheel's rate limit the balance target may use
 
 
 class WalkingController:
@@ -80,10 +111,28 @@ class WalkingController:
     """
 
     def __init__(self, robot: ErnieModel, reference: Reference, limits: np.ndarray, gains: ControllerGains | None = None,
-                 wheel_feedback: bool = True):
+                 wheel_mode: str = "phase", wheel_rate_max: float | None = None, balance: BalanceReference | None = None):
+        if wheel_mode not in WHEEL_MODES:
+            raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
         self.robot, self.ref, self.limits = robot, reference, np.asarray(limits, dtype=float)
         self.gains = gains or ControllerGains()
-        self.wheel_feedback = bool(wheel_feedback) and robot.has_wheel
+        self.wheel_mode = wheel_mode
+        if wheel_mode == "balance" and robot.has_wheel and balance is None:
+            raise ConfigError("balance", None, "the nominal orbit's BalanceReference for wheel_mode 'balance'")
+        self.balance = balance
+        self.wheel_rate_max = wheel_rate_max
+        self.inertia = wheel_axle_inertia(robot) if robot.has_wheel else 0.0
+        self.ipitch = robot.index("pitch")
+        # to_pinocchio_q's index maps, once (it loops over the joints at every call)
+        copy_q, copy_v, rev_q, rev_v = [], [], [], []
+        for j in self.robot.model.joints[1:]:
+            if j.nq == j.nv:
+                copy_q += range(j.idx_q, j.idx_q + j.nq)
+                copy_v += range(j.idx_v, j.idx_v + j.nv)
+            else:
+                rev_q.append(j.idx_q)
+                rev_v.append(j.idx_v)
+        self._maps = (np.array(copy_q, int), np.array(copy_v, int), np.array(rev_q, int), np.array(rev_v, int))
         self.model = robot.model
         self.data = self.model.createData()
         self.foot = self.model.getFrameId(robot.foot_frames[0])
@@ -96,6 +145,7 @@ class WalkingController:
         self.correction: tuple | None = None
         self.push_off = 0.0  # [rad] event-based offset of the stance knee in late stance (negative: extension)
         self.push_int = 0.0  # [rad] its integral part (a state of the closed loop)
+        self.momentum_bias = 0.0  # [kg m^2/s] the balance mode's washout (a state of the closed loop)
         self.knee_row = list(reference.output_index).index(robot.index("left_knee"))
 
     def start_step(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -118,16 +168,31 @@ class WalkingController:
         during its last interval only)."""
         g = self.gains
         theta, thetad = self._theta(q, v)
-        plan = float(self.ref.theta_rate(theta)[0])
-        e = (plan - thetad) / plan
+        if self.wheel_mode == "balance" and self.balance is not None:
+            # the wheel holds the body at the nominal momentum: the energy deficit shows in E, not in thetad
+            qp = self._qp(q)
+            pin.framesForwardKinematics(self.model, self.data, qp)
+            error = self._momentum_error(qp, v, theta, float(self.balance.wheel_rate.value(theta)))
+            e = -error / abs(float(self.balance.body_momentum.value(theta)))
+        else:
+            plan = float(self.ref.theta_rate.value(theta))
+            e = (plan - thetad) / plan
         self.push_int = float(np.clip(self.push_int - g.k_push * e, -g.push_max, g.push_max))
         self.push_off = float(np.clip(self.push_int - g.k_push_p * e, -g.push_max, g.push_max))
+
+    def _qp(self, q: np.ndarray) -> np.ndarray:
+        """``ErnieModel.to_pinocchio_q`` through precomputed index maps."""
+        cq, cv, rq, rv = self._maps
+        out = np.empty(self.model.nq)
+        out[cq] = q[cv]
+        out[rq], out[rq + 1] = np.cos(q[rv]), np.sin(q[rv])
+        return out
 
     def clear_step(self) -> None:
         self.correction = None
 
     def _theta(self, q, v):
-        qp = self.robot.to_pinocchio_q(q)
+        qp = self._qp(q)
         pin.computeJointJacobians(self.model, self.data, qp)
         pin.updateFramePlacements(self.model, self.data)
         J = pin.getFrameJacobian(self.model, self.data, self.foot, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -161,13 +226,13 @@ class WalkingController:
 
     def phase(self, q: np.ndarray) -> float:
         """theta = x_h - x of the stance foot [m] (canonical q)."""
-        pin.framesForwardKinematics(self.model, self.data, self.robot.to_pinocchio_q(q))
+        pin.framesForwardKinematics(self.model, self.data, self._qp(q))
         return float(q[self.ix] - self.data.oMf[self.foot].translation[0])
 
     def compute(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """Torques u [N m], feedforward u_ff [N m], phase theta [m] at the canonical state (q, v)."""
         model, data = self.model, self.data
-        qp = self.robot.to_pinocchio_q(q)
+        qp = self._qp(q)
         M = pin.crba(model, data, qp)
         M = np.triu(M) + np.triu(M, 1).T
         b = pin.nonLinearEffects(model, data, qp, v)
@@ -197,12 +262,40 @@ class WalkingController:
         rows, targets = [S @ A], [rhs]
         if self.iw is not None:
             w_plan, dw_plan, _ = self.ref.wheel_rate(theta)
-            wd = float(dw_plan[()] * thetad) - g.k_wheel * (v[self.iw] - float(w_plan))
-            if self.wheel_feedback:
-                wd -= g.k_theta * (float(self.ref.theta_rate(theta)[0]) - thetad)
+            w_plan, dw_plan = float(w_plan), float(dw_plan)
+            if self.wheel_mode == "balance":
+                w_n, dw_n, _ = self.balance.wheel_rate(theta)
+                w_n, dw_n = float(w_n), float(dw_n)
+                error = self._momentum_error(qp, v, theta, w_n) - self.momentum_bias
+                bound = g.wheel_rate_use * self.wheel_rate_max
+                w_des = float(np.clip(w_n + error / self.inertia, -bound, bound))
+                wd = dw_n * thetad + g.k_balance * (w_des - v[self.iw])
+            else:
+                wd = dw_plan * thetad - g.k_wheel * (v[self.iw] - w_plan)
+                if self.wheel_mode == "phase":
+                    wd -= g.k_theta * (float(self.ref.theta_rate.value(theta)) - thetad)
             rows.append(A[self.iw][None, :])
             targets.append(np.array([wd - a0[self.iw]]))
         u = np.linalg.solve(np.vstack(rows), np.concatenate(targets))
         u = np.clip(u, -self.limits, self.limits)
-        u_ff = self.ref.torque.s(min(max(theta, self.ref.torque.x0), self.ref.torque.x1))  # held, not extrapolated
+        u_ff = self.ref.torque.value(theta)  # held, not extrapolated
         return u, np.asarray(u_ff), theta
+
+    def _momentum_error(self, qp: np.ndarray, v: np.ndarray, theta: float, w_plan: float) -> float:
+        """E = L - L_b(theta) - I_w (pitchd + w_plan) [kg m^2/s] (see the module docstring); needs compute()'s
+        frame placements at the same configuration."""
+        model, data = self.model, self.data
+        h = pin.computeCentroidalMomentum(model, data, qp, v)
+        r = data.com[0] - data.oMf[self.foot].translation
+        L = float(h.angular[1] + r[2] * h.linear[0] - r[0] * h.linear[2])
+        return L - float(self.balance.body_momentum.value(theta)) - self.inertia * (float(v[self.ipitch]) + w_plan)
+
+    def update_balance(self, q: np.ndarray, v: np.ndarray) -> None:
+        """The balance mode's washout, once per half step at the section (canonical state)."""
+        if self.wheel_mode != "balance":
+            return
+        qp = self._qp(q)
+        pin.framesForwardKinematics(self.model, self.data, qp)
+        theta = float(q[self.ix] - self.data.oMf[self.foot].translation[0])
+        error = self._momentum_error(qp, v, theta, float(self.balance.wheel_rate.value(theta)))
+        self.momentum_bias += self.gains.washout * (error - self.momentum_bias)

@@ -1,76 +1,125 @@
 """Walking the gait in MuJoCo: the hybrid loop (stance phases, touchdown events, leg swap), pushes,
-terrain steps, and the recorded trajectory.
+terrain, model errors, fall criteria, and the recorded trajectory.
 
 A :class:`Walker` holds the plant (MuJoCo), the controller (on the nominal Pinocchio model) and
 the hybrid state: which leg is in stance. The controller works in the gait file's canonical frame
 (leg 1, the left, in stance); on a right-leg stance the state is mirrored in and the torques out.
 
-Events (checked at every simulation step of ``SimOptions.timestep``):
+Events, checked at every simulation step of ``SimOptions.timestep``, located within the step so that
+the stride map is a continuous function of the state (``stability.py`` needs that):
 
-- touchdown: the swing foot's sphere touches the ground after half the planned phase range, having
-  left it since the stance began; the legs swap roles;
-- fall: hip below ``FALL_HIP_HEIGHT``, torso pitch beyond ``FALL_PITCH``, a half step longer than
-  ``MAX_STEP_FACTOR`` times the plan's or shorter than ``MIN_STEP_FRACTION`` of its length, or the
-  wheel beyond ``WHEEL_RATE_FACTOR`` times its limit;
-- mid-stance: the phase crosses ``MID_STANCE`` of its range (pushes and Poincare sections).
+- touchdown: the swing foot, armed after ``TOUCHDOWN_ARM`` of the phase range and having left the
+  ground, is predicted to reach the ground within the next step; a partial step of the fraction
+  that takes it ``TOUCHDOWN_DEPTH`` below the ground's surface is taken, the contact begins at once
+  and the legs swap roles there (not at the first full step with contact, which quantised the event
+  to the 2e-4 s step);
+- section: the phase progress crosses ``MID_STANCE``; the state there is interpolated between the
+  two simulation steps around the crossing, and the controller's push-off is updated from it,
+  exactly once per half step whatever the perturbation does to the phase afterwards;
+- pushes: at a given phase progress of a given half step, a force impulse / ``PUSH_DURATION`` on x_h;
+- terrain: at the section of a given half step, the ground beyond half a step length ahead of the
+  stance foot is laid at a given height (the next touchdown lands there);
+- falls (:data:`FALL_MODES`, checked at the control rate): hip low, torso pitch beyond ``FALL_PITCH``, stance-foot slip beyond
+  ``FALL_SLIP``, stance-foot lift-off beyond ``FALL_LIFT``, a knee beyond its stop by
+  ``FALL_KNEE``, a swing-foot scuff before the touchdown arm lasting ``SCUFF_STALL``, a stall (no
+  touchdown after ``MAX_STEP_FACTOR`` T), a shuffle (a half step under ``MIN_STEP_FRACTION`` of the
+  plan's length), the wheel beyond ``WHEEL_RATE_FACTOR`` times its rate limit.
+
+Model errors of the controller's view (the plant's errors are in :class:`~.model.SimOptions`):
+Gaussian noise on the joint rates it reads (``rate_noise`` [rad/s], seeded), and an actuation delay
+(``delay`` [s], whole simulation steps) between its torque command and the motors.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
+from ..errors import ConfigError, SimulationError
 from ..model import ErnieModel, build_model
 from ..result import GaitResult
 from ..transcription.energy import motor_constants
-from .controller import ControllerGains, WalkingController
+from .controller import WHEEL_MODES, BalanceReference, ControllerGains, WalkingController
 from .model import MujocoRobot, SimOptions, build_mujoco
-from .reference import Reference, build_reference
+from .reference import Reference, angular_momentum_about_foot, build_reference, wheel_axle_inertia
 
 CONTROL_PERIOD = 5  # simulation steps per control update (1 kHz at the default 2e-4 s step)
 IMPACT_WINDOW = 0.01  # [s] after a touchdown the post-impact correction follows the state (the soft impact's duration)
 TOUCHDOWN_ARM = 0.5  # [-] phase progress before which a swing-foot contact is a scuff, not a touchdown
+TOUCHDOWN_DEPTH = 2e-6  # [m] the located touchdown puts the foot this far below the surface (the contact is on at once)
 EDGE = 0.1  # [-] phase progress near either touchdown (s < EDGE or s > 1 - EDGE) whose energy is also booked apart
-MID_STANCE = 0.5  # [-] phase progress of the Poincare section and of the pushes
-FALL_HIP_HEIGHT = 0.35  # [m]
-FALL_PITCH = 0.6  # [rad]
+MID_STANCE = 0.5  # [-] phase progress of the Poincare section
+FALL_HIP_HEIGHT = 0.35  # [m] hip above the ground under the stance foot
+FALL_PITCH = 0.3  # [rad] |torso pitch| (the plan keeps it within 0.1)
+FALL_SLIP = 0.005  # [m] stance-foot travel along the ground since its touchdown
+FALL_LIFT = 0.002  # [m] stance foot above the ground (its sphere rests about 0.1 mm into it)
+FALL_KNEE = 0.02  # [rad] knee extension beyond its hardstop (the soft joint limit yields a few mrad under load)
+SCUFF_STALL = 0.02  # [s] swing-foot contact before the touchdown arm lasting this long stalls the swing
 MAX_STEP_FACTOR = 3.0  # [-] a half step this many times the planned duration is a stall
 WHEEL_RATE_FACTOR = 2.0  # [-] the wheel beyond twice its rate limit has run away
 MIN_STEP_FRACTION = 0.5  # [-] a half step shorter than this share of the planned step length is a shuffle: a fall
 PUSH_DURATION = 0.01  # [s] a push of impulse p [N s] is a force p / PUSH_DURATION on x_h for this long
+BALANCE_SETTLE = 10  # half steps of the nominal walk before the one the balance reference is taken from
+FALL_MODES = ("hip_low", "pitch", "slip", "lift_off", "knee_stop", "scuff", "stall", "shuffle", "wheel_runaway")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Push:
-    """A horizontal impulse [N s] at the hip (positive forwards), at mid-stance of half step ``step``."""
+    """A horizontal impulse [N s] at the hip (positive forwards) in half step ``step`` (counted from 0),
+    when the phase progress crosses ``phase`` [-] (default mid-stance)."""
 
     impulse: float
     step: int
+    phase: float = MID_STANCE
+
+    def __post_init__(self):
+        if not (isinstance(self.impulse, (int, float)) and np.isfinite(self.impulse)):
+            raise ConfigError("Push.impulse", self.impulse, "a finite impulse [N s]")
+        if not (isinstance(self.phase, (int, float)) and 0.0 <= self.phase < 1.0):
+            raise ConfigError("Push.phase", self.phase, "a phase progress in [0, 1)")
 
 
-@dataclass
+@dataclass(frozen=True)
 class TerrainStep:
-    """A ground height change [m] (positive up) under the touchdown that ends half step ``step``."""
+    """The ground at ``height`` [m] (absolute, positive up) from half a step length ahead of the stance foot,
+    laid at the section of half step ``step``: the touchdown that ends that half step lands on it."""
 
     height: float
     step: int
+
+    def __post_init__(self):
+        if not (isinstance(self.height, (int, float)) and abs(self.height) <= 0.2):
+            raise ConfigError("TerrainStep.height", self.height, "a ground height in [-0.2, 0.2] m")
+
+
+def rough_terrain(sigma: float, seed: int, first_step: int, half_steps: int) -> tuple[TerrainStep, ...]:
+    """Every foothold of half steps ``first_step`` .. ``first_step + half_steps - 1`` at a height drawn from
+    N(0, sigma) [m], independently (numpy's default generator, seeded by ``seed``)."""
+    if not (isinstance(sigma, (int, float)) and 0.0 <= sigma <= 0.05):
+        raise ConfigError("rough terrain sigma", sigma, "a standard deviation in [0, 0.05] m")
+    heights = np.random.default_rng(seed).normal(0.0, sigma, half_steps)
+    return tuple(TerrainStep(float(np.clip(z, -0.2, 0.2)), first_step + k) for k, z in enumerate(heights))
 
 
 @dataclass
 class Snapshot:
     """A full simulation state at an event: MuJoCo time [s], qpos, qvel, stance leg (0 left, 1 right),
-    half steps completed, and the stance foot's x [m]."""
+    half steps completed; the controller's push-off integral before the section's update; the half step's
+    start time [s], hip x [m] and stance-foot x at its touchdown [m]."""
 
     time: float
     qpos: np.ndarray
     qvel: np.ndarray
     stance: int
     step: int
-    push_off: float = 0.0  # [rad] the controller's integral push-off state before the section's event
+    push_off: float = 0.0
     step_t0: float = 0.0
     step_x0: float = 0.0
+    foot_x0: float = 0.0
+    momentum_bias: float = 0.0  # [kg m^2/s] the balance controller's washout before the section's update
 
 
 @dataclass
@@ -86,13 +135,16 @@ class HalfStep:
     energy_edge: np.ndarray  # [J] per motor, the part spent within EDGE of either end of the phase range
     peak_torque: np.ndarray  # [N m] per motor
     peak_rate: np.ndarray  # [rad/s] per motor (joint rate; the wheel's relative to the torso)
+    slip: float = 0.0  # [m] largest stance-foot travel since its touchdown
+    peak_pitch: float = 0.0  # [rad] largest |torso pitch|
 
 
 @dataclass(eq=False)
 class WalkLog:
     """What a walk recorded, at every control update: time [s], q, v (toolkit order), torque u and
-    feedforward u_ff [N m] (toolkit actuator order), stance leg; the half steps; the mid-stance
-    snapshots; why it stopped."""
+    feedforward u_ff [N m] (toolkit actuator order), stance leg; the half steps; the section
+    snapshots (interpolated at the crossing); why it stopped: ``fall_mode`` (one of FALL_MODES, or
+    "" without a fall) and ``fall_step`` (the half step, counted from 1, in which it fell)."""
 
     t: list = field(default_factory=list)
     q: list = field(default_factory=list)
@@ -104,19 +156,33 @@ class WalkLog:
     mid_stance: list[Snapshot] = field(default_factory=list)
     stop_reason: str = ""
     fell: bool = False
+    fall_mode: str = ""
+    fall_step: int = 0
+    energy: float = 0.0  # [J] all motors, eqs. (12)-(13), over the whole walk (also a partial last half step)
+    wheel_energy: float = 0.0  # [J] the wheel motor's share
 
 
 class Walker:
     """The closed loop: plant, controller, hybrid state. See the module docstring.
 
-    gait: the optimal half step; options: MuJoCo settings (and the plant's torso mass error);
-    wheel_feedback: the wheel robot's fifth row (see :mod:`.controller`); feedforward_scale: scales
-    the plan's torques used as the reference feedforward (1 = the plan).
+    gait: the optimal half step; options: MuJoCo settings (and the plant's model errors);
+    wheel_mode: the wheel robot's fifth row (``WHEEL_MODES`` of :mod:`.controller`); feedforward_scale:
+    scales the plan's torques used as the reference feedforward (1 = the plan); rate_noise [rad/s]:
+    standard deviation of the noise on the joint rates the controller reads; delay [s]: actuation delay;
+    seed: of the noise; balance: the ``"balance"`` mode's nominal orbit (default: ``balance_reference(gait)``,
+    computed on the nominal plant, so a plant with model errors is balanced about the nominal orbit).
     """
 
     def __init__(self, gait: GaitResult, options: SimOptions | None = None, gains: ControllerGains | None = None,
-                 wheel_feedback: bool = True, feedforward_scale: float = 1.0, robot: ErnieModel | None = None,
-                 speed_correction: bool = True):
+                 wheel_mode: str = "phase", feedforward_scale: float = 1.0, robot: ErnieModel | None = None,
+                 speed_correction: bool = True, rate_noise: float = 0.0, delay: float = 0.0, seed: int = 0,
+                 balance: BalanceReference | None = None):
+        if wheel_mode not in WHEEL_MODES:
+            raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
+        if not (isinstance(rate_noise, (int, float)) and 0.0 <= rate_noise < 10.0):
+            raise ConfigError("rate_noise", rate_noise, "a standard deviation in [0, 10) rad/s")
+        if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
+            raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
         self.gait = gait
         self.speed_correction = speed_correction
         self.robot = robot or build_model(gait.urdf)
@@ -125,12 +191,18 @@ class Walker:
         cfg = gait.config
         limits = np.array([cfg.wheel_torque_max if n == "wheel" else cfg.joint_torque_max for n in self.robot.actuator_names])
         self.limits = np.minimum(limits, self.sim.limits)
-        self.controller = WalkingController(self.robot, self.ref, self.limits, gains, wheel_feedback)
+        rate_limit = cfg.wheel_rate_max if self.robot.has_wheel else None
+        self.wheel_mode = wheel_mode if self.robot.has_wheel else "none"
+        if self.wheel_mode == "balance" and balance is None:
+            balance = balance_reference(gait, gains)
+        self.controller = WalkingController(self.robot, self.ref, self.limits, gains, wheel_mode, wheel_rate_max=rate_limit,
+                                            balance=balance)
         self.P = self.robot.swap_legs()
         names = self.robot.actuator_names
         swap = {"left_hip": "right_hip", "right_hip": "left_hip", "left_knee": "right_knee", "right_knee": "left_knee"}
         self.Pu = np.eye(len(names))[[names.index(swap.get(n, n)) for n in names]]
         self.act_dofs = self.sim.dof_index[[self.robot.index(n) for n in names]]
+        self.joint_coords = np.array([self.robot.index(n) for n in names])  # the rates a joint encoder measures
         motors = motor_constants(cfg, self.robot)  # eqs. (12)-(13), per actuator
         self.resistive = motors.resistive  # R_a / (k_t N_r)^2 [W/(N m)^2]
         self.eta_pos = np.full(len(names), motors.eta_pos)
@@ -138,60 +210,76 @@ class Walker:
         self.ix, self.ipitch = self.robot.index("x_h"), self.robot.index("pitch")
         self.iz = self.robot.index("z_h")
         self.iw = self.robot.index("wheel") if self.robot.has_wheel else None
+        self.knee_q = [int(self.sim.qpos_index[self.robot.index(n)]) for n in ("left_knee", "right_knee")]
+        self.rate_noise, self.rng = float(rate_noise), np.random.default_rng(seed)
+        self.delay_steps = int(round(delay / self.sim.model.opt.timestep))
         self.data = self.sim.data
         self.stance = 0
         self.step = 0
         self.step_t0 = 0.0
         self.step_x0 = 0.0
+        self.foot_x0 = 0.0
         self.after_touchdown = True  # the current stance began with a touchdown (not a restored snapshot)
         self.swing_lifted = False  # the swing foot has left the ground since the stance began
+        self.section_seen = False  # the section event of this half step has happened
 
     # -- state --------------------------------------------------------------------------------
     def reset_to_plan(self) -> None:
-        """The plan's waypoint 1 (canonical, left stance): touchdown, with the pre-impact velocity."""
+        """The plan's waypoint 1 (canonical, left stance): touchdown, with the pre-impact velocity; flat ground."""
         order = [self.gait.coordinate_names.index(n) for n in self.robot.coordinate_names]
         q, v = self.gait.q[0, order].copy(), self.gait.v[0, order].copy()
         mujoco.mj_resetData(self.sim.model, self.data)
+        self.sim.reset_ground(self.data)
         self.sim.set_state(q, v)
         self.stance, self.step = 0, 0
         self.step_t0, self.step_x0, self.after_touchdown = 0.0, float(q[self.ix]), True
+        self.foot_x0 = float(self.data.xpos[self.sim.foot_bodies[0]][0])
         self.controller.clear_step()
-        self.controller.push_off = self.controller.push_int = 0.0
+        self.controller.push_off = self.controller.push_int = self.controller.momentum_bias = 0.0
         self.swing_lifted = False
+        self.section_seen = False
 
-    def snapshot(self) -> Snapshot:
-        return Snapshot(float(self.data.time), self.data.qpos.copy(), self.data.qvel.copy(), self.stance, self.step,
-                        self.controller.push_int, self.step_t0, self.step_x0)
+    def snapshot(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None, time: float | None = None) -> Snapshot:
+        d = self.data
+        return Snapshot(float(d.time if time is None else time), (d.qpos if qpos is None else qpos).copy(),
+                        (d.qvel if qvel is None else qvel).copy(), self.stance, self.step, self.controller.push_int,
+                        self.step_t0, self.step_x0, self.foot_x0, self.controller.momentum_bias)
 
-    def _at_section(self) -> None:
-        """The mid-stance event: the controller's speed correction (see ``WalkingController.update_push_off``)."""
+    def _at_section(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """The section event: the controller's speed correction (``WalkingController.update_push_off``), once."""
+        self.section_seen = True
+        q, v = self.canonical(np.asarray(qpos)[self.sim.qpos_index]), self.canonical(np.asarray(qvel)[self.sim.dof_index])
         if self.speed_correction:
-            self.controller.update_push_off(self.canonical(self.sim.q(self.data)), self.canonical(self.sim.v(self.data)))
+            self.controller.update_push_off(q, v)
+        self.controller.update_balance(q, v)
 
     def restore(self, snap: Snapshot) -> None:
-        """Continue from a mid-stance snapshot (its half step's start time and hip position included)."""
+        """Continue from a section snapshot on flat ground (its half step's start time and hip position included)."""
         mujoco.mj_resetData(self.sim.model, self.data)
+        self.sim.reset_ground(self.data)
         self.data.time = snap.time
         self.data.qpos[:] = snap.qpos
         self.data.qvel[:] = snap.qvel
         mujoco.mj_forward(self.sim.model, self.data)
         self.stance, self.step = snap.stance, snap.step
-        self.step_t0, self.step_x0 = snap.step_t0, snap.step_x0
+        self.step_t0, self.step_x0, self.foot_x0 = snap.step_t0, snap.step_x0, snap.foot_x0
         self.after_touchdown = True  # mid-stance: the post-impact window (IMPACT_WINDOW) is long past
         self.controller.clear_step()  # and the post-impact correction has faded out (MID_STANCE > blend)
         self.controller.push_int = self.controller.push_off = snap.push_off
+        self.controller.momentum_bias = snap.momentum_bias
         self.swing_lifted = True  # at mid-stance the swing foot is in the air
-        self._at_section()  # a snapshot is taken at the section, before its event
+        self._at_section(snap.qpos, snap.qvel)  # a snapshot is taken at the section, before its event
 
     def canonical(self, x: np.ndarray) -> np.ndarray:
         return self.P @ x if self.stance else x
 
-    def progress(self) -> float:
-        """Phase progress s of the current stance [-] from MuJoCo's kinematics."""
-        d = self.data
+    def _progress(self, qpos: np.ndarray) -> float:
+        """Phase progress s of the current stance [-] (the stance foot's x from MuJoCo's last kinematics)."""
         foot = self.sim.foot_bodies[self.stance]
-        theta = float(d.qpos[self.sim.qpos_index[self.ix]] - d.xpos[foot][0])
-        return self.ref.progress(theta)
+        return self.ref.progress(float(qpos[self.sim.qpos_index[self.ix]] - self.data.xpos[foot][0]))
+
+    def progress(self) -> float:
+        return self._progress(self.data.qpos)
 
     def swing_contact(self) -> bool:
         geom = self.sim.foot_geoms[1 - self.stance]
@@ -202,106 +290,225 @@ class Walker:
                 return True
         return False
 
+    def _fall(self, log: WalkLog, mode: str, text: str) -> WalkLog:
+        log.fell, log.fall_mode, log.fall_step = True, mode, self.step + 1
+        log.stop_reason = f"fell ({mode}) in half step {self.step + 1}: {text}"
+        return log
+
     # -- the loop -----------------------------------------------------------------------------
     def run(self, half_steps: int, *, pushes: tuple[Push, ...] = (), terrain: tuple[TerrainStep, ...] = (),
-            log: WalkLog | None = None, record: bool = True, stop_at_section: int | None = None,
-            start_push: bool = False, start_terrain: bool = False) -> WalkLog:
+            log: WalkLog | None = None, record: bool = True, stop_at_section: int | None = None) -> WalkLog:
         """Walk until ``half_steps`` half steps are completed (counted from 0 at the plan's start), or a fall.
 
-        ``stop_at_section``: stop at the mid-stance crossing of that half step instead (its snapshot
-        is the last of ``log.mid_stance``). ``start_push``/``start_terrain``: apply the first push /
-        terrain step at once (the walk was restored at a section, whose crossing is not seen again).
+        ``stop_at_section``: stop at the section of that half step instead (its snapshot, interpolated at the
+        crossing, is the last of ``log.mid_stance``; the walk is left at the step after the crossing).
         """
         log = log or WalkLog()
         m, d, sim = self.sim.model, self.data, self.sim
-        dt = m.opt.timestep
+        dt = float(m.opt.timestep)
         T = self.ref.duration
         push_force, push_until = 0.0, -1.0
-        if start_push and pushes:
-            push_force, push_until = pushes[0].impulse / PUSH_DURATION, float(d.time) + PUSH_DURATION
-        if start_terrain and terrain:
-            sim.set_terrain(float(d.xpos[sim.foot_bodies[self.stance]][0]) + 0.5 * self.ref.step_length, terrain[0].height)
-        prev_s = self.progress()
+        pending_pushes = [p for p in pushes if p.step >= self.step]
+        terrain_at = {ts.step: ts.height for ts in terrain}
+        s = prev_s = self.progress()
         u = np.zeros(self.robot.nu)
         energy, energy_edge = np.zeros(self.robot.nu), np.zeros(self.robot.nu)
         peak_u, peak_w = np.zeros(self.robot.nu), np.zeros(self.robot.nu)
+        slip, peak_pitch, scuff_time = 0.0, 0.0, 0.0
         k = 0
-        rate_limit = self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR
+        wheel_rate_limit = self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR
+        commands = deque([np.zeros(self.robot.nu)] * self.delay_steps, maxlen=self.delay_steps + 1)
+        i_x, i_z, i_p = sim.qpos_index[self.ix], sim.qpos_index[self.iz], sim.qpos_index[self.ipitch]
+        qpos0, qvel0, t0, fraction = d.qpos.copy(), d.qvel.copy(), float(d.time), 1.0
+        command = np.zeros(self.robot.nu)
         while self.step < half_steps:
+            mujoco.mj_step1(m, d)  # kinematics, contacts and velocities at the current state
+            s = self._progress(d.qpos)
+            for p in list(pending_pushes):
+                if p.step == self.step and prev_s < p.phase <= s:
+                    push_force, push_until = p.impulse / PUSH_DURATION, float(d.time) + PUSH_DURATION
+                    pending_pushes.remove(p)
+            if not self.section_seen and prev_s < MID_STANCE <= s:
+                a = (MID_STANCE - prev_s) / (s - prev_s)  # the crossing, linearly between the two steps
+                qpos_c, qvel_c = qpos0 + a * (d.qpos - qpos0), qvel0 + a * (d.qvel - qvel0)
+                log.mid_stance.append(self.snapshot(qpos_c, qvel_c, t0 + a * (float(d.time) - t0)))
+                self._at_section(qpos_c, qvel_c)
+                if self.step in terrain_at:
+                    foot_x = float(d.xpos[sim.foot_bodies[self.stance]][0])
+                    sim.set_ground_ahead(foot_x + 0.5 * self.ref.step_length, terrain_at[self.step], d)
+                if stop_at_section is not None and self.step == stop_at_section:
+                    log.stop_reason = "section"
+                    return self._book(log, energy)
+            prev_s = s
+            # falls --------------------------------------------------------------------------
+            if k % CONTROL_PERIOD == 0:  # at the control rate (1 kHz): cheap enough, fine enough
+                stance_foot = d.xpos[sim.foot_bodies[self.stance]]
+                ground = sim.ground_at(float(stance_foot[0]), d)
+                pitch = float(d.qpos[i_p])
+                peak_pitch = max(peak_pitch, abs(pitch))
+                hip = float(d.qpos[i_z]) - ground
+                if hip < FALL_HIP_HEIGHT:
+                    return self._book(self._fall(log, "hip_low", f"hip {hip:.3f} m above the ground"), energy)
+                if abs(pitch) > FALL_PITCH:
+                    return self._book(self._fall(log, "pitch", f"torso pitch {pitch:.3f} rad"), energy)
+                slip = max(slip, abs(float(stance_foot[0]) - self.foot_x0))
+                if slip > FALL_SLIP:
+                    return self._book(self._fall(log, "slip", f"stance foot slid {1e3 * slip:.1f} mm"), energy)
+                lift = float(stance_foot[2]) - ground
+                if lift > FALL_LIFT:
+                    return self._book(self._fall(log, "lift_off", f"stance foot {1e3 * lift:.1f} mm above the ground"), energy)
+                knee = min(float(d.qpos[self.knee_q[0]]), float(d.qpos[self.knee_q[1]]))
+                if knee < -FALL_KNEE:
+                    return self._book(self._fall(log, "knee_stop", f"knee at {knee:.3f} rad, beyond its stop at 0"), energy)
+                if self.iw is not None and abs(d.qvel[sim.dof_index[self.iw]]) > wheel_rate_limit:
+                    return self._book(self._fall(log, "wheel_runaway", f"wheel at {d.qvel[sim.dof_index[self.iw]]:.1f} rad/s"), energy)
+                if d.time - self.step_t0 > MAX_STEP_FACTOR * T:
+                    return self._book(self._fall(log, "stall", f"no touchdown after {MAX_STEP_FACTOR:g} T"), energy)
+            contact = self.swing_contact()
+            armed = self.swing_lifted and s > TOUCHDOWN_ARM
+            if contact and self.swing_lifted and not armed:
+                scuff_time += float(d.time) - t0
+                if scuff_time >= SCUFF_STALL:
+                    return self._book(self._fall(log, "scuff", f"swing foot on the ground for {1e3 * scuff_time:.0f} ms "
+                                                               f"at phase {s:.2f}, before touchdown"), energy)
+            else:
+                scuff_time = 0.0
+            self.swing_lifted = self.swing_lifted or not contact
+            if armed and contact:  # touchdown (located by the partial step before, when the foot came down in the air)
+                x = float(d.qpos[i_x])
+                if x - self.step_x0 < MIN_STEP_FRACTION * self.ref.step_length:
+                    return self._book(self._fall(log, "shuffle", f"a step of {x - self.step_x0:.3f} m "
+                                                                 f"(plan {self.ref.step_length:.3f} m)"), energy)
+                log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
+                                               energy_edge.copy(), peak_u.copy(), peak_w.copy(), slip, peak_pitch))
+                self._book(log, energy)
+                energy_edge[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
+                slip, peak_pitch, scuff_time = 0.0, 0.0, 0.0
+                self.stance, self.step = 1 - self.stance, self.step + 1
+                self.step_t0, self.step_x0, self.after_touchdown = float(d.time), x, True
+                self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
+                self.swing_lifted = False
+                self.section_seen = False
+                k = 0  # the new stance's torques from this step on, not up to a control period late
+                prev_s = s = self._progress(d.qpos)
+                if self.step >= half_steps:
+                    break
+                armed = False
+            # control --------------------------------------------------------------------------
             if k % CONTROL_PERIOD == 0:
                 q, v = sim.q(d), sim.v(d)
+                v_read = v
+                if self.rate_noise:
+                    v_read = v.copy()
+                    v_read[self.joint_coords] += self.rng.normal(0.0, self.rate_noise, len(self.joint_coords))
                 if self.after_touchdown and d.time - self.step_t0 <= IMPACT_WINDOW:
-                    self.controller.start_step(self.canonical(q), self.canonical(v))
-                uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v))
-                u = self.Pu @ uc if self.stance else uc
-                uff = self.Pu @ uffc if self.stance else uffc
-                d.ctrl[sim.actuator_index] = u
+                    self.controller.start_step(self.canonical(q), self.canonical(v_read))
+                uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
+                command = self.Pu @ uc if self.stance else uc
                 if record:
                     log.t.append(float(d.time))
                     log.q.append(q)
                     log.v.append(v)
-                    log.u.append(u.copy())
-                    log.u_ff.append(uff)
+                    log.u.append(command.copy())
+                    log.u_ff.append(self.Pu @ uffc if self.stance else uffc)
                     log.stance.append(self.stance)
+            if self.delay_steps:
+                commands.append(command)
+                u = commands[0]
+            else:
+                u = command
+            d.ctrl[sim.actuator_index] = u
             d.qfrc_applied[sim.dof_index[self.ix]] = push_force if d.time < push_until else 0.0
-            mujoco.mj_step(m, d)
+            # the step; shortened so that an armed swing foot arriving within it stops just below the surface
+            fraction = 1.0
+            if armed:
+                swing = sim.foot_bodies[1 - self.stance]
+                h_swing = float(d.xpos[swing][2]) - sim.ground_at(float(d.xpos[swing][0]), d)
+                vz = self._swing_vz(swing)
+                if vz < 0.0 and h_swing > 0.0 and h_swing + vz * dt < -TOUCHDOWN_DEPTH:
+                    fraction = (h_swing + TOUCHDOWN_DEPTH) / (-vz * dt)
+            qpos0, qvel0, t0 = d.qpos.copy(), d.qvel.copy(), float(d.time)
+            if fraction < 1.0:
+                m.opt.timestep = fraction * dt
+                try:
+                    mujoco.mj_step2(m, d)
+                finally:
+                    m.opt.timestep = dt
+            else:
+                mujoco.mj_step2(m, d)
+            step_dt = float(d.time) - t0
             k += 1
             w = d.qvel[self.act_dofs]
             mech = u * w
             power = self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech  # eqs. (12)-(13) [W]
-            energy += dt * power
+            energy += step_dt * power
             np.maximum(peak_u, np.abs(u), out=peak_u)
             np.maximum(peak_w, np.abs(w), out=peak_w)
-            s = self.progress()
             if s < EDGE or s > 1.0 - EDGE:
-                energy_edge += dt * power
-            if prev_s < MID_STANCE <= s:
-                log.mid_stance.append(self.snapshot())
-                self._at_section()
-                for p in pushes:
-                    if p.step == self.step:
-                        push_force, push_until = p.impulse / PUSH_DURATION, float(d.time) + PUSH_DURATION
-                for ts in terrain:
-                    if ts.step == self.step:
-                        foot_x = float(d.xpos[sim.foot_bodies[self.stance]][0])
-                        sim.set_terrain(foot_x + 0.5 * self.ref.step_length, ts.height)
-                if stop_at_section is not None and self.step == stop_at_section:
-                    log.stop_reason = "section"
-                    return log
-            prev_s = s
-            qz = d.qpos[sim.qpos_index[self.iz]] - _ground_below(sim, d, self.stance)
-            pitch = d.qpos[sim.qpos_index[self.ipitch]]
-            if qz < FALL_HIP_HEIGHT or abs(pitch) > FALL_PITCH:
-                log.fell, log.stop_reason = True, (f"fell in half step {self.step + 1}: hip height {qz:.3f} m, "
-                                                   f"torso pitch {pitch:.3f} rad")
-                return log
-            if self.iw is not None and abs(d.qvel[sim.dof_index[self.iw]]) > rate_limit:
-                log.fell, log.stop_reason = True, (f"wheel ran away in half step {self.step + 1}: "
-                                                   f"{d.qvel[sim.dof_index[self.iw]]:.1f} rad/s")
-                return log
-            if d.time - self.step_t0 > MAX_STEP_FACTOR * T:
-                log.fell, log.stop_reason = True, f"stalled in half step {self.step + 1}: no touchdown after {MAX_STEP_FACTOR:g} T"
-                return log
-            contact = self.swing_contact()
-            self.swing_lifted = self.swing_lifted or not contact
-            if s > TOUCHDOWN_ARM and contact and self.swing_lifted:
-                x = float(d.qpos[sim.qpos_index[self.ix]])
-                if x - self.step_x0 < MIN_STEP_FRACTION * self.ref.step_length:
-                    log.fell, log.stop_reason = True, (f"shuffled in half step {self.step + 1}: a step of {x - self.step_x0:.3f} m "
-                                                       f"(plan {self.ref.step_length:.3f} m)")
-                    return log
-                log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
-                                               energy_edge.copy(), peak_u.copy(), peak_w.copy()))
-                energy[:], energy_edge[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0, 0.0
-                self.stance, self.step = 1 - self.stance, self.step + 1
-                self.step_t0, self.step_x0, self.after_touchdown = float(d.time), x, True
-                self.swing_lifted = False
-                k = 0  # the new stance's torques from this step on, not up to a control period late
-                prev_s = self.progress()
+                energy_edge += step_dt * power
         log.stop_reason = f"walked {self.step} half steps"
+        return self._book(log, energy)
+
+    def _book(self, log: WalkLog, energy: np.ndarray) -> WalkLog:
+        """Add the energy spent since the last booking (``energy`` is then cleared by the caller or left behind)."""
+        log.energy += float(energy.sum())
+        if self.iw is not None:
+            log.wheel_energy += float(energy[self.robot.actuator_names.index("wheel")])
+        energy[:] = 0.0
         return log
 
+    def _swing_vz(self, body: int) -> float:
+        """Vertical velocity of a foot point [m/s] (MuJoCo's body velocity at the state of the last kinematics)."""
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(self.sim.model, self.data, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0)
+        return float(vel[5])
 
-def _ground_below(sim: MujocoRobot, d: mujoco.MjData, stance: int) -> float:
-    """Ground height under the stance foot [m] (0 except after a terrain step)."""
-    return float(d.xpos[sim.foot_bodies[stance]][2])
+
+class _PiecewiseLinear:
+    """Linear interpolation of samples (x increasing), held beyond the ends: ``f(x)`` -> (value, slope, 0)."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray):
+        self.x, self.y = np.asarray(x, float), np.asarray(y, float)
+        self.slope = np.diff(self.y) / np.diff(self.x)
+
+    def value(self, x: float) -> float:
+        return float(np.interp(x, self.x, self.y))
+
+    def __call__(self, x: float) -> tuple[float, float, float]:
+        i = int(np.clip(np.searchsorted(self.x, x) - 1, 0, len(self.slope) - 1))
+        inside = self.x[0] <= x <= self.x[-1]
+        return self.value(x), float(self.slope[i]) if inside else 0.0, 0.0
+
+
+_BALANCE_CACHE: dict = {}
+
+
+def balance_reference(gait: GaitResult, gains: ControllerGains | None = None, options: SimOptions | None = None
+                      ) -> BalanceReference:
+    """The nominal orbit of the balance controller: the ``"plan"`` mode walked on the nominal plant
+    (``options``, default ``SimOptions()``) for ``BALANCE_SETTLE`` half steps; from the next (left-stance) half
+    step, every 5th control sample of theta, the body's angular momentum about the stance foot without
+    the wheel's spin, and the wheel's rate. Cached per gait object."""
+    key = (id(gait), gains, options)
+    if key in _BALANCE_CACHE:
+        return _BALANCE_CACHE[key][1]
+    walker = Walker(gait, options=options, gains=gains, wheel_mode="plan")
+    walker.reset_to_plan()
+    settle = BALANCE_SETTLE + BALANCE_SETTLE % 2  # an even count: the next half step is a left stance
+    log = walker.run(settle + 1)
+    if log.fell:
+        raise SimulationError(f"the nominal walk for the balance reference fell: {log.stop_reason}")
+    hs = log.half_steps[settle]
+    robot, c = walker.robot, walker.controller
+    inertia = wheel_axle_inertia(robot)
+    ip, iw = robot.index("pitch"), robot.index("wheel")
+    rows = []
+    for t, q, v, st in zip(log.t[::5], log.q[::5], log.v[::5], log.stance[::5]):
+        if hs.t0 <= t < hs.t1 and st == 0:
+            rows.append((c.phase(q), angular_momentum_about_foot(robot, q, v, c.data) - inertia * (v[ip] + v[iw]), v[iw]))
+    rows = np.array(sorted(rows))
+    keep = np.concatenate([[True], np.diff(rows[:, 0]) > 1e-9])
+    rows = rows[keep]
+    ref = BalanceReference(_PiecewiseLinear(rows[:, 0], rows[:, 1]), _PiecewiseLinear(rows[:, 0], rows[:, 2]))
+    _BALANCE_CACHE[key] = (gait, ref)
+    return ref
