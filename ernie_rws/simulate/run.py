@@ -20,7 +20,9 @@ the stride map is a continuous function of the state (``stability.py`` needs tha
 - terrain: at the section of a given half step, the ground beyond half a step length ahead of the
   stance foot is laid at a given height (the next touchdown lands there);
 - falls (:data:`FALL_MODES`, checked at the control rate): hip low, torso pitch beyond ``FALL_PITCH``, stance-foot slip beyond
-  ``FALL_SLIP``, stance-foot lift-off beyond ``FALL_LIFT``, a knee beyond its stop by
+  ``FALL_SLIP`` and stance-foot lift-off beyond ``FALL_LIFT`` (both from the end of the impact,
+  ``IMPACT_WINDOW`` after touchdown: the landing foot's skid and bounce during the soft impact are
+  not a slip, and measured 2-3 mm on the undisturbed walks), a knee beyond its stop by
   ``FALL_KNEE``, a swing-foot scuff before the touchdown arm lasting ``SCUFF_STALL``, a stall (no
   touchdown after ``MAX_STEP_FACTOR`` T), a shuffle (a half step under ``MIN_STEP_FRACTION`` of the
   plan's length), the wheel beyond ``WHEEL_RATE_FACTOR`` times its rate limit.
@@ -57,7 +59,7 @@ FALL_PITCH = 0.3  # [rad] |torso pitch| (the plan keeps it within 0.1)
 FALL_SLIP = 0.005  # [m] stance-foot travel along the ground since its touchdown
 FALL_LIFT = 0.002  # [m] stance foot above the ground (its sphere rests about 0.1 mm into it)
 FALL_KNEE = 0.02  # [rad] knee extension beyond its hardstop (the soft joint limit yields a few mrad under load)
-SCUFF_STALL = 0.02  # [s] swing-foot contact before the touchdown arm lasting this long stalls the swing
+SCUFF_STALL = 0.05  # [s] swing-foot contact before the touchdown arm lasting this long stalls the swing (a 20 ms drag at the start of a step-up swing recovers)
 MAX_STEP_FACTOR = 3.0  # [-] a half step this many times the planned duration is a stall
 WHEEL_RATE_FACTOR = 2.0  # [-] the wheel beyond twice its rate limit has run away
 MIN_STEP_FRACTION = 0.5  # [-] a half step shorter than this share of the planned step length is a shuffle: a fall
@@ -219,7 +221,7 @@ class Walker:
         self.step_t0 = 0.0
         self.step_x0 = 0.0
         self.foot_x0 = 0.0
-        self.after_touchdown = True  # the current stance began with a touchdown (not a restored snapshot)
+        self.since_touchdown = 0  # simulation steps since the last touchdown
         self.swing_lifted = False  # the swing foot has left the ground since the stance began
         self.section_seen = False  # the section event of this half step has happened
 
@@ -232,7 +234,7 @@ class Walker:
         self.sim.reset_ground(self.data)
         self.sim.set_state(q, v)
         self.stance, self.step = 0, 0
-        self.step_t0, self.step_x0, self.after_touchdown = 0.0, float(q[self.ix]), True
+        self.step_t0, self.step_x0, self.since_touchdown = 0.0, float(q[self.ix]), 0
         self.foot_x0 = float(self.data.xpos[self.sim.foot_bodies[0]][0])
         self.controller.clear_step()
         self.controller.push_off = self.controller.push_int = self.controller.momentum_bias = 0.0
@@ -263,7 +265,7 @@ class Walker:
         mujoco.mj_forward(self.sim.model, self.data)
         self.stance, self.step = snap.stance, snap.step
         self.step_t0, self.step_x0, self.foot_x0 = snap.step_t0, snap.step_x0, snap.foot_x0
-        self.after_touchdown = True  # mid-stance: the post-impact window (IMPACT_WINDOW) is long past
+        self.since_touchdown = 10**9  # mid-stance: the post-impact window (IMPACT_WINDOW) is long past
         self.controller.clear_step()  # and the post-impact correction has faded out (MID_STANCE > blend)
         self.controller.push_int = self.controller.push_off = snap.push_off
         self.controller.momentum_bias = snap.momentum_bias
@@ -318,6 +320,7 @@ class Walker:
         k = 0
         wheel_rate_limit = self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR
         commands = deque([np.zeros(self.robot.nu)] * self.delay_steps, maxlen=self.delay_steps + 1)
+        impact_steps = int(round(IMPACT_WINDOW / dt)) + 1
         i_x, i_z, i_p = sim.qpos_index[self.ix], sim.qpos_index[self.iz], sim.qpos_index[self.ipitch]
         qpos0, qvel0, t0, fraction = d.qpos.copy(), d.qvel.copy(), float(d.time), 1.0
         command = np.zeros(self.robot.nu)
@@ -341,6 +344,8 @@ class Walker:
                     return self._book(log, energy)
             prev_s = s
             # falls --------------------------------------------------------------------------
+            if self.since_touchdown == impact_steps:  # slip is measured from where the foot is after the impact
+                self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
             if k % CONTROL_PERIOD == 0:  # at the control rate (1 kHz): cheap enough, fine enough
                 stance_foot = d.xpos[sim.foot_bodies[self.stance]]
                 ground = sim.ground_at(float(stance_foot[0]), d)
@@ -351,12 +356,13 @@ class Walker:
                     return self._book(self._fall(log, "hip_low", f"hip {hip:.3f} m above the ground"), energy)
                 if abs(pitch) > FALL_PITCH:
                     return self._book(self._fall(log, "pitch", f"torso pitch {pitch:.3f} rad"), energy)
-                slip = max(slip, abs(float(stance_foot[0]) - self.foot_x0))
-                if slip > FALL_SLIP:
-                    return self._book(self._fall(log, "slip", f"stance foot slid {1e3 * slip:.1f} mm"), energy)
-                lift = float(stance_foot[2]) - ground
-                if lift > FALL_LIFT:
-                    return self._book(self._fall(log, "lift_off", f"stance foot {1e3 * lift:.1f} mm above the ground"), energy)
+                if self.since_touchdown >= impact_steps:  # the impact's skid and bounce are not yet a slip or a lift-off
+                    slip = max(slip, abs(float(stance_foot[0]) - self.foot_x0))
+                    if slip > FALL_SLIP:
+                        return self._book(self._fall(log, "slip", f"stance foot slid {1e3 * slip:.1f} mm"), energy)
+                    lift = float(stance_foot[2]) - ground
+                    if lift > FALL_LIFT:
+                        return self._book(self._fall(log, "lift_off", f"stance foot {1e3 * lift:.1f} mm above the ground"), energy)
                 knee = min(float(d.qpos[self.knee_q[0]]), float(d.qpos[self.knee_q[1]]))
                 if knee < -FALL_KNEE:
                     return self._book(self._fall(log, "knee_stop", f"knee at {knee:.3f} rad, beyond its stop at 0"), energy)
@@ -385,7 +391,7 @@ class Walker:
                 energy_edge[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
                 slip, peak_pitch, scuff_time = 0.0, 0.0, 0.0
                 self.stance, self.step = 1 - self.stance, self.step + 1
-                self.step_t0, self.step_x0, self.after_touchdown = float(d.time), x, True
+                self.step_t0, self.step_x0, self.since_touchdown = float(d.time), x, 0
                 self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
                 self.swing_lifted = False
                 self.section_seen = False
@@ -401,7 +407,7 @@ class Walker:
                 if self.rate_noise:
                     v_read = v.copy()
                     v_read[self.joint_coords] += self.rng.normal(0.0, self.rate_noise, len(self.joint_coords))
-                if self.after_touchdown and d.time - self.step_t0 <= IMPACT_WINDOW:
+                if self.since_touchdown < impact_steps:  # counted in steps: a time comparison flips with rounding
                     self.controller.start_step(self.canonical(q), self.canonical(v_read))
                 uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
                 command = self.Pu @ uc if self.stance else uc
@@ -438,6 +444,7 @@ class Walker:
                 mujoco.mj_step2(m, d)
             step_dt = float(d.time) - t0
             k += 1
+            self.since_touchdown += 1
             w = d.qvel[self.act_dofs]
             mech = u * w
             power = self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech  # eqs. (12)-(13) [W]

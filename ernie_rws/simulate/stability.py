@@ -1,22 +1,32 @@
-"""Stability: the closed loop's stride map at a Poincare section and its Floquet multipliers.
+"""Stability: the closed loop's stride map at a Poincare section, its fixed point and Floquet multipliers.
 
-Section: mid-stance of a left-leg stance, theta = x_h - x_foot at ``MID_STANCE`` of the planned
-phase range (``run.MID_STANCE``). A stride is two half steps (left stance, right stance) back to
-that section. The map's state is the stance-pinned configuration and rate, in minimal coordinates
+Section: mid-stance of a left-leg stance, the phase progress at ``run.MID_STANCE``; the state there is
+interpolated between the two simulation steps around the crossing (``Walker.run``). A stride is two
+half steps (left stance, right stance) back to that section. The map's state is the stance-pinned
+configuration and rate, in minimal coordinates
 
-    x = (pitch, hip_1, knee_1, hip_2, knee_2, their five rates[, wheel rate], push-off offset)
+    x = (pitch, hip_1, knee_1, hip_2, knee_2, their five rates[, wheel rate], push-off integral[, momentum bias])
 
 (the hip position and velocity follow from the stance foot staying where it is with zero velocity;
-x_h itself and the wheel angle are cyclic and left out; the event-based push-off offset of the
-controller is a state of the closed loop). Its fixed point is found by walking from the plan's
-touchdown state until the stride map settles; the Jacobian is by central differences, with steps
-``STEP_ANGLE`` [rad], ``STEP_RATE`` [rad/s] and ``STEP_PUSH`` [rad]. The multipliers are its
-eigenvalues; the section removes one direction (the phase), so one multiplier is about zero.
+x_h and the wheel angle are cyclic and left out; the controller's event-based push-off integral, and
+the balance mode's washout, are states of the closed loop, updated exactly once per half step).
 
-The steps are not smaller because the map is smooth only above the simulation's event resolution:
-a touchdown is detected at the first 2e-4 s step with contact, so a perturbation shifts it by whole
-steps. With steps a quarter of these (1e-3 rad, 1e-2 rad/s) the largest modulus of the point-mass
-optimum moved from 0.59 to 0.68 (measured); ``scale`` reruns at other steps to show the spread.
+- Fixed point: Newton's method on F(x) = P(x) - x from the section state after ``SETTLE_STRIDES``
+  strides, with the Jacobian of that state (a chord method), until |F|_inf < ``NEWTON_TOL``.
+- Jacobian at the fixed point by central differences at two step sizes, ``STEPS`` and ``STEPS /
+  STEP_RATIO``; the multipliers are the eigenvalues of each, and their spread (the largest distance
+  between matched multipliers) says how far the difference quotients are converged.
+
+The events are located within the step (touchdown by a partial step, the section by interpolation),
+the post-impact window is counted in steps, and the contact solver runs to ``TOLERANCE``; before issue
+18 a perturbation shifted the touchdown by whole 2e-4 s steps and each Jacobian column was off by
+about 15 %. P is still not smooth below about 1e-4: along a line of pitch-rate perturbations 5e-5
+rad/s apart, P(x) jumps by up to 2e-4 rad/s, and the jumps begin at the touchdown impact (measured by
+comparing the trajectories; the touchdown time itself moves continuously, by 3e-5 s per step). The
+soft contact's time-stepped impact (the trailing foot's contact breaking at a step boundary is the
+likely source) is where the map is not continuous. So Newton stalls at a residual of about 1e-4
+rather than reaching ``NEWTON_TOL``: the result keeps the best iterate and says which residual it
+reached, and the two step sizes' spread shows what the jumps do to the Jacobian.
 """
 
 from __future__ import annotations
@@ -25,33 +35,50 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import linear_sum_assignment
 
 from ..errors import SimulationError
 from ..result import GaitResult
+from .model import SimOptions
 from .run import Snapshot, Walker
 
-STEP_ANGLE = 4e-3  # [rad]
-STEP_RATE = 4e-2  # [rad/s]
-STEP_PUSH = 4e-3  # [rad]
-SETTLE_STRIDES = 12  # strides walked from the plan's touchdown state before the section state is taken
+STEPS = {"angle": 1e-3, "rate": 1e-2, "push": 1e-3, "bias": 1e-3}  # [rad], [rad/s], [rad], [kg m^2/s]
+STEP_RATIO = 4.0  # [-] the second Jacobian's steps are STEPS / STEP_RATIO
+SETTLE_STRIDES = 8  # strides walked from the plan's touchdown state before Newton starts
+NEWTON_TOL = 1e-8  # [rad, rad/s] inf-norm of P(x) - x at the fixed point
+NEWTON_ITERATIONS = 8
+TOLERANCE = 1e-12  # MuJoCo's solver tolerance for the stride map (SimOptions.tolerance)
 MINIMAL = ("pitch", "left_hip", "left_knee", "right_hip", "right_knee")
 
 
 @dataclass
 class FloquetResult:
-    """Multipliers (complex, sorted by modulus, largest first), the Jacobian, the fixed point x*, the
-    fixed-point residual |P(x*) - x*| (inf-norm) and the central-difference steps used."""
+    """Multipliers at the fixed point (complex, sorted by modulus, largest first) from the Jacobian with the
+    steps ``steps``; the same from steps / STEP_RATIO (``multipliers_fine``) and the spread between the two
+    sets (largest distance between matched multipliers); the fixed point x*, its residual |P(x*) - x*|_inf,
+    the Newton residual history, and the coordinates of x."""
 
     multipliers: np.ndarray
+    multipliers_fine: np.ndarray
+    spread: float
     jacobian: np.ndarray
     fixed_point: np.ndarray
     residual: float
+    residuals: list
     steps: np.ndarray
     coordinates: tuple[str, ...]
 
     @property
     def max_modulus(self) -> float:
         return float(np.abs(self.multipliers).max())
+
+    @property
+    def max_modulus_fine(self) -> float:
+        return float(np.abs(self.multipliers_fine).max())
+
+    @property
+    def converged(self) -> bool:
+        return self.residual < NEWTON_TOL
 
 
 class StrideMap:
@@ -62,9 +89,12 @@ class StrideMap:
         r = walker.robot
         self.iq = [r.index(n) for n in MINIMAL]
         self.iv = self.iq + ([r.index("wheel")] if r.has_wheel else [])
-        self.coordinates = tuple(MINIMAL) + tuple(f"d{n}" for n in MINIMAL) + (("dwheel",) if r.has_wheel else ()) + ("push_off",)
+        self.balance = walker.wheel_mode == "balance"
+        self.coordinates = (tuple(MINIMAL) + tuple(f"d{n}" for n in MINIMAL) + (("dwheel",) if r.has_wheel else ())
+                            + ("push_off",) + (("momentum_bias",) if self.balance else ()))
         q = walker.sim.q(self._data_of(section))
         self.foot = r.foot_positions(q)[0]  # stance (left) foot at the section [m]
+        self.calls = 0
 
     def _data_of(self, snap: Snapshot):
         d = self.w.data
@@ -75,16 +105,22 @@ class StrideMap:
     def state(self, snap: Snapshot) -> np.ndarray:
         d = self._data_of(snap)
         q, v = self.w.sim.q(d), self.w.sim.v(d)
-        return np.concatenate([q[self.iq], v[self.iv], [snap.push_off]])
+        extra = [snap.push_off] + ([snap.momentum_bias] if self.balance else [])
+        return np.concatenate([q[self.iq], v[self.iv], extra])
+
+    def steps(self, scale: float = 1.0) -> np.ndarray:
+        nq, nv = len(self.iq), len(self.iv)
+        return scale * np.concatenate([np.full(nq, STEPS["angle"]), np.full(nv, STEPS["rate"]), [STEPS["push"]],
+                                       [STEPS["bias"]] if self.balance else []])
 
     def snapshot(self, x: np.ndarray) -> Snapshot:
         """The full state with minimal coordinates x, the stance foot where it is at the section, at rest."""
         r, sim = self.w.robot, self.w.sim
         d = self._data_of(self.base)
         q, v = sim.q(d), sim.v(d)
-        nq = len(self.iq)
+        nq, nv = len(self.iq), len(self.iv)
         q[self.iq] = x[:nq]
-        v[self.iv] = x[nq:nq + len(self.iv)]
+        v[self.iv] = x[nq:nq + nv]
         q[[0, 1]] = 0.0
         rel = r.foot_positions(q)[0]
         q[[0, 1]] = self.foot - rel
@@ -98,35 +134,73 @@ class StrideMap:
         qpos, qvel = self.base.qpos.copy(), self.base.qvel.copy()
         qpos[sim.qpos_index] = q
         qvel[sim.dof_index] = v
-        return replace(self.base, qpos=qpos, qvel=qvel, push_off=float(x[-1]))
+        bias = float(x[nq + nv + 1]) if self.balance else self.base.momentum_bias
+        return replace(self.base, qpos=qpos, qvel=qvel, push_off=float(x[nq + nv]), momentum_bias=bias,
+                       foot_x0=float(self.foot[0]))
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         snap = self.snapshot(x)
         self.w.restore(snap)
+        self.calls += 1
         log = self.w.run(snap.step + 3, record=False, stop_at_section=snap.step + 2)
         if log.stop_reason != "section":
             raise SimulationError(f"the stride from the perturbed section state did not return to the section: {log.stop_reason}")
         return self.state(log.mid_stance[-1])
 
+    def jacobian(self, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """dP/dx at x by central differences with per-coordinate ``steps``."""
+        n = len(x)
+        J = np.zeros((n, n))
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = steps[k]
+            J[:, k] = (self(x + e) - self(x - e)) / (2 * steps[k])
+        return J
 
-def floquet_multipliers(gait: GaitResult, scale: float = 1.0, **walker_options) -> FloquetResult:
-    """Floquet multipliers of the closed loop walking ``gait``; ``scale`` multiplies the default steps."""
+
+def _multipliers(J: np.ndarray) -> np.ndarray:
+    mult = np.linalg.eigvals(J)
+    return mult[np.argsort(-np.abs(mult))]
+
+
+def multiplier_spread(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance between the multipliers of ``a`` and ``b`` matched one to one (least total distance)."""
+    cost = np.abs(a[:, None] - b[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    return float(cost[rows, cols].max())
+
+
+def floquet_multipliers(gait: GaitResult, scale: float = 1.0, progress=None, **walker_options) -> FloquetResult:
+    """Fixed point (Newton) and Floquet multipliers (two step sizes) of the closed loop walking ``gait``.
+
+    ``scale`` multiplies ``STEPS``; ``walker_options`` go to :class:`~.run.Walker` (default plant
+    ``SimOptions(tolerance=TOLERANCE)``). Raises :class:`SimulationError` if the walk falls."""
+    walker_options = dict(walker_options)
+    walker_options.setdefault("options", SimOptions(tolerance=TOLERANCE))
     walker = Walker(gait, **walker_options)
     walker.reset_to_plan()
     log = walker.run(2 * SETTLE_STRIDES + 1, record=False, stop_at_section=2 * SETTLE_STRIDES)
     if log.stop_reason != "section":
         raise SimulationError(f"the controller did not walk {2 * SETTLE_STRIDES} half steps: {log.stop_reason}")
     P = StrideMap(walker, log.mid_stance[-1])
-    x0 = P.state(log.mid_stance[-1])
-    x1 = P(x0)
-    n = len(x0)
-    nq, nv = len(P.iq), len(P.iv)
-    steps = scale * np.concatenate([np.full(nq, STEP_ANGLE), np.full(nv, STEP_RATE), [STEP_PUSH]])
-    Jac = np.zeros((n, n))
-    for k in range(n):
-        e = np.zeros(n)
-        e[k] = steps[k]
-        Jac[:, k] = (P(x0 + e) - P(x0 - e)) / (2 * steps[k])
-    mult = np.linalg.eigvals(Jac)
-    mult = mult[np.argsort(-np.abs(mult))]
-    return FloquetResult(mult, Jac, x0, float(np.abs(x1 - x0).max()), steps, P.coordinates)
+    x = P.state(log.mid_stance[-1])
+    steps = P.steps(scale)
+    J0 = P.jacobian(x, steps)
+    A = J0 - np.eye(len(x))
+    residuals, best = [], (np.inf, x)
+    for _ in range(NEWTON_ITERATIONS):
+        F = P(x) - x
+        residuals.append(float(np.abs(F).max()))
+        if progress:
+            progress(f"  Newton |P(x) - x| = {residuals[-1]:.2e}")
+        if residuals[-1] < best[0]:
+            best = (residuals[-1], x)
+        if residuals[-1] < NEWTON_TOL:
+            break
+        x = x - np.linalg.solve(A, F)
+    x = best[1]  # the best iterate: where P jumps (see the module docstring) Newton stalls above the tolerance
+    J = P.jacobian(x, steps)
+    J_fine = P.jacobian(x, steps / STEP_RATIO)
+    mult, mult_fine = _multipliers(J), _multipliers(J_fine)
+    return FloquetResult(mult, mult_fine, multiplier_spread(mult, mult_fine), J, x, best[0], residuals, steps,
+                         P.coordinates)
