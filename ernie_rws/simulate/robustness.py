@@ -317,15 +317,16 @@ _WORKER_CASES: dict = {}
 
 
 def run_sweep(gaits: dict[str, GaitResult], plan: SweepPlan, store: TrialStore | str | Path, controllers=None,
-              workers: int = 1, progress=print, time_limit: float | None = None) -> TrialStore:
-    """Every trial of ``plan`` for every case of ``gaits`` not yet in ``store``; returns the store.
+              workers: int = 1, progress=print, time_limit: float | None = None, trials: list[Trial] | None = None) -> TrialStore:
+    """Every trial of ``plan`` (or the list ``trials``) for every case of ``gaits`` not yet in ``store``; returns the store.
 
     ``workers`` > 1 runs trials in that many processes. ``time_limit`` [s]: stop submitting new trials after
     it (the store keeps what finished; a re-run continues)."""
     store = store if isinstance(store, TrialStore) else TrialStore(store)
     cases = build_cases(gaits, plan, controllers)
-    todo = [(c, t) for t in plan.trials() for c in cases if not store.has(c, t)]
-    progress(f"{len(todo)} trials to walk ({sum(1 for _ in plan.trials()) * len(cases) - len(todo)} already in {store.path})")
+    trials = plan.trials() if trials is None else trials
+    todo = [(c, t) for t in trials for c in cases if not store.has(c, t)]
+    progress(f"{len(todo)} trials to walk ({len(trials) * len(cases) - len(todo)} already in {store.path})")
     t_start = time.time()
     if workers <= 1:
         for k, (case, trial) in enumerate(todo):
@@ -446,3 +447,18 @@ def survival(records: list[dict], sigma: float) -> Survival:
 def reduced_plan(**changes) -> SweepPlan:
     """A :class:`SweepPlan` with some grids replaced (``dataclasses.replace`` of the full plan)."""
     return replace(SweepPlan(), **changes)
+
+
+# The grid of the committed run (docs/reproduction/stability.md): what two shared cores finish in about an
+# hour for three cases. The full grids are SweepPlan()'s defaults (the CLI's without --reduced).
+REDUCED_PLAN = SweepPlan(
+    step_heights=_grid(0.040, 0.002), push_impulses=(0.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0),
+    rough_sigmas=(0.002, 0.005, 0.010), rough_seeds=20, rough_half_steps=20,
+    torso_mass=(-0.2, 0.2), com_offsets=(-0.01, 0.01), friction=(0.3, 0.6), rate_noise=(0.05,), delays=(0.002, 0.005),
+    settle=10, survive=10)
+REDUCED_SEEDS = {0.002: 10, 0.005: 20, 0.010: 10}  # rough-terrain seeds per sigma in the reduced run
+
+
+def reduced_trials(plan: SweepPlan = REDUCED_PLAN) -> list[Trial]:
+    """The reduced run's trials: ``plan.trials()`` with ``REDUCED_SEEDS`` seeds per sigma."""
+    return [t for t in plan.trials() if t.kind != "rough" or t.seed < REDUCED_SEEDS.get(t.magnitude, plan.rough_seeds)]
