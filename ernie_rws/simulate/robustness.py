@@ -460,5 +460,15 @@ REDUCED_SEEDS = {0.002: 10, 0.005: 20, 0.010: 10}  # rough-terrain seeds per sig
 
 
 def reduced_trials(plan: SweepPlan = REDUCED_PLAN) -> list[Trial]:
-    """The reduced run's trials: ``plan.trials()`` with ``REDUCED_SEEDS`` seeds per sigma."""
-    return [t for t in plan.trials() if t.kind != "rough" or t.seed < REDUCED_SEEDS.get(t.magnitude, plan.rough_seeds)]
+    """The reduced run's trials: ``plan.trials()`` with ``REDUCED_SEEDS`` seeds per sigma, the targets' first
+    (rough terrain at 5 mm, steps), then pushes at mid-stance, model errors, the other sigmas, the other phases."""
+    def priority(t: Trial) -> int:
+        if t.kind == "rough":
+            return 0 if abs(t.magnitude - 0.005) < 1e-12 else 4
+        if t.kind in ("step_down", "step_up"):
+            return 1
+        if t.kind in ("push_forward", "push_backward"):
+            return 2 if abs(t.phase - 0.5) < 1e-12 else 5
+        return 3
+    keep = [t for t in plan.trials() if t.kind != "rough" or t.seed < REDUCED_SEEDS.get(t.magnitude, plan.rough_seeds)]
+    return sorted(keep, key=priority)  # stable: within a priority, the plan's order

@@ -1,0 +1,219 @@
+"""The report section "Does the wheel make walking more robust?" from a trial store (issue 18), its
+survival figure, and the Floquet multipliers of every case.
+
+:func:`write_robustness_report` reads only the store (and ``floquet.json`` beside it if present): writing
+the report never simulates. :func:`floquet_cases` computes the multipliers of every case into
+``floquet.json`` (resumable per case).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..result import GaitResult
+from .robustness import (
+    CONTROLLERS,
+    MODEL_ERRORS,
+    UNITS,
+    SweepPlan,
+    TrialStore,
+    build_cases,
+    margins,
+    survival,
+)
+
+NAMES = {"point_mass": "point mass", "wheel_plan": "wheel following its plan", "wheel_balance": "wheel balancing",
+         "wheel_phase": "wheel on the phase rate"}
+FIGURE = "robustness_survival.png"
+
+
+def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
+    """Floquet multipliers (``stability.floquet_multipliers``) of every case of ``gaits`` into ``out/floquet.json``."""
+    from .stability import NEWTON_TOL, STEP_RATIO, floquet_multipliers
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "floquet.json"
+    done = json.loads(path.read_text()) if path.exists() else {}
+    for case in build_cases(gaits, SweepPlan()):
+        key = TrialStore.case_key(case.label, case.controller)
+        if key in done:
+            continue
+        progress(f"Floquet: {key}")
+        try:
+            f = floquet_multipliers(case.gait, progress=progress, **case.walker_options())
+        except Exception as exc:  # a fall is a result here: recorded, not raised
+            done[key] = {"error": str(exc)}
+        else:
+            done[key] = {"multipliers": [[z.real, z.imag] for z in f.multipliers],
+                         "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
+                         "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
+                         "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL,
+                         "steps": list(map(float, f.steps)), "step_ratio": STEP_RATIO, "coordinates": list(f.coordinates)}
+        path.write_text(json.dumps(done, indent=1))
+    return path
+
+
+def _f(x, fmt=".3g"):
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def _mm(x):
+    return "n/a" if x is None else f"{1e3 * x:.0f}"
+
+
+def _cases(store: TrialStore) -> list[tuple[str, str]]:
+    order = list(CONTROLLERS)
+    return sorted(store.cases(), key=lambda c: (c[0], order.index(c[1])))
+
+
+def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | None = None, reduced: bool = False) -> Path:
+    """``out_dir/robustness.md`` and its figure from the trials in ``store``; returns the markdown's path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = _cases(store)
+    L = ["## Does the wheel make walking more robust?", ""]
+    L += [("Every trial of a grid, not a bisection: each row below counts trials that were all walked, each with its "
+           "outcome and failure mode stored in `trials.jsonl` (resumable). A trial starts from the case's settled walk "
+           "(the mid-stance section of half step 10, on flat ground) and must walk the stated number of half steps "
+           "after the disturbance without a fall. Falls: hip under 0.35 m, torso pitch beyond 0.3 rad, stance-foot slip "
+           "over 5 mm or lift-off over 2 mm (both from 10 ms after touchdown), a knee 0.02 rad beyond its stop, a "
+           "swing-foot scuff before mid-swing lasting 50 ms, no touchdown within 3 planned half steps, a half step "
+           "under half the plan's length, a wheel beyond twice its rate limit. The terrain is MuJoCo mocap tiles that "
+           "the feet really collide with (`tests/test_simulate_terrain.py`)."), ""]
+    trials_run = sum(len(store.of_case(*c)) for c in cases)
+    L += [f"Cases: {', '.join(f'{lab} ({NAMES.get(c, c)})' for lab, c in cases)}; {trials_run} trials in the store."]
+    if plan is not None:
+        L += ["", ("Grid run: " + ("the **reduced** grid `REDUCED_PLAN` of `ernie_rws/simulate/robustness.py`, not the issue's "
+                                   "full grids (which are `SweepPlan()`'s defaults and the CLI's without `--reduced`)"
+                                   if reduced else "the issue's full grids (`SweepPlan()`)") + ": "
+                  f"steps {_mm(min(plan.step_heights))}-{_mm(max(plan.step_heights))} mm in {_mm(np.diff(plan.step_heights).min())} mm "
+                  f"increments, survive {plan.survive} half steps; pushes {', '.join(f'{p:g}' for p in plan.push_impulses)} N s at "
+                  f"phases {', '.join(f'{p:g}' for p in plan.push_phases)}; rough terrain sigma "
+                  f"{', '.join(_mm(s) for s in plan.rough_sigmas)} mm, {plan.rough_half_steps} half steps per trial; model errors "
+                  f"torso mass {', '.join(f'{x:+.0%}' for x in plan.torso_mass)}, CoM offsets "
+                  f"{', '.join(f'{1e3 * x:+.0f} mm' for x in plan.com_offsets)}, mu {', '.join(f'{x:g}' for x in plan.friction)}, "
+                  f"rate noise {', '.join(f'{x:g}' for x in plan.rate_noise)} rad/s, delays {', '.join(f'{1e3 * x:g}' for x in plan.delays)} ms "
+                  f"(each for the whole walk, {plan.settle + plan.survive} half steps from the plan's touchdown state). "
+                  "A grid point missing below was not walked (the run's time limit).")]
+    # rough terrain ------------------------------------------------------------------------------
+    sigmas = sorted({r["magnitude"] for c in cases for r in store.of_case(*c) if r["kind"] == "rough"})
+    L += ["", "### Random rough terrain", "",
+          "Every foothold at a height drawn from N(0, sigma), independently; survival fraction with its exact 95 % "
+          "(Clopper-Pearson) interval; mean half steps walked (a survivor counts its whole walk); failure modes.", "",
+          "| case | controller | sigma [mm] | survived | fraction | 95 % CI | mean half steps | failure modes |", "|---|---|---|---|---|---|---|---|"]
+    for lab, c in cases:
+        recs = store.of_case(lab, c)
+        for s in sigmas:
+            sv = survival(recs, s)
+            if sv.n == 0:
+                continue
+            modes = ", ".join(f"{k} {v}" for k, v in sorted(sv.modes.items(), key=lambda kv: -kv[1])) or "-"
+            L.append(f"| {lab} | {NAMES.get(c, c)} | {1e3 * s:.0f} | {sv.k}/{sv.n} | {sv.fraction:.2f} | "
+                     f"{sv.ci[0]:.2f}-{sv.ci[1]:.2f} | {sv.mean_half_steps:.1f} | {modes} |")
+    # steps and pushes ---------------------------------------------------------------------------
+    L += ["", "### Step and push margins", "",
+          ("The margin is the largest magnitude up to which every trial of the grid survived; where a larger one "
+           "survived too (survival is not monotone) it is given in brackets; '>= x' means the grid's top x survived "
+           "with every trial below it; then the first magnitude that fell and how."), "",
+          "| case | controller | disturbance | phase | margin | first fall | its mode | trials |", "|---|---|---|---|---|---|---|---|"]
+    for lab, c in cases:
+        recs = store.of_case(lab, c)
+        for kind in ("step_down", "step_up"):
+            m = margins(recs, kind)
+            if m.trials:
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [mm] | - | {_mtext(m, 1e3)} | "
+                         f"{_f(None if m.first_fall is None else 1e3 * m.first_fall, '.0f')} | {m.first_fall_mode or '-'} | {m.trials} |")
+        for kind in ("push_forward", "push_backward"):
+            phases = sorted({r["phase"] for r in recs if r["kind"] == kind})
+            for ph in phases:
+                m = margins(recs, kind, ph)
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [N s] | {ph:g} | {_mtext(m, 1.0)} | "
+                         f"{_f(m.first_fall)} | {m.first_fall_mode or '-'} | {m.trials} |")
+    # model errors ---------------------------------------------------------------------------------
+    L += ["", "### Model errors", "", "| case | controller | error | value | outcome |", "|---|---|---|---|---|"]
+    for lab, c in cases:
+        for r in sorted((r for r in store.of_case(lab, c) if r["kind"] in MODEL_ERRORS), key=lambda r: (r["kind"], r["magnitude"])):
+            value = f"{r['magnitude']:+.0%}" if r["kind"] == "torso_mass" else f"{r['magnitude']:g} {UNITS[r['kind']]}"
+            outcome = "walked" if r["survived"] else f"fell ({r['fall_mode']}) in half step {r['fall_step']}"
+            L.append(f"| {lab} | {NAMES.get(c, c)} | {r['kind'].replace('_', ' ')} | {value} | {outcome} |")
+    # energy ----------------------------------------------------------------------------------------
+    L += ["", "### The energy of balancing", "",
+          ("Energy per half step [J] of all motors (eqs. 12-13 at every simulation step) and of the wheel motor, on the "
+           "undisturbed trials (step of 0 mm: the settled walk, 10 more half steps)."), "",
+          "| case | controller | energy per half step [J] | wheel motor [J] |", "|---|---|---|---|"]
+    for lab, c in cases:
+        rows = [r for r in store.of_case(lab, c) if r["kind"] in ("step_down", "step_up") and r["magnitude"] == 0.0 and r["survived"]]
+        if rows:
+            L.append(f"| {lab} | {NAMES.get(c, c)} | {np.mean([r['energy_per_step'] for r in rows]):.2f} | "
+                     f"{np.mean([r['wheel_energy_per_step'] for r in rows]):.2f} |")
+    # Floquet ---------------------------------------------------------------------------------------
+    fpath = out / "floquet.json"
+    if fpath.exists():
+        fl = json.loads(fpath.read_text())
+        L += ["", "### Floquet multipliers of the stride map", "",
+              ("Fixed point by Newton on the stride map (chord method, the Jacobian of the settled state) from the section "
+               "state after 8 strides; Jacobian at the fixed point by central differences with steps h (1e-3 rad, 1e-2 rad/s, "
+               "1e-3 for the controller states) and h/4; spread = largest distance between the two sets' matched "
+               "multipliers. The residual is |P(x) - x| (inf-norm) at the best Newton iterate: the target 1e-8 is not reached "
+               "where the stride map jumps (see `stability.py`)."), "",
+              "| case | max abs(mu), h | max abs(mu), h/4 | spread | Newton residual | multipliers (h, modulus > 0.05) |",
+              "|---|---|---|---|---|---|"]
+        for key, f in fl.items():
+            if "error" in f:
+                L.append(f"| {key} | n/a | n/a | n/a | n/a | {f['error']} |")
+                continue
+            mult = [complex(a, b) for a, b in f["multipliers"]]
+            big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
+            L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e} | {big} |")
+    _plot_survival(store, cases, out / FIGURE)
+    L += ["", f"![Survival over rough terrain and steps]({FIGURE})", ""]
+    path = out / "robustness.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+def _mtext(m, scale: float) -> str:
+    if m.trials == 0:
+        return "n/a"
+    if m.first_fall is None:
+        return f">= {m.top * scale:.3g}"
+    s = f"{m.contiguous * scale:.3g}"
+    if m.largest > m.contiguous:
+        s += f" ({m.largest * scale:.3g} survived)"
+    return s
+
+
+def _plot_survival(store: TrialStore, cases, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    for lab, c in cases:
+        recs = store.of_case(lab, c)
+        name = f"{lab.replace('_', ' ')}: {NAMES.get(c, c)}"
+        sig = sorted({r["magnitude"] for r in recs if r["kind"] == "rough"})
+        if sig:
+            sv = [survival(recs, s) for s in sig]
+            y = np.array([s.fraction for s in sv])
+            err = np.array([[s.fraction - s.ci[0], s.ci[1] - s.fraction] for s in sv]).T
+            axes[0].errorbar(1e3 * np.array(sig), y, yerr=err, marker="o", capsize=3, label=name)
+        for ax, kind in ((axes[1], "step_down"), (axes[2], "step_up")):
+            rows = sorted((r for r in recs if r["kind"] == kind), key=lambda r: r["magnitude"])
+            if rows:
+                ax.step([1e3 * r["magnitude"] for r in rows], [1.0 if r["survived"] else 0.0 for r in rows], where="mid",
+                        marker=".", label=name)
+    axes[0].set(xlabel="rough terrain sigma [mm]", ylabel="survival fraction (95 % CI)", ylim=(-0.05, 1.05))
+    axes[1].set(xlabel="step down [mm]", ylabel="survived (1) / fell (0)", ylim=(-0.05, 1.05))
+    axes[2].set(xlabel="step up [mm]", ylim=(-0.05, 1.05))
+    if any(ax.get_legend_handles_labels()[0] for ax in axes):
+        axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
