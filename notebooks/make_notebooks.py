@@ -102,14 +102,38 @@ NOTEBOOKS = {
         ("code", "from ernie_rws.simulate.measure import simulate_gait\n"
                  "m, walker, log = simulate_gait(gait, HALF_STEPS)\nprint(m.table())\n"
                  "assert not m.fell and abs(m.mean_speed / m.planned_speed - 1) < 0.05"),
-        ("md", "## The wheel's help\nThe same gait with the wheel only following its planned rate:"),
-        ("code", "m_off, _, _ = simulate_gait(gait, HALF_STEPS, wheel_feedback=False)\nprint(m_off.table())"),
+        ("md", "## The wheel's help\nThe same gait with the wheel only following its planned rate, and with the wheel "
+               "balancing the body's angular momentum about the stance foot:"),
+        ("code", "m_plan, _, log_plan = simulate_gait(gait, HALF_STEPS, wheel_mode='plan')\nprint(m_plan.table())\n"
+                 "m_bal, _, log_bal = simulate_gait(gait, HALF_STEPS, wheel_mode='balance')\nprint(m_bal.table())\n"
+                 "print(f'wheel motor energy per half step: plan {log_plan.wheel_energy / HALF_STEPS:.2f} J, '\n"
+                 "      f'balancing {log_bal.wheel_energy / HALF_STEPS:.2f} J')"),
         ("md", "## Playback: the simulated walk in front, the plan behind"),
         ("code", "from ernie_rws.playback import show_gaits\nfrom ernie_rws.simulate.playback import simulation_results\n"
                  "show_gaits(simulation_results(gait, walker, log), steps=1, labels=['simulated (MuJoCo)', 'plan'])"),
-        ("md", "## Floquet multipliers of the stride map (full mode only: about a minute)"),
+        ("md", "## Survival curves: does the wheel make walking more robust?\n"
+               "Every trial of a grid of disturbances (rough terrain, steps) with its outcome and failure mode, in a resumable "
+               "store. Full mode reads the committed run (`docs/reproduction/robustness/`, `ernie-rws simulate GAITS --robustness "
+               "--reduced --store DIR`); quick mode walks a tiny sweep of this notebook's gait."),
+        ("code", "from pathlib import Path\nfrom ernie_rws.simulate.robustness import SweepPlan, TrialStore, run_sweep, survival\n"
+                 "from ernie_rws.simulate.robustness_report import survival_figure\n"
+                 "committed = Path('..') / 'docs' / 'reproduction' / 'robustness'\n"
+                 "if QUICK or not (committed / 'trials.jsonl').exists():\n"
+                 "    import tempfile\n"
+                 "    plan = SweepPlan(step_heights=(0.0, 0.01), rough_sigmas=(0.005,), rough_seeds=2, rough_half_steps=3,\n"
+                 "                     kinds=('step_down', 'step_up', 'rough'), settle=4, survive=2)\n"
+                 "    store = run_sweep({'wheel': gait}, plan, tempfile.mkdtemp(), progress=lambda *_: None)\n"
+                 "else:\n    store = TrialStore(committed)\n"
+                 "for label, controller in store.cases():\n"
+                 "    for sigma in sorted({r['magnitude'] for r in store.of_case(label, controller) if r['kind'] == 'rough'}):\n"
+                 "        s = survival(store.of_case(label, controller), sigma)\n"
+                 "        print(f'{label} {controller}: sigma {1e3 * sigma:.0f} mm: {s.k}/{s.n} survived, 95 % CI {s.ci[0]:.2f}-{s.ci[1]:.2f}')\n"
+                 "survival_figure(store);"),
+        ("md", "## Floquet multipliers of the stride map (full mode only: a few minutes)"),
         ("code", "if not QUICK:\n    from ernie_rws.simulate.stability import floquet_multipliers\n"
-                 "    f = floquet_multipliers(gait)\n    print('max |multiplier| =', f.max_modulus, ' residual', f.residual)\n"
+                 "    f = floquet_multipliers(gait)\n"
+                 "    print('max |multiplier| =', f.max_modulus, '(steps / 4:', f.max_modulus_fine, ') spread', f.spread,\n"
+                 "          ' Newton residual', f.residual)\n"
                  "    print(np.round(f.multipliers, 3))"),
     ],
 }

@@ -1,10 +1,11 @@
-"""The report section "Stability and robustness (beyond the paper)": tables of items 3-5 and two figures.
+"""The report section "Stability and robustness (beyond the paper)": the walks and their Floquet multipliers.
 
-:func:`write_stability_report` simulates each gait (with and without the wheel's feedback for the
-wheel robot), computes the Floquet multipliers and the robustness margins, and writes
-``stability.md``, ``stability_floquet.png`` and ``stability_push.png`` into a folder. Without gaits
-it solves the four of the issue (10 kg point mass and 10 kg wheel with eta_neg 1, at the optimal
-speed and at v* 0.18) with the current solver. ``ernie-rws simulate --report DIR`` calls it.
+:func:`write_stability_report` simulates each gait (the wheel robot under each of its wheel modes),
+computes the Floquet multipliers (Newton fixed point, two step sizes) and writes ``stability.md``
+and ``stability_floquet.png`` into a folder. Without gaits it solves the four of the issue (10 kg
+point mass and 10 kg wheel with eta_neg 1, at the optimal speed and at v* 0.18) with the current
+solver. ``ernie-rws simulate --report DIR`` calls it. The robustness sweeps (issue 18) are
+:mod:`.robustness` and their section :mod:`.robustness_report`.
 """
 
 from __future__ import annotations
@@ -12,15 +13,15 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..result import GaitResult, json_default
+from .controller import WHEEL_MODES
 from .measure import SimMeasurement, simulate_gait
-from .robustness import BRACKETS, ITERATIONS, SURVIVE_HALF_STEPS, Margin, robustness_margins
-from .stability import STEP_ANGLE, STEP_PUSH, STEP_RATE, FloquetResult, floquet_multipliers
+from .stability import STEP_RATIO, STEPS, FloquetResult, floquet_multipliers
 
 HALF_STEPS = 50
 
@@ -43,24 +44,22 @@ def issue_gaits() -> dict[str, GaitResult]:
 class Case:
     label: str
     gait: GaitResult
-    wheel_feedback: bool
+    wheel_mode: str
     measurement: SimMeasurement | None = None
     floquet: FloquetResult | None = None
-    margins: dict[str, Margin] | None = None
 
     @property
     def name(self) -> str:
         if not self.gait.config.has_wheel:
             return self.label
-        return f"{self.label}, wheel feedback {'on' if self.wheel_feedback else 'off'}"
+        return f"{self.label}, wheel {self.wheel_mode}"
 
 
 def build_cases(gaits: dict[str, GaitResult]) -> list[Case]:
     cases = []
     for label, gait in gaits.items():
-        cases.append(Case(label, gait, True))
-        if gait.config.has_wheel:
-            cases.append(Case(label, gait, False))
+        for mode in WHEEL_MODES if gait.config.has_wheel else ("phase",):
+            cases.append(Case(label, gait, mode))
     return cases
 
 
@@ -68,33 +67,22 @@ def _f(x, fmt=".4f"):
     return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
 
 
-def write_stability_report(out_dir: str | Path, gaits: dict[str, GaitResult] | None = None, robustness_for: tuple[str, ...] | None = None,
-                           progress=print) -> Path:
-    """Simulate, measure and write the section (see the module docstring); returns the markdown's path.
-
-    ``robustness_for``: labels of the gaits whose margins are searched (default: the optimal-speed ones,
-    or all gaits if none is labelled so).
-    """
+def write_stability_report(out_dir: str | Path, gaits: dict[str, GaitResult] | None = None, progress=print) -> Path:
+    """Simulate, measure and write the section (see the module docstring); returns the markdown's path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.time()
     gaits = gaits or issue_gaits()
     cases = build_cases(gaits)
-    if robustness_for is None:
-        robustness_for = tuple(label for label in gaits if "optimal" in label) or tuple(gaits)
     for c in cases:
-        opts = {"wheel_feedback": c.wheel_feedback}
+        opts = {"wheel_mode": c.wheel_mode}
         c.measurement, _, _ = simulate_gait(c.gait, HALF_STEPS, **opts)
         progress(f"simulated {c.name}: {c.measurement.stop_reason}")
         if not c.measurement.fell:
             c.floquet = floquet_multipliers(c.gait, **opts)
             c.measurement.max_floquet_modulus = c.floquet.max_modulus
-            progress(f"  Floquet max |mu| {c.floquet.max_modulus:.3f}")
-        if c.label in robustness_for and not c.measurement.fell:
-            c.margins = robustness_margins(c.gait, **opts)
-            progress(f"  margins {[(m.name, round(m.value, 3)) for m in c.margins.values()]}")
+            progress(f"  Floquet max |mu| {c.floquet.max_modulus:.3f} (h/{STEP_RATIO:g}: {c.floquet.max_modulus_fine:.3f})")
     _plot_floquet(cases, out / "stability_floquet.png")
-    _plot_margins(cases, out / "stability_push.png")
     path = out / "stability.md"
     path.write_text(_markdown(cases, time.time() - t_start))
     (out / "stability.json").write_text(json.dumps([_case_json(c) for c in cases], indent=1, default=json_default))
@@ -104,11 +92,12 @@ def write_stability_report(out_dir: str | Path, gaits: dict[str, GaitResult] | N
 def _case_json(c: Case) -> dict:
     """Everything measured for one case, JSON-ready (multipliers as [re, im] pairs)."""
     f = c.floquet
-    return {"case": c.name, "wheel_feedback": c.wheel_feedback, "config": c.gait.config.to_dict(),
+    return {"case": c.name, "wheel_mode": c.wheel_mode, "config": c.gait.config.to_dict(),
             "measurement": c.measurement.to_json() if c.measurement else None,
-            "floquet": None if f is None else {"multipliers": [[z.real, z.imag] for z in f.multipliers], "max_modulus": f.max_modulus,
-                                               "residual": f.residual, "steps": f.steps, "coordinates": list(f.coordinates)},
-            "margins": None if c.margins is None else {k: asdict(m) for k, m in c.margins.items()}}
+            "floquet": None if f is None else {"multipliers": [[z.real, z.imag] for z in f.multipliers],
+                                               "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
+                                               "max_modulus": f.max_modulus, "spread": f.spread, "residual": f.residual,
+                                               "steps": f.steps, "coordinates": list(f.coordinates)}}
 
 
 def _markdown(cases: list[Case], elapsed: float) -> str:
@@ -118,8 +107,8 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
          "walking controller of `ernie_rws/simulate/controller.py`: virtual constraints on the four limb joints indexed "
          "by theta = x_h - x_stance foot, computed torque on the stance-pinned dynamics of the nominal model, a "
          "post-impact correction, an event-based (mid-stance, PI) push-off offset of the stance knee; torques saturate at "
-         "Table I's limits. The wheel robot either lets its wheel follow the planned rate (feedback off) or "
-         "uses it on the phase rate (feedback on). Produced by `ernie-rws simulate --report docs/reproduction/` "
+         "Table I's limits. The wheel robot lets its wheel follow the planned rate (plan), uses it on the phase rate "
+         "(phase), or balances the body's angular momentum about the stance foot with it (balance). Produced by `ernie-rws simulate --report docs/reproduction/` "
          f"({elapsed / 60:.0f} min on this machine)."), "",
          f"### Walks ({HALF_STEPS} half steps from the plan's touchdown state; averages over the second half)", "",
          ("| gait | half steps | stop | v* sim | v* plan | c_et sim | c_et plan (trapezoid) | c_et plan (w = v_i) | "
@@ -163,35 +152,22 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
            "and last 10 % of each half step left out): the difference between the two columns is what the touchdowns "
            "cost, where the plan's torques are those of its one-interval impulse and the controller's saturate."), "",
           "### Floquet multipliers of the stride map", "",
-          (f"Section: mid-stance of the left-leg stance (theta at half its planned range). State: torso pitch, the four joint "
-          f"angles, their rates (and the wheel's), and the controller's push-off integral. Jacobian by central differences "
-          f"with steps {STEP_ANGLE:g} rad, {STEP_RATE:g} rad/s and {STEP_PUSH:g} rad (smaller steps meet the 2e-4 s event "
-          f"resolution of touchdown detection; see `stability.py`). Fixed point: the section state after 12 strides; its "
-          f"residual |P(x) - x| is listed."), "",
-          "| gait | max abs(multiplier) | stable | fixed-point residual | multipliers (modulus > 0.05) |", "|---|---|---|---|---|"]
+          (f"Section: mid-stance of the left-leg stance (theta at half its planned range, the state interpolated at the "
+          f"crossing). State: torso pitch, the four joint angles, their rates (and the wheel's), and the controller's "
+          f"push-off integral (and the balance mode's washout). Fixed point by Newton on the stride map; Jacobian by central "
+          f"differences with steps {STEPS['angle']:g} rad, {STEPS['rate']:g} rad/s, {STEPS['push']:g} rad and those / "
+          f"{STEP_RATIO:g}; spread: largest distance between the two sets' matched multipliers."), "",
+          "| gait | max abs(multiplier) | h / 4 | spread | stable | fixed-point residual | multipliers (modulus > 0.05) |",
+          "|---|---|---|---|---|---|---|"]
     for c in cases:
         if c.floquet is None:
-            L.append(f"| {c.name} | n/a | no (fell) | | |")
+            L.append(f"| {c.name} | n/a | n/a | n/a | no (fell) | | |")
             continue
         f = c.floquet
         big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in f.multipliers if abs(z) > 0.05)
-        L.append(f"| {c.name} | {f.max_modulus:.3f} | {'yes' if f.max_modulus < 1 else 'no'} | {f.residual:.1e} | {big} |")
-    L += ["", "![Floquet multipliers](stability_floquet.png)", "",
-          f"### Robustness margins (bisection, {ITERATIONS} halvings of the bracket; survive = {SURVIVE_HALF_STEPS} more half steps)", "",
-          ("Pushes: a horizontal impulse at the hip at mid-stance (as a 10 ms force). Steps: the ground beyond half a step "
-          "ahead of the stance foot lowered or raised, the walk continuing at the new height. Mass: the plant's torso "
-          "heavier or lighter than the controller's model, for the whole walk. A value equal to the bracket "
-          f"({', '.join(f'{k} {v:g}' for k, v in BRACKETS.items())}) means the bracket's top survived; '< x' that not even the "
-          "resolution x (the bracket / 2^halvings) did."), "",
-          "| gait | push forwards [N s] | push backwards [N s] | step down [m] | step up [m] | torso heavier [kg] | torso lighter [kg] |",
-          "|---|---|---|---|---|---|---|"]
-    for c in cases:
-        if c.margins is None:
-            continue
-        m = c.margins
-        cells = [m[k].text() for k in BRACKETS]
-        L.append(f"| {c.name} | " + " | ".join(cells) + " |")
-    L += ["", "![Push recovery](stability_push.png)", ""]
+        L.append(f"| {c.name} | {f.max_modulus:.3f} | {f.max_modulus_fine:.3f} | {f.spread:.3f} | "
+                 f"{'yes' if max(f.max_modulus, f.max_modulus_fine) < 1 else 'no'} | {f.residual:.1e} | {big} |")
+    L += ["", "![Floquet multipliers](stability_floquet.png)", ""]
     return "\n".join(L)
 
 
@@ -215,29 +191,6 @@ def _plot_floquet(cases: list[Case], path: Path) -> None:
     ax.set_ylabel("Im")
     ax.set_title("Floquet multipliers of the stride map")
     ax.legend(fontsize=6, loc="lower left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-
-
-def _plot_margins(cases: list[Case], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [c for c in cases if c.margins is not None]
-    groups = (("push_forward", "push_backward"), ("step_down", "step_up"), ("torso_mass_heavier", "torso_mass_lighter"))
-    titles = ("push at the hip [N s]", "ground step [m]", "torso mass error [kg]")
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6))
-    width = 0.8 / max(len(rows), 1)
-    for ax, keys, title in zip(axes, groups, titles):
-        for k, c in enumerate(rows):
-            ax.bar(np.arange(len(keys)) + k * width, [c.margins[key].value for key in keys], width, label=c.name)
-        ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2)
-        ax.set_xticklabels([key.split("_")[-1] for key in keys])
-        ax.set_title(title)
-    axes[0].legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)

@@ -194,6 +194,16 @@ def _plot_survival(store: TrialStore, cases, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    fig = survival_figure(store, cases)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def survival_figure(store: TrialStore, cases=None):
+    """Survival over rough-terrain sigma (with 95 % intervals) and over step height, one line per case."""
+    import matplotlib.pyplot as plt
+
+    cases = _cases(store) if cases is None else cases
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
     for lab, c in cases:
         recs = store.of_case(lab, c)
@@ -215,5 +225,4 @@ def _plot_survival(store: TrialStore, cases, path: Path) -> None:
     if any(ax.get_legend_handles_labels()[0] for ax in axes):
         axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return fig
