@@ -186,3 +186,34 @@ def test_reduced_sweep_stores_every_trial_and_resumes(tmp_path):
     lines = []
     run_sweep(gaits, plan, tmp_path, progress=lines.append)
     assert lines[0].startswith("0 trials to walk")
+
+
+def test_cli_robustness_needs_a_store(capsys):
+    """``ernie-rws simulate GAIT --robustness`` without ``--store`` exits 2 and names the option."""
+    from ernie_rws.cli import main
+
+    assert main(["simulate", "missing.npz", "--robustness"]) == 2
+    assert "--store" in capsys.readouterr().err
+
+
+def test_cli_writes_the_report_from_a_store_without_walking(tmp_path):
+    """The robustness section is written from stored trials alone: survival with its interval, margins, failure modes."""
+    from ernie_rws.simulate.robustness import Case, Outcome
+    from ernie_rws.simulate.robustness_report import write_robustness_report
+
+    class _Gait:
+        class config:
+            robot, has_wheel = "point-mass", False
+        speed, step_length, cost_of_transport = 0.17, 0.6, 0.08
+
+    store = TrialStore(tmp_path)
+    case = Case("pm", _Gait(), "point_mass", SweepPlan())
+    for seed in range(4):
+        store.add(case, Trial("rough", 0.005, seed=seed), Outcome(seed < 3, "" if seed < 3 else "slip", 0 if seed < 3 else 2,
+                                                                   50 if seed < 3 else 1, 14.0, 0.0, "", 1.0))
+    for k in range(3):
+        store.add(case, Trial("step_down", 0.001 * k), Outcome(k < 2, "" if k < 2 else "lift_off", 0 if k < 2 else 1, 10, 14.0, 0.0, "", 1.0))
+    text = write_robustness_report(store, tmp_path, plan=REDUCED_PLAN, reduced=True).read_text()
+    assert "| pm | point mass | 5 | 3/4 | 0.75 |" in text
+    assert "**reduced**" in text and "lift_off" in text
+    assert (tmp_path / "robustness_survival.png").stat().st_size > 5000
