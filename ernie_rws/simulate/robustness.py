@@ -156,13 +156,14 @@ class Case:
     plan: SweepPlan
     walker: Walker | None = None
     section: object = None
+    extra: dict = field(default_factory=dict)
 
     @property
     def wheel_mode(self) -> str:
         return CONTROLLERS[self.controller]
 
     def walker_options(self) -> dict:
-        return {"wheel_mode": self.wheel_mode if self.gait.config.has_wheel else "phase"}
+        return {"wheel_mode": self.wheel_mode if self.gait.config.has_wheel else "phase", **self.extra}
 
     def settled(self) -> Walker:
         if self.walker is None:
@@ -291,7 +292,8 @@ def controllers_for(gait: GaitResult) -> tuple[str, ...]:
     return ("wheel_plan", "wheel_balance") if gait.config.has_wheel else ("point_mass",)
 
 
-def build_cases(gaits: dict[str, GaitResult], plan: SweepPlan, controllers: tuple[str, ...] | None = None) -> list[Case]:
+def build_cases(gaits: dict[str, GaitResult], plan: SweepPlan, controllers: tuple[str, ...] | None = None,
+                extra: dict | None = None) -> list[Case]:
     cases = []
     for label, gait in gaits.items():
         for c in controllers_for(gait) if controllers is None else controllers:
@@ -299,17 +301,17 @@ def build_cases(gaits: dict[str, GaitResult], plan: SweepPlan, controllers: tupl
                 raise ConfigError("controller", c, f"one of {tuple(CONTROLLERS)}")
             if (c == "point_mass") == gait.config.has_wheel:
                 continue
-            cases.append(Case(label, gait, c, plan))
+            cases.append(Case(label, gait, c, plan, extra=dict(extra or {})))
     return cases
 
 
 def _run_one(args):
     """Worker side: one trial (the case's settled walk cached per process)."""
-    label, gait, controller, plan, trial = args
+    label, gait, controller, plan, trial, extra = args
     key = (label, controller)
     case = _WORKER_CASES.get(key)
     if case is None:
-        case = _WORKER_CASES[key] = Case(label, gait, controller, plan)
+        case = _WORKER_CASES[key] = Case(label, gait, controller, plan, extra=extra)
     return label, controller, trial, run_trial(case, trial)
 
 
@@ -317,13 +319,15 @@ _WORKER_CASES: dict = {}
 
 
 def run_sweep(gaits: dict[str, GaitResult], plan: SweepPlan, store: TrialStore | str | Path, controllers=None,
-              workers: int = 1, progress=print, time_limit: float | None = None, trials: list[Trial] | None = None) -> TrialStore:
+              workers: int = 1, progress=print, time_limit: float | None = None, trials: list[Trial] | None = None,
+              walker_options: dict | None = None) -> TrialStore:
     """Every trial of ``plan`` (or the list ``trials``) for every case of ``gaits`` not yet in ``store``; returns the store.
 
     ``workers`` > 1 runs trials in that many processes. ``time_limit`` [s]: stop submitting new trials after
-    it (the store keeps what finished; a re-run continues)."""
+    it (the store keeps what finished; a re-run continues). ``walker_options``: more keywords of every
+    case's :class:`~.run.Walker` (e.g. ``foot_falls=False``; give such a run its own gait labels or store)."""
     store = store if isinstance(store, TrialStore) else TrialStore(store)
-    cases = build_cases(gaits, plan, controllers)
+    cases = build_cases(gaits, plan, controllers, walker_options)
     trials = plan.trials() if trials is None else trials
     todo = [(c, t) for t in trials for c in cases if not store.has(c, t)]
     progress(f"{len(todo)} trials to walk ({len(trials) * len(cases) - len(todo)} already in {store.path})")
@@ -346,7 +350,7 @@ def run_sweep(gaits: dict[str, GaitResult], plan: SweepPlan, store: TrialStore |
         while queue or pending:
             while queue and len(pending) < 2 * workers and (time_limit is None or time.time() - t_start < time_limit):
                 case, trial = queue.pop(0)
-                pending.add(pool.submit(_run_one, (case.label, case.gait, case.controller, plan, trial)))
+                pending.add(pool.submit(_run_one, (case.label, case.gait, case.controller, plan, trial, case.extra)))
             if not pending:
                 progress("time limit reached")
                 break

@@ -172,13 +172,15 @@ class Walker:
     scales the plan's torques used as the reference feedforward (1 = the plan); rate_noise [rad/s]:
     standard deviation of the noise on the joint rates the controller reads; delay [s]: actuation delay;
     seed: of the noise; balance: the ``"balance"`` mode's nominal orbit (default: ``balance_reference(gait)``,
-    computed on the nominal plant, so a plant with model errors is balanced about the nominal orbit).
+    computed on the nominal plant, so a plant with model errors is balanced about the nominal orbit);
+    foot_falls: False leaves stance-foot slip and lift-off out of the fall criteria (a foot that hops or
+    skids and lands again is then not a fall; the diagnostic of what limits the margins).
     """
 
     def __init__(self, gait: GaitResult, options: SimOptions | None = None, gains: ControllerGains | None = None,
                  wheel_mode: str = "phase", feedforward_scale: float = 1.0, robot: ErnieModel | None = None,
                  speed_correction: bool = True, rate_noise: float = 0.0, delay: float = 0.0, seed: int = 0,
-                 balance: BalanceReference | None = None):
+                 balance: BalanceReference | None = None, foot_falls: bool = True):
         if wheel_mode not in WHEEL_MODES:
             raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
         if not (isinstance(rate_noise, (int, float)) and 0.0 <= rate_noise < 10.0):
@@ -186,6 +188,7 @@ class Walker:
         if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
             raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
         self.gait = gait
+        self.foot_falls = bool(foot_falls)
         self.speed_correction = speed_correction
         self.robot = robot or build_model(gait.urdf)
         self.sim: MujocoRobot = build_mujoco(self.robot, options)
@@ -356,7 +359,7 @@ class Walker:
                     return self._book(self._fall(log, "hip_low", f"hip {hip:.3f} m above the ground"), energy)
                 if abs(pitch) > FALL_PITCH:
                     return self._book(self._fall(log, "pitch", f"torso pitch {pitch:.3f} rad"), energy)
-                if self.since_touchdown >= impact_steps:  # the impact's skid and bounce are not yet a slip or a lift-off
+                if self.foot_falls and self.since_touchdown >= impact_steps:  # the impact's skid and bounce are not yet a slip
                     slip = max(slip, abs(float(stance_foot[0]) - self.foot_x0))
                     if slip > FALL_SLIP:
                         return self._book(self._fall(log, "slip", f"stance foot slid {1e3 * slip:.1f} mm"), energy)
