@@ -29,6 +29,7 @@ from .robustness import (
 NAMES = {"point_mass": "point mass", "wheel_plan": "wheel following its plan", "wheel_balance": "wheel balancing",
          "wheel_phase": "wheel on the phase rate"}
 FIGURE = "robustness_survival.png"
+FLOQUET_FIGURE = "robustness_floquet.png"
 
 
 def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
@@ -170,6 +171,8 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
             mult = [complex(a, b) for a, b in f["multipliers"]]
             big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
             L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e} | {big} |")
+        _plot_floquet(fl, out / FLOQUET_FIGURE)
+        L += ["", f"![Floquet multipliers at both step sizes]({FLOQUET_FIGURE})"]
     _plot_survival(store, cases, out / FIGURE)
     L += ["", f"![Survival over rough terrain and steps]({FIGURE})", ""]
     path = out / "robustness.md"
@@ -226,3 +229,26 @@ def survival_figure(store: TrialStore, cases=None):
         axes[0].legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def _plot_floquet(fl: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 5.0))
+    t = np.linspace(0, 2 * np.pi, 300)
+    ax.plot(np.cos(t), np.sin(t), "k-", lw=0.8)
+    for k, (key, f) in enumerate((k, f) for k, f in fl.items() if "error" not in f):
+        for field, marker in (("multipliers", "o"), ("multipliers_fine", "x")):
+            z = np.array([complex(a, b) for a, b in f[field]])
+            ax.plot(z.real, z.imag, marker, color=f"C{k}", mfc="none", ms=6,
+                    label=f"{key} ({'h' if field == 'multipliers' else 'h/4'})")
+    ax.set_aspect("equal")
+    ax.set(xlim=(-1.2, 1.2), ylim=(-1.2, 1.2), xlabel="Re", ylabel="Im", title="Floquet multipliers of the stride map")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=6, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
