@@ -30,6 +30,8 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=1, metavar="N", help="--robustness: trials in N processes")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="--robustness: submit no new trial after S seconds (a re-run continues)")
+    p.add_argument("--no-foot-falls", action="store_true",
+                   help="--robustness: stance-foot slip and lift-off are not falls (the diagnostic; use another --store)")
     p.add_argument("--floquet-dir", default=None, metavar="DIR",
                    help="--robustness: also the Floquet multipliers of every case, written to DIR/floquet.json")
     p.set_defaults(run=run)
@@ -124,7 +126,8 @@ def _robustness(args) -> int:
 
         plan = replace(plan, kinds=kinds)
     trials = reduced_trials(plan) if args.reduced else None
-    store = run_sweep(gaits, plan, args.store, workers=args.workers, time_limit=args.time_limit, trials=trials)
+    store = run_sweep(gaits, plan, args.store, workers=args.workers, time_limit=args.time_limit, trials=trials,
+                      walker_options={"foot_falls": False} if args.no_foot_falls else None)
     if args.floquet_dir:
         from ..simulate.robustness_report import floquet_cases
 
