@@ -127,14 +127,14 @@ def test_store_resumes_and_skips_a_cut_line(tmp_path):
 # -- slow: walks ---------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_foot_lands_on_a_raised_step_during_a_walk():
-    """Walking onto a 5 mm step up, the new stance foot rests at 5 mm (within 1 mm) after the touchdown: the walk
-    meets the step, not the floor beneath it."""
+    """Walking onto a 5 mm step up, the swing foot's touchdown is on the step: the new stance foot is at 5 mm
+    (within 1 mm) when the walk detects it, not on the floor beneath."""
     from ernie_rws.simulate.run import TerrainStep, Walker
 
     w = Walker(solved("point_mass_optimal"))
     w.reset_to_plan()
-    log = w.run(2, terrain=(TerrainStep(0.005, 0),))
-    assert len(log.half_steps) >= 1, log.stop_reason
+    log = w.run(1, terrain=(TerrainStep(0.005, 0),))
+    assert len(log.half_steps) == 1 and w.stance == 1, log.stop_reason
     foot = w.sim.foot_positions()[w.stance]
     assert foot[1] == pytest.approx(0.005, abs=1e-3)
 
