@@ -21,6 +21,7 @@ from ernie_rws.simulate.robustness import (
 from ernie_rws.simulate.run import FALL_MODES, Push, rough_terrain
 
 from conftest import solved
+from problems import PAPER_N
 
 
 # -- fast: plans, store, statistics ---------------------------------------------------------------------------
@@ -131,7 +132,7 @@ def test_foot_lands_on_a_raised_step_during_a_walk():
     (within 1 mm) when the walk detects it, not on the floor beneath."""
     from ernie_rws.simulate.run import TerrainStep, Walker
 
-    w = Walker(solved("point_mass_optimal"))
+    w = Walker(solved("point_mass_optimal", PAPER_N))
     w.reset_to_plan()
     log = w.run(1, terrain=(TerrainStep(0.005, 0),))
     assert len(log.half_steps) == 1 and w.stance == 1, log.stop_reason
@@ -145,7 +146,7 @@ def test_a_hard_backward_push_is_a_fall_with_its_mode_and_half_step():
     walk with a fall whose mode is one of FALL_MODES, in half step 2 or later (the push's or after)."""
     from ernie_rws.simulate.run import Walker
 
-    w = Walker(solved("point_mass_optimal"))
+    w = Walker(solved("point_mass_optimal", PAPER_N))
     w.reset_to_plan()
     assert not w.run(4, record=False).fell
     w.reset_to_plan()
@@ -159,7 +160,7 @@ def test_balance_controller_uses_the_wheel_within_its_limits():
     rate within the 240 rpm bound, and spends a different wheel energy than the wheel following its plan."""
     from ernie_rws.simulate.measure import simulate_gait
 
-    gait = solved("wheel_optimal")
+    gait = solved("wheel_optimal", PAPER_N)
     m_b, _, log_b = simulate_gait(gait, 6, wheel_mode="balance")
     m_p, _, log_p = simulate_gait(gait, 6, wheel_mode="plan")
     assert not m_b.fell, m_b.stop_reason
@@ -175,7 +176,7 @@ def test_reduced_sweep_stores_every_trial_and_resumes(tmp_path):
 
     plan = SweepPlan(step_heights=(0.0, 0.03), push_impulses=(20.0,), push_phases=(0.5,), rough_sigmas=(0.005,), rough_seeds=1,
                      rough_half_steps=3, kinds=("step_down", "push_backward", "rough"), settle=4, survive=3)
-    gaits = {"pm": solved("point_mass_optimal")}
+    gaits = {"pm": solved("point_mass_optimal", PAPER_N)}
     store = run_sweep(gaits, plan, tmp_path, progress=lambda *_: None)
     recs = store.of_case("pm", "point_mass")
     assert len(recs) == len(plan.trials())
