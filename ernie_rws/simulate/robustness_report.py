@@ -139,7 +139,8 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
     L += ["", "### Model errors", "", "| case | controller | error | value | outcome |", "|---|---|---|---|---|"]
     for lab, c in cases:
         for r in sorted((r for r in store.of_case(lab, c) if r["kind"] in MODEL_ERRORS), key=lambda r: (r["kind"], r["magnitude"])):
-            value = f"{r['magnitude']:+.0%}" if r["kind"] == "torso_mass" else f"{r['magnitude']:g} {UNITS[r['kind']]}"
+            unit = UNITS[r["kind"]]
+            value = f"{r['magnitude']:+.0%}" if r["kind"] == "torso_mass" else f"{r['magnitude']:g}" + ("" if unit == "-" else f" {unit}")
             outcome = "walked" if r["survived"] else f"fell ({r['fall_mode']}) in half step {r['fall_step']}"
             L.append(f"| {lab} | {NAMES.get(c, c)} | {r['kind'].replace('_', ' ')} | {value} | {outcome} |")
     # energy ----------------------------------------------------------------------------------------
@@ -165,6 +166,8 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
               "| case | max abs(mu), h | max abs(mu), h/4 | spread | Newton residual | multipliers (h, modulus > 0.05) |",
               "|---|---|---|---|---|---|"]
         for key, f in fl.items():
+            label, _, controller = key.partition(" | ")
+            key = f"{label}, {NAMES.get(controller, controller)}"
             if "error" in f:
                 L.append(f"| {key} | n/a | n/a | n/a | n/a | {f['error']} |")
                 continue
