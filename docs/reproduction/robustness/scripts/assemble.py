@@ -15,7 +15,7 @@ old = Path("/work/robust-run/old_walks.md").read_text()
 old_note = ("### Walks measured before issue 18 (commit 5c3142d)\n\nThe walk and energy tables below were measured by the code before "
             "issue 18 (the ground as world geoms, touchdown at the first 2e-4 s step with contact, falls only by hip height, pitch 0.6 rad, "
             "stall and shuffle; the wheel modes 'phase' = feedback on and 'plan' = feedback off) with `ernie-rws simulate --report "
-            "docs/reproduction/`. They were not re-measured here; the Floquet multipliers and the bisection margins of that version "
+            "docs/reproduction/` (their data: `stability.json`). They were not re-measured here; the Floquet multipliers and the bisection margins of that version "
             "are superseded by the sections above and were removed.\n\n")
 old = old.replace("### Walks", "#### Walks", 1)
 text = head + "\n" + main.replace("## Does the wheel", "### Does the wheel", 1).replace("\n### ", "\n#### ") + "\n" + hops + "\n" + hyb + "\n" + old_note + old
