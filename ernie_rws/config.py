@@ -12,11 +12,9 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from .errors import ConfigError
-from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, WHEEL_RADIUS
+from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, RPM, WHEEL, WHEEL_RADIUS, WHEEL_RATE_MAX, WHEEL_TORQUE_MAX
 
-RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
-WHEEL_TORQUE_MAX = 20.0  # [N m] Table I
-WHEEL_RATE_MAX = 240 * RPM  # [rad/s] Table I, relative to the torso
+MOTOR_RA_OVER_KT2 = 319.0  # [W/(N m)^2] R_a / k_t^2 of the Maxon RE 40 148877, the stand-in for the paper's 136212
 ENERGY_MODELS = ("split", "blend")  # how eq. (13) enters the NLP (ProblemConfig.energy)
 RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (ProblemConfig.rate_rule)
 
@@ -49,7 +47,8 @@ class ProblemConfig:
         wheel_radius: radius at which all of the wheel's mass sits [m].
         eta_neg_wheel: regenerative efficiency of the wheel motor, eta_neg in [0, 1] [-].
         wheel_reduction: gear ratio N_r of the wheel motor in eq. (12) [-], or None for the robot
-            description's (45.5, robots/ernie.urdf); 91 is eq. (14) as printed, one N_r for every motor.
+            description's (45.5, robots/ernie.urdf: the paper's text halves the wheel's reduction); 91 gives
+            the wheel the limbs' ratio (eq. (14) writes one symbol N_r for every motor).
     Transcription
         transcription: ``"contact-implicit"`` (the paper's: N waypoints, backward Euler, the touchdown
             inside one interval) or ``"hybrid"`` (physically consistent: N Hermite-Simpson intervals of
@@ -83,7 +82,7 @@ class ProblemConfig:
             complementarity product [N m] / [N m/s]; ipopt: extra IPOPT options as (name, value) pairs.
     """
 
-    robot: str = "wheel"
+    robot: str = WHEEL
     added_mass: float = 10.0
     wheel_radius: float = WHEEL_RADIUS
     eta_neg_wheel: float = 1.0
@@ -112,7 +111,7 @@ class ProblemConfig:
     step_min: float = 0.1
     step_max: float = 2.0
 
-    ra_over_kt2: float = 319.0
+    ra_over_kt2: float = MOTOR_RA_OVER_KT2
     eta_pos: float = 1.0
     eta_neg_limbs: float = 0.0
     energy: str = "split"
@@ -130,7 +129,7 @@ class ProblemConfig:
     # -- derived ---------------------------------------------------------------------------
     @property
     def has_wheel(self) -> bool:
-        return self.robot == "wheel"
+        return self.robot == WHEEL
 
     @property
     def extra_mass(self) -> float:
@@ -200,7 +199,7 @@ def validate(cfg: ProblemConfig) -> None:
         if value is not None and not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
             raise ConfigError(name, value, "a finite normalized value > 0, or None")
     for name in ("added_mass",):
-        _positive(cfg, name, strict=cfg.robot == "wheel")
+        _positive(cfg, name, strict=cfg.robot == WHEEL)
     for name in ("wheel_radius", "clearance_max", "clearance_scale", "mu", "h_min", "h_max", "hip_height_max",
                  "limb_angle_max", "pitch_max", "joint_rate_max", "wheel_rate_max", "joint_torque_max",
                  "wheel_torque_max", "step_min", "step_max", "ra_over_kt2", "eta_pos", "eta_band", "complementarity_tol"):
