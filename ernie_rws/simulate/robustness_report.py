@@ -73,10 +73,22 @@ def _cases(store: TrialStore) -> list[tuple[str, str]]:
 
 
 def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | None = None, reduced: bool = False) -> Path:
-    """``out_dir/robustness.md`` and its figure from the trials in ``store``; returns the markdown's path."""
+    """``out_dir/robustness.md`` and its figures from the trials in ``store``; returns the markdown's path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cases = _cases(store)
+    L = _intro(store, cases, plan, reduced)
+    for section in (_rough_section, _margins_section, _model_errors_section, _energy_section):
+        L += section(store, cases)
+    L += _floquet_section(out)
+    _plot_survival(store, cases, out / FIGURE)
+    L += ["", f"![Survival over rough terrain and steps]({FIGURE})", ""]
+    path = out / "robustness.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+def _intro(store: TrialStore, cases, plan: SweepPlan | None, reduced: bool) -> list[str]:
     L = ["## Does the wheel make walking more robust?", ""]
     L += [("Every trial of a grid, not a bisection: each row below counts trials that were all walked, each with its "
            "outcome and failure mode stored in `trials.jsonl` (resumable). A trial starts from the case's settled walk "
@@ -101,12 +113,15 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
                   f"rate noise {', '.join(f'{x:g}' for x in plan.rate_noise)} rad/s, delays {', '.join(f'{1e3 * x:g}' for x in plan.delays)} ms "
                   f"(each for the whole walk, {plan.settle + plan.survive} half steps from the plan's touchdown state). "
                   "A grid point missing below was not walked (the run's time limit).")]
-    # rough terrain ------------------------------------------------------------------------------
+    return L
+
+
+def _rough_section(store: TrialStore, cases) -> list[str]:
     sigmas = sorted({r["magnitude"] for c in cases for r in store.of_case(*c) if r["kind"] == "rough"})
-    L += ["", "### Random rough terrain", "",
-          "Every foothold at a height drawn from N(0, sigma), independently; survival fraction with its exact 95 % "
-          "(Clopper-Pearson) interval; mean half steps walked (a survivor counts its whole walk); failure modes.", "",
-          "| case | controller | sigma [mm] | survived | fraction | 95 % CI | mean half steps | failure modes |", "|---|---|---|---|---|---|---|---|"]
+    L = ["", "### Random rough terrain", "",
+         "Every foothold at a height drawn from N(0, sigma), independently; survival fraction with its exact 95 % "
+         "(Clopper-Pearson) interval; mean half steps walked (a survivor counts its whole walk); failure modes.", "",
+         "| case | controller | sigma [mm] | survived | fraction | 95 % CI | mean half steps | failure modes |", "|---|---|---|---|---|---|---|---|"]
     for lab, c in cases:
         recs = store.of_case(lab, c)
         for s in sigmas:
@@ -116,12 +131,15 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
             modes = ", ".join(f"{k} {v}" for k, v in sorted(sv.modes.items(), key=lambda kv: -kv[1])) or "-"
             L.append(f"| {lab} | {NAMES.get(c, c)} | {1e3 * s:.0f} | {sv.k}/{sv.n} | {sv.fraction:.2f} | "
                      f"{sv.ci[0]:.2f}-{sv.ci[1]:.2f} | {sv.mean_half_steps:.1f} | {modes} |")
-    # steps and pushes ---------------------------------------------------------------------------
-    L += ["", "### Step and push margins", "",
-          ("The margin is the largest magnitude up to which every trial of the grid survived; where a larger one "
-           "survived too (survival is not monotone) it is given in brackets; '>= x' means the grid's top x survived "
-           "with every trial below it; then the first magnitude that fell and how."), "",
-          "| case | controller | disturbance | phase | margin | first fall | its mode | trials |", "|---|---|---|---|---|---|---|---|"]
+    return L
+
+
+def _margins_section(store: TrialStore, cases) -> list[str]:
+    L = ["", "### Step and push margins", "",
+         ("The margin is the largest magnitude up to which every trial of the grid survived; where a larger one "
+          "survived too (survival is not monotone) it is given in brackets; '>= x' means the grid's top x survived "
+          "with every trial below it; then the first magnitude that fell and how."), "",
+         "| case | controller | disturbance | phase | margin | first fall | its mode | trials |", "|---|---|---|---|---|---|---|---|"]
     for lab, c in cases:
         recs = store.of_case(lab, c)
         for kind in ("step_down", "step_up"):
@@ -130,57 +148,61 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
                 L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [mm] | - | {_mtext(m, 1e3)} | "
                          f"{_f(None if m.first_fall is None else 1e3 * m.first_fall, '.0f')} | {m.first_fall_mode or '-'} | {m.trials} |")
         for kind in ("push_forward", "push_backward"):
-            phases = sorted({r["phase"] for r in recs if r["kind"] == kind})
-            for ph in phases:
+            for ph in sorted({r["phase"] for r in recs if r["kind"] == kind}):
                 m = margins(recs, kind, ph)
                 L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [N s] | {ph:g} | {_mtext(m, 1.0)} | "
                          f"{_f(m.first_fall)} | {m.first_fall_mode or '-'} | {m.trials} |")
-    # model errors ---------------------------------------------------------------------------------
-    L += ["", "### Model errors", "", "| case | controller | error | value | outcome |", "|---|---|---|---|---|"]
+    return L
+
+
+def _model_errors_section(store: TrialStore, cases) -> list[str]:
+    L = ["", "### Model errors", "", "| case | controller | error | value | outcome |", "|---|---|---|---|---|"]
     for lab, c in cases:
         for r in sorted((r for r in store.of_case(lab, c) if r["kind"] in MODEL_ERRORS), key=lambda r: (r["kind"], r["magnitude"])):
             unit = UNITS[r["kind"]]
             value = f"{r['magnitude']:+.0%}" if r["kind"] == "torso_mass" else f"{r['magnitude']:g}" + ("" if unit == "-" else f" {unit}")
             outcome = "walked" if r["survived"] else f"fell ({r['fall_mode']}) in half step {r['fall_step']}"
             L.append(f"| {lab} | {NAMES.get(c, c)} | {r['kind'].replace('_', ' ')} | {value} | {outcome} |")
-    # energy ----------------------------------------------------------------------------------------
-    L += ["", "### The energy of balancing", "",
-          ("Energy per half step [J] of all motors (eqs. 12-13 at every simulation step) and of the wheel motor, on the "
-           "undisturbed trials (step of 0 mm: the settled walk, 10 more half steps)."), "",
-          "| case | controller | energy per half step [J] | wheel motor [J] |", "|---|---|---|---|"]
+    return L
+
+
+def _energy_section(store: TrialStore, cases) -> list[str]:
+    L = ["", "### The energy of balancing", "",
+         ("Energy per half step [J] of all motors (eqs. 12-13 at every simulation step) and of the wheel motor, on the "
+          "undisturbed trials (step of 0 mm: the settled walk, 10 more half steps)."), "",
+         "| case | controller | energy per half step [J] | wheel motor [J] |", "|---|---|---|---|"]
     for lab, c in cases:
         rows = [r for r in store.of_case(lab, c) if r["kind"] in ("step_down", "step_up") and r["magnitude"] == 0.0 and r["survived"]]
         if rows:
             L.append(f"| {lab} | {NAMES.get(c, c)} | {np.mean([r['energy_per_step'] for r in rows]):.2f} | "
                      f"{np.mean([r['wheel_energy_per_step'] for r in rows]):.2f} |")
-    # Floquet ---------------------------------------------------------------------------------------
+    return L
+
+
+def _floquet_section(out: Path) -> list[str]:
     fpath = out / "floquet.json"
-    if fpath.exists():
-        fl = json.loads(fpath.read_text())
-        L += ["", "### Floquet multipliers of the stride map", "",
-              ("Fixed point by Newton on the stride map (chord method, the Jacobian of the settled state) from the section "
-               "state after 8 strides; Jacobian at the fixed point by central differences with steps h (1e-3 rad, 1e-2 rad/s, "
-               "1e-3 for the controller states) and h/4; spread = largest distance between the two sets' matched "
-               "multipliers. The residual is |P(x) - x| (inf-norm) at the best Newton iterate: the target 1e-8 is not reached "
-               "where the stride map jumps (see `stability.py`)."), "",
-              "| case | max abs(mu), h | max abs(mu), h/4 | spread | Newton residual | multipliers (h, modulus > 0.05) |",
-              "|---|---|---|---|---|---|"]
-        for key, f in fl.items():
-            label, _, controller = key.partition(" | ")
-            key = f"{label}, {NAMES.get(controller, controller)}"
-            if "error" in f:
-                L.append(f"| {key} | n/a | n/a | n/a | n/a | {f['error']} |")
-                continue
-            mult = [complex(a, b) for a, b in f["multipliers"]]
-            big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
-            L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e} | {big} |")
-        _plot_floquet(fl, out / FLOQUET_FIGURE)
-        L += ["", f"![Floquet multipliers at both step sizes]({FLOQUET_FIGURE})"]
-    _plot_survival(store, cases, out / FIGURE)
-    L += ["", f"![Survival over rough terrain and steps]({FIGURE})", ""]
-    path = out / "robustness.md"
-    path.write_text("\n".join(L))
-    return path
+    if not fpath.exists():
+        return []
+    fl = json.loads(fpath.read_text())
+    L = ["", "### Floquet multipliers of the stride map", "",
+         ("Fixed point by Newton on the stride map (chord method, the Jacobian of the settled state) from the section "
+          "state after 8 strides; Jacobian at the fixed point by central differences with steps h (1e-3 rad, 1e-2 rad/s, "
+          "1e-3 for the controller states) and h/4; spread = largest distance between the two sets' matched "
+          "multipliers. The residual is |P(x) - x| (inf-norm) at the best Newton iterate: the target 1e-8 is not reached "
+          "where the stride map jumps (see `stability.py`)."), "",
+         "| case | max abs(mu), h | max abs(mu), h/4 | spread | Newton residual | multipliers (h, modulus > 0.05) |",
+         "|---|---|---|---|---|---|"]
+    for key, f in fl.items():
+        label, _, controller = key.partition(" | ")
+        key = f"{label}, {NAMES.get(controller, controller)}"
+        if "error" in f:
+            L.append(f"| {key} | n/a | n/a | n/a | n/a | {f['error']} |")
+            continue
+        mult = [complex(a, b) for a, b in f["multipliers"]]
+        big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
+        L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e} | {big} |")
+    _plot_floquet(fl, out / FLOQUET_FIGURE)
+    return L + ["", f"![Floquet multipliers at both step sizes]({FLOQUET_FIGURE})"]
 
 
 def _mtext(m, scale: float) -> str:

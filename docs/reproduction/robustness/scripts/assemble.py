@@ -1,4 +1,5 @@
 from pathlib import Path
+
 docs = Path("/work/wt-robust/docs/reproduction")
 head = Path("/work/robust-run/header.md").read_text()
 main = (docs / "robustness" / "robustness.md").read_text()

@@ -1,8 +1,10 @@
 # docs/reproduction/stability.md: the new sections (from the stores) above the walks measured at 5c3142d
-import shutil, subprocess, sys
+import shutil
 from pathlib import Path
+
 from ernie_rws.simulate.robustness import REDUCED_PLAN, TrialStore
 from ernie_rws.simulate.robustness_report import write_robustness_report
+
 docs = Path("/work/wt-robust/docs/reproduction")
 dest = docs / "robustness"
 dest.mkdir(exist_ok=True)

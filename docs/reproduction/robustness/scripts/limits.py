@@ -1,11 +1,14 @@
 # What limits the margins: the same step trials with the friction cone widened (mu 3) or the torque limits tripled.
-import sys, json
-import numpy as np
+import json
+import sys
+
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.model import SimOptions
 from ernie_rws.simulate.robustness import Case, SweepPlan, Trial, run_trial
 from ernie_rws.simulate.run import Walker
-gait = load_gait(sys.argv[1]); controller = sys.argv[2]
+
+gait = load_gait(sys.argv[1])
+controller = sys.argv[2]
 out = {}
 for variant in ("nominal", "mu3", "torque3"):
     plan = SweepPlan(settle=10, survive=10)
@@ -14,7 +17,8 @@ for variant in ("nominal", "mu3", "torque3"):
     case.walker = Walker(gait, options=opts, **case.walker_options())
     if variant == "torque3":
         w = case.walker
-        w.limits = w.limits * 3; w.controller.limits = w.limits
+        w.limits = w.limits * 3
+        w.controller.limits = w.limits
         w.sim.model.actuator_ctrlrange[:] = w.sim.model.actuator_ctrlrange * 3
     case.walker.reset_to_plan()
     log = case.walker.run(plan.settle + 1, record=False, stop_at_section=plan.settle)

@@ -1,8 +1,10 @@
 # the diagnostic run: the same reduced trials with stance-foot slip and lift-off left out of the fall criteria
 import sys
 from pathlib import Path
+
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.robustness import REDUCED_PLAN, reduced_trials, run_sweep
+
 paths = ["/work/robust-run/point_mass_10kg_optimal.npz", "/work/robust-run/wheel_10kg_optimal.npz"]
 gaits = {Path(p).stem: load_gait(p) for p in paths}
 trials = [t for t in reduced_trials() if t.kind in ("rough", "step_down", "step_up") and (t.kind != "rough" or t.magnitude == 0.005)]

@@ -1,8 +1,10 @@
 # the study on the hybrid (physically consistent) gaits, a subset of the reduced trials
 import sys
 from pathlib import Path
+
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.robustness import REDUCED_PLAN, Trial, run_sweep
+
 paths = [p for p in sys.argv[2:]]
 gaits = {Path(p).stem: load_gait(p) for p in paths}
 trials = [Trial("step_down", 0.0)] + [Trial("rough", 0.005, seed=s) for s in range(10)]
