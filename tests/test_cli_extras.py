@@ -33,9 +33,21 @@ def test_other_missing_modules_still_raise(monkeypatch):
         raise ModuleNotFoundError("No module named 'nonexistent_dep'", name="nonexistent_dep")
 
     parser = cli.build_parser()
-    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    monkeypatch.setattr(cli, "build_parser", lambda only=None: parser)
     args = parser.parse_args(["urdf"])
     monkeypatch.setattr(args, "run", broken, raising=False)
     monkeypatch.setattr(parser, "parse_args", lambda argv=None: args)
     with pytest.raises(ModuleNotFoundError):
         cli.main(["urdf"])
+
+
+def test_optimize_imports_neither_the_studies_nor_dask_pandas_matplotlib():
+    """`ernie-rws optimize` registers only its own subcommand: a fresh interpreter that parses an optimize
+    command line has not imported dask, pandas, matplotlib, mujoco or the studies."""
+    import subprocess
+
+    code = ("import sys\nfrom ernie_rws.cli import build_parser\n"
+            "build_parser('optimize').parse_args(['optimize', '--robot', 'wheel'])\n"
+            "print([m for m in ('dask', 'pandas', 'matplotlib', 'mujoco', 'ernie_rws.studies') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"

@@ -15,10 +15,12 @@ COMMANDS = ("urdf", "variants", "optimize", "demo", "sweep", "search", "figures"
             "plot")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or of ``only`` (then a command imports just its own module: the
+    others' registrations import the studies, and with them dask and pandas)."""
     parser = argparse.ArgumentParser(prog="ernie-rws", description="Energy-optimal gaits of the biped ERNIE, with and without a reaction wheel.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only not in COMMANDS else (only,):
         try:
             module = importlib.import_module(f".{name}", __name__)
         except ModuleNotFoundError as exc:
@@ -30,7 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    args = build_parser(command).parse_args(argv)
     try:
         return int(args.run(args) or 0)
     except ErnieError as exc:
