@@ -30,6 +30,7 @@ from ernie_rws import solve as solve_module
 from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
 from ernie_rws.solve import model_of
+from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.transcription import problem
 
 CASES = {
@@ -121,10 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         cols += ["solve -O0 s", "solve -O1 s", "solve VM s", "iterations", "converged"]  # CPU seconds
     print(f"load average {os.getloadavg()[0]:.2f}, CPU affinity {sorted(os.sched_getaffinity(0))}, CasADi {ca.__version__}")
     print("(function columns: MB of C generated for that function alone; cc: the compiler's CPU seconds for the library)")
-    print("| " + " | ".join(cols) + " |")
-    print("|" + "---|" * len(cols))
-    for r in rows:
-        print("| " + " | ".join(f"{r[c]:.2f}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
+    print(markdown_table(cols, [[f"{r[c]:.2f}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))
     return 0
 
 

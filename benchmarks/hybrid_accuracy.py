@@ -20,8 +20,9 @@ from pathlib import Path
 from ernie_rws.config import ProblemConfig
 from ernie_rws.integrate import integrate_gait
 from ernie_rws.refine import refine_gait
-from ernie_rws.result import load_gait, save_gait
+from ernie_rws.result import cached_gait
 from ernie_rws.solve import solve_gait
+from ernie_rws.studies.markdown import markdown_table
 
 CASES = {
     "point-mass": dict(robot="point-mass", added_mass=10.0),
@@ -30,14 +31,6 @@ CASES = {
     "wheel-1": dict(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0),
 }
 SPEEDS = {"optimal": None, "v*0.18": 0.18}
-
-
-def _gait(path: Path, make):
-    if path.exists():
-        return load_gait(path)
-    g = make()
-    save_gait(g, path)
-    return g
 
 
 def row(label, g, check, seconds) -> dict:
@@ -63,23 +56,20 @@ def main(argv=None) -> int:
         for case in args.cases:
             cfg = ProblemConfig(speed=SPEEDS[speed], **CASES[case])
             t0 = time.perf_counter()
-            ci = _gait(store / f"{case}_{speed}_ci60.npz", lambda cfg=cfg: solve_gait(cfg, wait=True))
+            ci = cached_gait(store / f"{case}_{speed}_ci60.npz", lambda cfg=cfg: solve_gait(cfg, wait=True))
             rows.append(row(f"{case} {speed} contact-implicit N=60", ci, integrate_gait(ci, args.amplification), time.perf_counter() - t0))
             print(json.dumps(rows[-1]), flush=True)
             src = ci
             for n in args.grids:
                 t0 = time.perf_counter()
-                g = _gait(store / f"{case}_{speed}_hyb{n}.npz", lambda n=n, src=src: refine_gait(src, n, wait=True))
+                g = cached_gait(store / f"{case}_{speed}_hyb{n}.npz", lambda n=n, src=src: refine_gait(src, n, wait=True))
                 rows.append(row(f"{case} {speed} hybrid N_h={n}", g, integrate_gait(g, args.amplification), time.perf_counter() - t0))
                 print(json.dumps(rows[-1]), flush=True)
                 if g.is_optimal():
                     src = g
     cols = ["gait", "converged", "iterations", "c_et", "v*", "d_s/l", "interval_v_error_max", "interior v error",
             "interior q error", "v_error", "amplification"]
-    print("| " + " | ".join(cols) + " |")
-    print("|" + "---|" * len(cols))
-    for r in rows:
-        print("| " + " | ".join(f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
+    print(markdown_table(cols, [[f"{r[c]:.3g}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))
     return 0
 
 

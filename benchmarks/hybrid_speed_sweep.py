@@ -15,16 +15,8 @@ from pathlib import Path
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.refine import refine_gait
-from ernie_rws.result import load_gait, save_gait
+from ernie_rws.result import cached_gait
 from ernie_rws.solve import solve_gait
-
-
-def _cached(path: Path, make):
-    if path.exists():
-        return load_gait(path)
-    g = make()
-    save_gait(g, path)
-    return g
 
 
 def main(argv=None) -> int:
@@ -44,8 +36,8 @@ def main(argv=None) -> int:
         prev = None
         for v in args.speeds:
             tag = f"{name.replace(' ', '_')}_m{args.mass:g}_v{v:.2f}"
-            ci = _cached(store / f"{tag}_ci.npz", lambda v=v, prev=prev, fields=fields: solve_gait(ProblemConfig(speed=v, **fields), prev, wait=True))
-            hy = _cached(store / f"{tag}_hyb{args.intervals}.npz", lambda ci=ci: refine_gait(ci, args.intervals, wait=True))
+            ci = cached_gait(store / f"{tag}_ci.npz", lambda v=v, prev=prev, fields=fields: solve_gait(ProblemConfig(speed=v, **fields), prev, wait=True))
+            hy = cached_gait(store / f"{tag}_hyb{args.intervals}.npz", lambda ci=ci: refine_gait(ci, args.intervals, wait=True))
             table[name, v] = (ci, hy)
             print(f"{name} v* {v:.2f}: contact-implicit {ci.cost_of_transport:.5f} ({ci.status}), "
                   f"hybrid {hy.cost_of_transport:.5f} ({hy.status})", flush=True)

@@ -199,6 +199,16 @@ class GaitResult:
         }
 
 
+def cached_gait(path: str | Path, make) -> GaitResult:
+    """The gait file at ``path`` if it exists, else ``make()``'s result, saved there first (resumable scripts)."""
+    path = Path(path)
+    if path.exists():
+        return load_gait(path)
+    result = make()
+    save_gait(result, path)
+    return result
+
+
 def save_gait(result: GaitResult, path: str | Path) -> Path:
     """Write a gait file atomically (:func:`~ernie_rws.files.atomic_write`: temporary file, fsync, rename)."""
     meta = json.dumps(result.metadata(), default=json_default)
