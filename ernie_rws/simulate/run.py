@@ -12,7 +12,13 @@ the stride map is a continuous function of the state (``stability.py`` needs tha
   ground, is predicted to reach the ground within the next step; a partial step of the fraction
   that takes it ``TOUCHDOWN_DEPTH`` below the ground's surface is taken, the contact begins at once
   and the legs swap roles there (not at the first full step with contact, which quantised the event
-  to the 2e-4 s step);
+  to the 2e-4 s step). The controller's first update of the new stance comes ``TOUCHDOWN_HOLD`` (one)
+  simulation step later, the last command held over it: at the located state no contact force has
+  acted yet, the landing foot still moves at its pre-impact velocity (the phase rate about it is 0.06
+  m/s against 0.26 m/s one step later and 0.83 m/s after the impact, on the v* 0.18 hybrid gait), and
+  the pinned-foot computed torque and post-impact correction taken from that state saturated all four
+  motors for a control period at every touchdown (+6 % c_et, twice the feedback; the pre-rewrite loop
+  read the contacts of the step before and so took its first update there too);
 - section: the phase progress crosses ``MID_STANCE``; the state there is interpolated between the
   two simulation steps around the crossing, and the controller's push-off is updated from it,
   exactly once per half step whatever the perturbation does to the phase afterwards;
@@ -52,6 +58,7 @@ CONTROL_PERIOD = 5  # simulation steps per control update (1 kHz at the default 
 IMPACT_WINDOW = 0.01  # [s] after a touchdown the post-impact correction follows the state (the soft impact's duration)
 TOUCHDOWN_ARM = 0.5  # [-] phase progress before which a swing-foot contact is a scuff, not a touchdown
 TOUCHDOWN_DEPTH = 2e-6  # [m] the located touchdown puts the foot this far below the surface (the contact is on at once)
+TOUCHDOWN_HOLD = 1  # simulation steps after the located touchdown before the new stance's first control update (see below)
 EDGE = 0.1  # [-] phase progress near either touchdown (s < EDGE or s > 1 - EDGE) whose energy is also booked apart
 MID_STANCE = 0.5  # [-] phase progress of the Poincare section
 FALL_HIP_HEIGHT = 0.35  # [m] hip above the ground under the stance foot
@@ -398,7 +405,9 @@ class Walker:
                 self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
                 self.swing_lifted = False
                 self.section_seen = False
-                k = 0  # the new stance's torques from this step on, not up to a control period late
+                # the new stance's first torques one simulation step after the located touchdown (TOUCHDOWN_HOLD),
+                # then every control period; the step in between keeps the last command
+                k = CONTROL_PERIOD - TOUCHDOWN_HOLD
                 prev_s = s = self._progress(d.qpos)
                 if self.step >= half_steps:
                     break
@@ -410,7 +419,7 @@ class Walker:
                 if self.rate_noise:
                     v_read = v.copy()
                     v_read[self.joint_coords] += self.rng.normal(0.0, self.rate_noise, len(self.joint_coords))
-                if self.since_touchdown < impact_steps:  # counted in steps: a time comparison flips with rounding
+                if self.since_touchdown - TOUCHDOWN_HOLD < impact_steps:  # from the first update; counted in steps (a time comparison flips with rounding)
                     self.controller.start_step(self.canonical(q), self.canonical(v_read))
                 uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
                 command = self.Pu @ uc if self.stance else uc
