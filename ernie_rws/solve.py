@@ -85,6 +85,10 @@ STAGE_OPTIONS = {
     "warm": WARM,
     "final": {**WARM, "constr_viol_tol": 1e-10},  # [m, N, ...] a foot 1e-8 m below ground under 300 N reads as 3e-6
     "neighbour": {**ADAPTIVE, "mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6},  # primal start from a neighbour
+    # a seed feasible as it is (no multipliers): a small barrier keeps IPOPT near it. Measured (quick mode,
+    # Fig. 7 at d_s/l 0.4, the eta_neg 0 wheel from its point mass's optimum with the wheel idling, bound
+    # 0.09673): the neighbour options ended at 0.10444, these at 0.09670 (148 iterations)
+    "feasible": {**ADAPTIVE, "mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9},
 }
 
 
@@ -205,7 +209,7 @@ class GaitSolver:
         """
         plan = self._plan(cfg, PLANS[start] if stages is None else stages, start)
         lam_x, lam_g = (None, None) if duals is None else duals
-        first = {COLD: "cold", NEIGHBOUR: "neighbour", FEASIBLE: "neighbour", **{d: "final" for d in DUAL_STARTS}}[start]
+        first = {COLD: "cold", NEIGHBOUR: "neighbour", FEASIBLE: "feasible", **{d: "final" for d in DUAL_STARTS}}[start]
         status = "not started"
         retries = 0 if _user_capped(cfg) else MAX_RETRIES
         queue = list(plan)

@@ -67,8 +67,15 @@ def cross_seed(source: GaitResult, target: ProblemConfig) -> tuple[object, str]:
     return seed, seed_label(SeedKind.FEASIBLE, key)
 
 
-def _untried_seeds(group: Sequence[ProblemConfig], target: ProblemConfig, store: ResultStore, tried: set[str]):
-    """The cross seeds of every other member's stored optimum whose label ``tried`` does not hold (added to it)."""
+def _untried_seeds(group: Sequence[ProblemConfig], target: ProblemConfig, store: ResultStore, tried: set[str],
+                   attempts: list[dict], current: GaitResult | None):
+    """The cross seeds of every other member's stored optimum whose label ``tried`` does not hold (added to it).
+
+    A wheel seeded from its point mass (the idle wheel, on the neighbour plan) can end in another local
+    optimum above the point mass, its bound (measured: 0.10433 against 0.09673, quick mode, Fig. 7 at
+    d_s/l 0.4). Then, and only then, the same seed is solved again from the final relaxation: it is a
+    feasible point of the wheel's problem at exactly the bound's cost (slower: 500-3000 iterations).
+    """
     for other in group:
         if other is target:
             continue
@@ -76,10 +83,24 @@ def _untried_seeds(group: Sequence[ProblemConfig], target: ProblemConfig, store:
         if source is None:
             continue
         seed, label = cross_seed(source, target)
-        if label in tried:
-            continue
-        tried.add(label)
-        yield label, seed
+        if label not in tried:
+            tried.add(label)
+            yield label, seed
+        if target.has_wheel and not source.config.has_wheel and source.success:
+            label = seed_label(SeedKind.IDLE_WHEEL_FEASIBLE, source.config.key())
+            if label not in tried and not _meets(source.cost_of_transport, attempts, current):
+                tried.add(label)
+                seed = idle_wheel_seed(source, target)
+                seed.start = FEASIBLE
+                yield label, seed
+
+
+def _meets(bound: float, attempts: list[dict], current: GaitResult | None) -> bool:
+    """Whether a converged attempt, or the current optimum, costs no more than ``bound`` (to 1e-9)."""
+    costs = [a["cost_of_transport"] for a in attempts if a.get("success") and a.get("cost_of_transport") is not None]
+    if current is not None and current.success:
+        costs.append(current.cost_of_transport)
+    return any(c <= bound * (1 + 1e-9) for c in costs)
 
 
 def ordering_pass(group: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
@@ -98,7 +119,8 @@ def ordering_pass(group: Sequence[ProblemConfig], store: ResultStore, solve: Sol
         record = store.record(target) or {}
         attempts = list(record.get("attempts", []))
         tried = {str(a.get("seed", "")) for a in attempts}
-        found = solve_best(target, _untried_seeds(group, target, store, tried), solve, attempts, current=store.get(target))
+        current = store.get(target)
+        found = solve_best(target, _untried_seeds(group, target, store, tried, attempts, current), solve, attempts, current=current)
         outcomes += [{"key": target.key(), "outcome": "improved", "status": status, "seed": label}
                      for label, status in found.improved]
         if len(attempts) == len(record.get("attempts", [])):

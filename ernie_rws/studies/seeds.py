@@ -37,6 +37,7 @@ class SeedKind(Enum):
     WHEEL_KICK = "wheel-kick"  # a kick before touchdown imposed on a seed
     WHEEL_KICK_REVERSED = "wheel-kick-reversed"
     IDLE_WHEEL = "idle-wheel"  # a point-mass gait with the wheel idling
+    IDLE_WHEEL_FEASIBLE = "idle-wheel-feasible"  # the same, started at the final relaxation (it is feasible)
     CROSS = "cross"  # another robot's gait, as it is
     FEASIBLE = "feasible"  # another case's gait that is feasible here (started at the final relaxation)
     NEAREST = "nearest"  # the nearest feasible optimum of a bisection, by its step
