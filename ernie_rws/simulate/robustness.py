@@ -395,14 +395,15 @@ class Margin:
     increment: float
     trials: int
 
-    def text(self) -> str:
+    def text(self, scale: float = 1.0) -> str:
+        """The margin as a table cell, in the disturbance's units times ``scale`` (1e3: m to mm)."""
         if self.trials == 0:
             return "n/a"
         if self.first_fall is None:
-            return f">= {self.top:.3g}"
-        s = f"{self.contiguous:.3g}"
+            return f">= {self.top * scale:.3g}"
+        s = f"{self.contiguous * scale:.3g}"
         if self.largest > self.contiguous:
-            s += f" (one survived at {self.largest:.3g})"
+            s += f" ({self.largest * scale:.3g} survived)"
         return s
 
 

@@ -145,12 +145,12 @@ def _margins_section(store: TrialStore, cases) -> list[str]:
         for kind in ("step_down", "step_up"):
             m = margins(recs, kind)
             if m.trials:
-                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [mm] | - | {_mtext(m, 1e3)} | "
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [mm] | - | {m.text(1e3)} | "
                          f"{_f(None if m.first_fall is None else 1e3 * m.first_fall, '.0f')} | {m.first_fall_mode or '-'} | {m.trials} |")
         for kind in ("push_forward", "push_backward"):
             for ph in sorted({r["phase"] for r in recs if r["kind"] == kind}):
                 m = margins(recs, kind, ph)
-                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [N s] | {ph:g} | {_mtext(m, 1.0)} | "
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} [N s] | {ph:g} | {m.text()} | "
                          f"{_f(m.first_fall)} | {m.first_fall_mode or '-'} | {m.trials} |")
     return L
 
@@ -203,17 +203,6 @@ def _floquet_section(out: Path) -> list[str]:
         L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e} | {big} |")
     _plot_floquet(fl, out / FLOQUET_FIGURE)
     return L + ["", f"![Floquet multipliers at both step sizes]({FLOQUET_FIGURE})"]
-
-
-def _mtext(m, scale: float) -> str:
-    if m.trials == 0:
-        return "n/a"
-    if m.first_fall is None:
-        return f">= {m.top * scale:.3g}"
-    s = f"{m.contiguous * scale:.3g}"
-    if m.largest > m.contiguous:
-        s += f" ({m.largest * scale:.3g} survived)"
-    return s
 
 
 def _plot_survival(store: TrialStore, cases, path: Path) -> None:
