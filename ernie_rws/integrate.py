@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
 
 from .model import ErnieModel, build_model
 from .result import GaitResult
@@ -170,7 +171,6 @@ def plan_inconsistency(result: GaitResult, samples: int = 400, window: tuple[flo
     the points (the hybrid transcription's torque; for a contact-implicit plan each u_i is placed at
     the middle of its interval), and ``residual`` RMS of the unactuated part [N m].
     """
-    from scipy.interpolate import CubicSpline
 
     robot = build_model(load_description(result.urdf))
     plant = _Plant(robot)
