@@ -19,12 +19,14 @@ $(VENV)/.installed-test: pyproject.toml | $(PY)
 demo: $(VENV)/.installed
 	$(VENV)/bin/ernie-rws demo --out out
 
-# the fast tier (at most 5 minutes on a fresh clone with 2 cores); test-slow: the slow tier; CI runs both
+# the fast tier (at most 5 minutes on a fresh clone with 2 cores); test-slow: the slow tier; CI runs both.
+# Both run on one pytest-xdist worker per core, a test file to a worker (its module fixtures solve once).
+XDIST ?= -n auto --dist loadfile
 test: $(VENV)/.installed-test
-	$(PY) -m pytest -m "not slow" --durations=25
+	$(PY) -m pytest -m "not slow" $(XDIST) --durations=25
 
 test-slow: $(VENV)/.installed-test
-	$(PY) -m pytest -m slow --durations=25
+	$(PY) -m pytest -m slow $(XDIST) --durations=25
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .

@@ -2,23 +2,50 @@
 
 The fixtures solve on the fast tier's grid (:data:`problems.FAST_N`); a slow test that needs the paper's
 grid asks for ``solved(name, PAPER_N)``.
+
+The tiers run on pytest-xdist's workers (``make test``: ``-n 2``). There a seeded case is solved by the
+first worker that needs it, under a file lock, and written as a gait file into the folder beside the
+workers' own temporary folders (pytest's base temporary folder of this run, which pytest rotates); the
+others read it (the gait file holds everything a GaitResult holds).
 """
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
+from filelock import FileLock
 
 from problems import FAST_N, case
 
 _SOLVED: dict[tuple[str, int], object] = {}
+_SHARED: list[Path] = []  # the folder this run's xdist workers share (empty outside xdist)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_fixture_folder(tmp_path_factory):
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        _SHARED.append(tmp_path_factory.getbasetemp().parent / "seeded-cases")
 
 
 def solved(name: str, N: int = FAST_N):
-    """The result of CASES[name] on N waypoints from the built-in seed, solved once per test session."""
+    """The result of CASES[name] on N waypoints from the built-in seed, solved once per test run."""
     if (name, N) not in _SOLVED:
+        from ernie_rws.result import load_gait, save_gait
         from ernie_rws.solve import solve_gait
 
-        _SOLVED[name, N] = solve_gait(case(name, N))
+        if not _SHARED:
+            _SOLVED[name, N] = solve_gait(case(name, N))
+        else:
+            _SHARED[0].mkdir(exist_ok=True)
+            path = _SHARED[0] / f"{name}-N{N}.npz"
+            with FileLock(str(path) + ".lock"):
+                if path.exists():
+                    _SOLVED[name, N] = load_gait(path)
+                else:
+                    _SOLVED[name, N] = solve_gait(case(name, N))
+                    save_gait(_SOLVED[name, N], path)
     return _SOLVED[name, N]
 
 
