@@ -7,8 +7,9 @@ derivative mode of the per-waypoint functions:
 - ``rev-only``: :data:`ernie_rws.transcription.problem.DERIVATIVE_OPTIONS` (the default now);
 
 it prints the generated C of each NLP function (MB), the C compiler's CPU time for the whole library
-at -O0 and -O1 (seconds of one core, the compiler's own user + system time), and one cold solve's
-CPU time and iterations on the compiled library against CasADi's virtual machine.
+at each optimisation level of :data:`LEVELS` (seconds of one core, the compiler's own user + system
+time), and one cold solve's CPU time and iterations on each compiled library against CasADi's virtual
+machine.
 
     python benchmarks/compile.py [--N 60] [--cases wheel] [--modes rev-only] [--no-solve]
 """
@@ -40,12 +41,13 @@ CASES = {
 }
 MODES = {"fwd-over-rev": {}, "rev-only": problem.DERIVATIVE_OPTIONS}
 FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+LEVELS = ("-O0", "-Og", "-O1")  # codegen.CFLAGS uses one of them
 
 
-def _compile_seconds(cc: str, source: Path, flags: tuple[str, ...]) -> float:
+def _compile_seconds(cc: str, source: Path, flags: tuple[str, ...], out: Path) -> float:
     """CPU seconds (user + system) of the C compiler on ``source``."""
     before = os.times()
-    subprocess.run([cc, *flags, str(source), "-o", str(source.with_suffix(".so")), "-lm"], check=True)
+    subprocess.run([cc, *flags, str(source), "-o", str(out), "-lm"], check=True)
     after = os.times()
     return (after.children_user - before.children_user) + (after.children_system - before.children_system)
 
@@ -89,13 +91,14 @@ def bench(name: str, mode: str, N: int, solve: bool, workdir: Path) -> dict:
     source = folder / "library.c"
     row["C MB"] = source.stat().st_size / 1e6
     cc = codegen.compiler()
-    row["cc -O0 s"] = _compile_seconds(cc, source, ("-O0", "-fPIC", "-shared"))
-    row["cc -O1 s"] = _compile_seconds(cc, source, ("-O1", "-fPIC", "-shared"))
+    ok = True
+    for level in LEVELS:
+        lib = folder / f"library{level}.so"
+        row[f"cc {level} s"] = _compile_seconds(cc, source, (level, "-fPIC", "-shared"), lib)
+        if solve:
+            row[f"solve {level} s"], row["iterations"], converged = _solve(cfg, str(lib))
+            ok = ok and converged
     if solve:
-        for label, flags in (("-O0", ("-O0", "-fPIC", "-shared")), ("-O1", ("-O1", "-fPIC", "-shared"))):
-            lib = folder / f"library{label}.so"
-            subprocess.run([cc, *flags, str(source), "-o", str(lib), "-lm"], check=True)
-            row[f"solve {label} s"], row["iterations"], ok = _solve(cfg, str(lib))
         row["solve VM s"], it_vm, ok_vm = _solve(cfg, None)
         row["converged"] = ok and ok_vm and it_vm == row["iterations"]
     return row
@@ -117,9 +120,9 @@ def main(argv: list[str] | None = None) -> int:
             for mode in args.modes:
                 rows.append(bench(name, mode, args.N, not args.no_solve, Path(tmp)))
                 print(rows[-1], file=sys.stderr, flush=True)
-    cols = ["case", "mode", "N", *FUNCTIONS, "C MB", "generate s", "cc -O0 s", "cc -O1 s"]
+    cols = ["case", "mode", "N", *FUNCTIONS, "C MB", "generate s", *[f"cc {lv} s" for lv in LEVELS]]
     if not args.no_solve:
-        cols += ["solve -O0 s", "solve -O1 s", "solve VM s", "iterations", "converged"]  # CPU seconds
+        cols += [*[f"solve {lv} s" for lv in LEVELS], "solve VM s", "iterations", "converged"]  # CPU seconds
     print(f"load average {os.getloadavg()[0]:.2f}, CPU affinity {sorted(os.sched_getaffinity(0))}, CasADi {ca.__version__}")
     print("(function columns: MB of C generated for that function alone; cc: the compiler's CPU seconds for the library)")
     print(markdown_table(cols, [[f"{r[c]:.2f}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))

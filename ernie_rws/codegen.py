@@ -30,6 +30,7 @@ import casadi as ca
 from filelock import FileLock
 
 from .errors import CompileError
+from .files import cache_dir
 from .processes import die_with_parent
 
 CFLAGS = ("-O1", "-fPIC", "-shared")  # measured: -O1 compiles ~3x faster than -O2 for the same evaluation speed
@@ -44,15 +45,6 @@ def _stop_background() -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-
-
-def cache_dir() -> Path:
-    """Where compiled libraries are kept."""
-    root = os.environ.get("ERNIE_RWS_CACHE")
-    if root:
-        return Path(root)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "ernie-rws"
 
 
 def compiler() -> str | None:

@@ -1,4 +1,4 @@
-"""Files written atomically and checked by hash: the primitives of gait files and results stores."""
+"""Files written atomically and checked by hash, and the cache folder: the primitives of gait files, results stores and caches."""
 
 from __future__ import annotations
 
@@ -61,3 +61,13 @@ def file_sha256(path: str | Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def cache_dir() -> Path:
+    """The toolkit's cache on disk (compiled NLP libraries, robot variants): ``ERNIE_RWS_CACHE``, else
+    ``$XDG_CACHE_HOME/ernie-rws``, else ``~/.cache/ernie-rws``."""
+    root = os.environ.get("ERNIE_RWS_CACHE")
+    if root:
+        return Path(root)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "ernie-rws"

@@ -4,20 +4,32 @@ The base biped is ``robots/ernie.urdf`` (Table I of the paper). Variants are gen
 yourdfpy; ``robots/README.md`` documents every number and convention. Transmissions (the gear
 reductions that the energy model needs) are handled here with lxml, because yourdfpy 0.0.60 neither
 parses nor writes ``<mechanicalReduction>`` correctly.
+
+yourdfpy is imported where a variant is edited or its model is asked for (:func:`_yourdfpy`): with
+trimesh and scipy it takes 1-2 s to import, and a process that finds its variant in the cache (a
+one-off solve, a worker of a sweep) never needs it. Each variant's text is cached on disk
+(:func:`variant_cache_path`), keyed by the base URDF, the variant's parameters and the package's source.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import yourdfpy
 from lxml import etree
 
 from .errors import RobotDescriptionError
+from .files import atomic_write, cache_dir
+from .version import STAMP
+
+if TYPE_CHECKING:
+    import yourdfpy
 
 ROBOTS_DIR = Path(__file__).resolve().parents[1] / "robots"
 BASE_URDF = ROBOTS_DIR / "ernie.urdf"
@@ -48,19 +60,29 @@ class Actuator:
 
 @dataclass(frozen=True)
 class RobotDescription:
-    """A validated URDF: its text, the yourdfpy model and the actuators read from its transmissions."""
+    """A validated URDF: its text, the actuators read from its transmissions, its name and joints, and
+    (on first use) the yourdfpy model."""
 
     text: str
-    urdf: yourdfpy.URDF
     actuators: tuple[Actuator, ...]
-
-    @property
-    def name(self) -> str:
-        return self.urdf.robot.name
+    name: str
+    joint_names: tuple[str, ...]
 
     @property
     def has_wheel(self) -> bool:
-        return any(j.name == WHEEL_JOINT for j in self.urdf.robot.joints)
+        return WHEEL_JOINT in self.joint_names
+
+    @cached_property
+    def urdf(self) -> yourdfpy.URDF:
+        """The yourdfpy model of :attr:`text` (meshes not loaded)."""
+        return _yourdfpy().URDF.load(io.BytesIO(self.text.encode()), build_scene_graph=False, load_meshes=False)
+
+
+def _yourdfpy():
+    """The yourdfpy module, imported on first use (see the module's docstring)."""
+    import yourdfpy
+
+    return yourdfpy
 
 
 # --------------------------------------------------------------------------- parsing and checks
@@ -207,8 +229,7 @@ def load_description(source: str | Path) -> RobotDescription:
         if jt.get("type") != "fixed":
             raise RobotDescriptionError(f"joint '{leg}_foot_joint' type", jt.get("type"), "'fixed' (the foot is a frame)")
     actuators = _read_actuators(root, set(joints))
-    urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False, load_meshes=False)
-    return RobotDescription(text=text, urdf=urdf, actuators=actuators)
+    return RobotDescription(text=text, actuators=actuators, name=root.get("name", ""), joint_names=tuple(joints))
 
 
 # --------------------------------------------------------------------------- variants
@@ -252,7 +273,7 @@ def _add_point_mass(urdf: yourdfpy.URDF, mass: float) -> None:
     inertia = np.asarray(inertial.inertia, dtype=float) + shift(m0, c0 - c) + shift(mass, -c)
     origin = np.eye(4)
     origin[:3, 3] = c
-    torso.inertial = yourdfpy.Inertial(origin=origin, mass=m, inertia=inertia)
+    torso.inertial = _yourdfpy().Inertial(origin=origin, mass=m, inertia=inertia)
 
 
 def wheel_axle_inertia(mass: float, radius: float) -> float:
@@ -262,6 +283,7 @@ def wheel_axle_inertia(mass: float, radius: float) -> float:
 
 def _add_wheel(urdf: yourdfpy.URDF, mass: float, radius: float) -> None:
     """A disc on the hip axis with all of its mass at ``radius`` (Section II-A), with Table I's limits."""
+    yourdfpy = _yourdfpy()
     axle = wheel_axle_inertia(mass, radius)
     inertial = yourdfpy.Inertial(origin=np.eye(4), mass=mass, inertia=np.diag([axle / 2, axle, axle / 2]))
     disc = np.eye(4)
@@ -294,10 +316,35 @@ def robot_urdf(kind: str = "base", mass: float = 10.0, radius: float = WHEEL_RAD
     """
     if kind not in ROBOT_KINDS:
         raise RobotDescriptionError("robot kind", kind, f"one of {list(ROBOT_KINDS)}")
-    base = load_description(BASE_URDF)
     if kind == "base":
-        return base.text
+        return BASE_URDF.read_text()
     mass = _check_nonnegative("added mass [kg]", mass, "a finite mass >= 0 kg")
+    if kind == WHEEL:
+        radius = _check_nonnegative("wheel radius [m]", radius, "a finite radius > 0 m")
+        if not (mass > 0 and radius > 0):
+            raise RobotDescriptionError("wheel mass and radius", (mass, radius), "mass > 0 kg and radius > 0 m (use kind='point-mass' for no wheel)")
+    path = variant_cache_path(kind, mass, radius)
+    if path.is_file():
+        return path.read_text()
+    text = _edit_variant(kind, mass, radius)
+    try:
+        atomic_write(path, lambda fh: fh.write(text))
+    except OSError:  # a read-only cache: the variant is made again next time
+        pass
+    return text
+
+
+def variant_cache_path(kind: str, mass: float, radius: float) -> Path:
+    """Where the text of a variant is cached: under :func:`~ernie_rws.files.cache_dir`, named by a hash
+    of the base URDF, the kind, mass and radius, and the package's source (:data:`~ernie_rws.version.STAMP`),
+    so that a change to any of them makes another file."""
+    key = hashlib.sha256(f"{BASE_URDF.read_text()}|{kind}|{float(mass)!r}|{float(radius)!r}|{STAMP}".encode()).hexdigest()
+    return cache_dir() / "urdf" / f"{kind}_{key[:24]}.urdf"
+
+
+def _edit_variant(kind: str, mass: float, radius: float) -> str:
+    """The variant's URDF text, edited from the base with yourdfpy (arguments checked by :func:`robot_urdf`)."""
+    base = load_description(BASE_URDF)
     urdf = base.urdf
     actuators = base.actuators
     if kind == "point-mass":
@@ -305,9 +352,6 @@ def robot_urdf(kind: str = "base", mass: float = 10.0, radius: float = WHEEL_RAD
         if mass > 0:
             _add_point_mass(urdf, mass)
     else:
-        radius = _check_nonnegative("wheel radius [m]", radius, "a finite radius > 0 m")
-        if not (mass > 0 and radius > 0):
-            raise RobotDescriptionError("wheel mass and radius", (mass, radius), "mass > 0 kg and radius > 0 m (use kind='point-mass' for no wheel)")
         urdf.robot.name = f"ernie_rws_{mass:g}kg"
         _add_wheel(urdf, mass, radius)
         actuators = actuators + (Actuator(WHEEL_JOINT, WHEEL_REDUCTION),)
@@ -321,10 +365,10 @@ def robot_description(kind: str = "base", mass: float = 10.0, radius: float = WH
 
 def base_masses() -> tuple[float, float]:
     """(body, legs) masses of the base biped [kg], read from its URDF: the torso, and both thighs and shanks."""
-    links = {link.name: link for link in load_description(BASE_URDF).urdf.robot.links}
-    body = float(links["torso"].inertial.mass)
-    legs = sum(float(links[f"{leg}_{part}"].inertial.mass) for leg in LEGS for part in ("thigh", "shank"))
-    return body, legs
+    root = _parse_xml(BASE_URDF.read_text())
+    mass = {el.get("name"): _float(el.find("inertial/mass"), "value", f"link '{el.get('name')}' mass") for el in root.findall("link")
+            if el.find("inertial/mass") is not None}
+    return mass["torso"], sum(mass[f"{leg}_{part}"] for leg in LEGS for part in ("thigh", "shank"))
 
 
 BODY_MASS, LEG_MASS = base_masses()  # [kg] 13.6 and 5.0 in Table I

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -150,3 +153,26 @@ def test_cli_writes_the_committed_rws_urdf(tmp_path, capsys):
     assert cli_main(["urdf", "--wheel-mass", "10", "-o", str(out)]) == 0
     assert out.read_text() == COMMITTED_RWS.read_text()
     assert str(out) in capsys.readouterr().out
+
+
+_READ_VARIANT = """
+import hashlib, sys
+from ernie_rws.robot import robot_description, robot_urdf
+text = robot_urdf("wheel", 7.5, 0.12)
+assert robot_description("wheel", 7.5, 0.12).has_wheel
+print("yourdfpy" in sys.modules, hashlib.sha256(text.encode()).hexdigest())
+"""
+
+
+def test_a_cached_variant_is_read_without_importing_yourdfpy(tmp_path):
+    """The first process edits the variant with yourdfpy and caches its text; the next reads the cache and
+    never imports yourdfpy (1-2 s of a one-off command's start); another mass is another file."""
+    env = {**os.environ, "ERNIE_RWS_CACHE": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", _READ_VARIANT], env=env, capture_output=True, text=True, check=True).stdout.split()
+            for _ in range(2)]
+    assert runs[0][0] == "True" and runs[1][0] == "False"
+    assert runs[0][1] == runs[1][1]
+    assert len(list((tmp_path / "urdf").glob("wheel_*.urdf"))) == 1
+    from ernie_rws.robot import variant_cache_path
+
+    assert variant_cache_path("wheel", 7.5, 0.12) != variant_cache_path("wheel", 7.6, 0.12)
