@@ -150,6 +150,18 @@ def compile_in_background(nlp: dict | ca.Function) -> subprocess.Popen:
     return proc
 
 
+def finish_background() -> None:
+    """Wait for this process's unfinished background compilations (one line on stderr says so), so that
+    the next process finds their libraries in the cache; a one-off command calls it before it exits,
+    since at exit the compilations are stopped."""
+    running = [proc for proc in _BACKGROUND if proc.poll() is None]
+    if running:
+        print("ernie-rws: finishing the compiled library of this problem for the next run (ERNIE_RWS_COMPILE=0: never compile)",
+              file=sys.stderr, flush=True)
+        for proc in running:
+            proc.wait()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Compile the serialized NLP function in the file ``argv[0]`` into the cache, then delete the file."""
     path = Path((sys.argv[1:] if argv is None else argv)[0])

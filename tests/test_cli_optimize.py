@@ -10,8 +10,13 @@ from ernie_rws.cli import main
 from ernie_rws.result import load_gait
 
 
-def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gait):
-    """--json ends with one JSON object holding the required keys; --out writes a loadable gait."""
+def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gait, monkeypatch):
+    """--json ends with one JSON object holding the required keys; --out writes a loadable gait; the
+    command waits for its background compilations before it exits."""
+    from ernie_rws import codegen
+
+    finished = []
+    monkeypatch.setattr(codegen, "finish_background", lambda: finished.append(True))
     seed = tmp_path / "seed.npz"
     from ernie_rws.result import save_gait
 
@@ -27,6 +32,7 @@ def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gai
     assert code == 0 and summary["success"] is True
     assert summary["speed"] == pytest.approx(0.19, abs=1e-9)
     assert load_gait(out).cost_of_transport == pytest.approx(summary["cost_of_transport"])
+    assert finished == [True]
 
 
 def test_failed_solve_exits_nonzero_and_marks_the_file(tmp_path, capsys, monkeypatch):
@@ -36,6 +42,7 @@ def test_failed_solve_exits_nonzero_and_marks_the_file(tmp_path, capsys, monkeyp
 
     monkeypatch.setattr(config, "DEFAULT_IPOPT", config.DEFAULT_IPOPT + (("max_iter", 2),))
     monkeypatch.setattr(solve, "_SOLVERS", {})  # the crippled solver must not outlive this test in the cache
+    monkeypatch.setenv("ERNIE_RWS_COMPILE", "0")  # a new structure: its library is not what this test is about
     out = tmp_path / "fail.npz"
     code = main(["optimize", "--robot", "base", "--speed", "0.18", "--out", str(out), "--json"])
     text = capsys.readouterr().out
@@ -43,3 +50,21 @@ def test_failed_solve_exits_nonzero_and_marks_the_file(tmp_path, capsys, monkeyp
     assert "NOT CONVERGED" in text and "OPTIMAL:" not in text
     assert json.loads(text.strip().splitlines()[-1])["success"] is False
     assert not load_gait(out).success
+
+
+
+def test_background_compilations_are_finished_before_a_one_off_command_exits(capsys, monkeypatch, tmp_path):
+    """codegen.finish_background waits for a still-running background compilation (here a stand-in
+    process that writes its file after 1 s), saying so on stderr: at exit it would be stopped, and the
+    next run of the same problem would compile again."""
+    import subprocess
+    import sys
+
+    from ernie_rws import codegen
+
+    done = tmp_path / "library"
+    proc = subprocess.Popen([sys.executable, "-c", f"import time, pathlib; time.sleep(1); pathlib.Path({str(done)!r}).touch()"])
+    monkeypatch.setattr(codegen, "_BACKGROUND", [proc])
+    codegen.finish_background()
+    assert done.exists() and proc.returncode == 0
+    assert "finishing the compiled library" in capsys.readouterr().err

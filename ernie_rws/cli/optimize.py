@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+from .. import codegen
 from ..config import ENERGY_MODELS, RATE_RULES, TRANSCRIPTIONS, ProblemConfig
 from ..result import load_gait, save_gait
 from ..robot import ROBOT_KINDS
@@ -88,4 +89,5 @@ def run(args) -> int:
         print(f"gait saved to {path}" + ("" if result.is_optimal() else " (marked unsuccessful)"))
     if args.json:
         print(json.dumps(result.summary()))
+    codegen.finish_background()  # the next run of this problem finds its library in the cache
     return 0 if result.is_optimal() else 1
