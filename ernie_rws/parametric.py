@@ -1,0 +1,194 @@
+"""Parametric sensitivities of an optimum's cost of transport: d c_et / d p for the wheel's design
+parameters, from the NLP's multipliers (the envelope theorem), and their finite-difference check.
+
+At a primal-dual optimum (x*, lam*) of  min f(x, p)  s.t.  lbg <= g(x, p) <= ubg, lbx <= x <= ubx,
+with bounds that do not depend on p and a locally unique active set, the optimal value J*(p) has
+
+    dJ*/dp = d/dp [f(x, p) + lam_g^T g(x, p)]  at (x*, lam*)
+
+(CasADi's sign convention for lam_g). The NLP is the configuration's own, at its final
+complementarity relaxation (the one IPOPT solved), so no re-solve is needed. The parameters
+(:data:`PARAMETERS`):
+
+- ``added_mass``: the wheel's mass (of the point mass, for a point-mass robot) [kg]. It enters the
+  dynamics (mass matrix, bias; the wheel's inertia m r^2 with it) and the weight in c_et's
+  denominator, both NLP parameters: the derivative takes the multipliers of the dynamics.
+- ``ra_over_kt2``: R_a / k_t^2 of every motor [W/(N m)^2], an NLP parameter; it enters f alone.
+- ``wheel_reduction``: the wheel motor's gear ratio N_r [-]. In this model it enters eq. (12)'s
+  resistive term R_a / (k_t N_r)^2 u^2 of the wheel alone (the torque and rate limits are joint-side
+  constants of Table I), so dJ*/dN_r is f's partial derivative, -2 E_res,wheel / (N_r m g d_s). It
+  is compiled into the NLP (not a parameter), so its finite difference builds a problem per value.
+
+:func:`parametric_sensitivities` gives the derivatives, :func:`finite_difference` the central
+difference of re-solved optima, each warm-started from the optimum's primal-dual point straight at
+the final relaxation (so that it stays on the optimum's branch).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .config import FINAL_EPS_MARGIN, ProblemConfig
+from .errors import ConfigError
+from .model import GRAVITY
+from .result import GaitResult
+from .solve import GaitSolver, build_solver
+from .transcription.energy import WHEEL_JOINT_NAME, motor_reductions
+from .transcription.problem import OBJECTIVE_SCALE
+from .transcription.problem import PARAMETERS as NLP_PARAMETERS
+
+PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2")  # the design parameters, in this order
+UNITS = {"added_mass": "kg", "wheel_reduction": "-", "ra_over_kt2": "W/(N m)^2"}
+# relative step of the central difference. Measured (N = 20, 10 kg wheel at v* 0.18, eta_neg 1): the
+# re-solved c_et agree with the optimum's to ~1e-10 relative (IPOPT's tol 1e-8, scaled), so a step of
+# 1e-3 keeps the noise at ~1e-7 of the derivative while the truncation error, O(step^2), stays below 1e-5
+FD_STEP = 1e-3
+_LAGRANGIAN_P: dict[int, ca.Function] = {}  # d(f + lam_g^T g)/dp of each transcription (by id)
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """d c_et / d p at one optimum.
+
+    parameter: a name of :data:`PARAMETERS`; value: p at the optimum [its unit]; derivative:
+    d c_et / d p [1 / its unit]; cost_of_transport: c_et at the optimum [-].
+    """
+
+    parameter: str
+    value: float
+    derivative: float
+    cost_of_transport: float
+
+    @property
+    def elasticity(self) -> float:
+        """d ln c_et / d ln p [-]: the relative change of c_et per relative change of p."""
+        return self.value * self.derivative / self.cost_of_transport
+
+
+def parameter_value(config: ProblemConfig, parameter: str, solver: GaitSolver | None = None) -> float:
+    """The value of ``parameter`` (:data:`PARAMETERS`) in ``config``."""
+    _check_parameter(config, parameter)
+    if parameter == "wheel_reduction":
+        robot = (solver or build_solver(config)).robot
+        return float(motor_reductions(config, robot)[list(robot.actuator_names).index(WHEEL_JOINT_NAME)])
+    return float(getattr(config, parameter))
+
+
+def _check_parameter(config: ProblemConfig, parameter: str) -> None:
+    if parameter not in PARAMETERS:
+        raise ConfigError("parameter", parameter, f"one of {list(PARAMETERS)}")
+    if parameter == "wheel_reduction" and not config.has_wheel:
+        raise ConfigError("parameter", parameter, f"a parameter of a {config.robot} robot: "
+                          f"{[p for p in PARAMETERS if p != 'wheel_reduction']} (only a wheel has a wheel motor)")
+    if parameter == "added_mass" and config.robot == "base":
+        raise ConfigError("parameter", parameter, "a parameter of a point-mass or wheel robot (the base biped adds no mass)")
+    if config.transcription != "contact-implicit":
+        raise ConfigError("config.transcription", config.transcription, "'contact-implicit' (the hybrid NLP is not covered)")
+
+
+def default_parameters(config: ProblemConfig) -> tuple[str, ...]:
+    """The parameters of :data:`PARAMETERS` that ``config``'s robot has."""
+    return tuple(p for p in PARAMETERS if not (p == "wheel_reduction" and not config.has_wheel)
+                 and not (p == "added_mass" and config.robot == "base"))
+
+
+def lagrangian_gradient(solver: GaitSolver) -> ca.Function:
+    """(x, p, lam_g) -> d(f + lam_g^T g)/dp of ``solver``'s NLP (built on first use)."""
+    tr = solver.transcription
+    if id(tr) not in _LAGRANGIAN_P:
+        x, p, f, g = (tr.nlp[k] for k in ("x", "p", "f", "g"))
+        lam_g = ca.MX.sym("lam_g", g.shape[0])
+        _LAGRANGIAN_P[id(tr)] = ca.Function("lagrangian_p", [x, p, lam_g], [ca.gradient(f + ca.dot(lam_g, g), p)])
+    return _LAGRANGIAN_P[id(tr)]
+
+
+def parametric_sensitivities(result: GaitResult, parameters: tuple[str, ...] | None = None,
+                             solver: GaitSolver | None = None) -> dict[str, Sensitivity]:
+    """d c_et / d p of the optimum ``result`` for each of ``parameters`` (default: those its robot has).
+
+    ``result`` must be an optimum of this session's solver (it carries IPOPT's multipliers).
+    """
+    cfg = result.config
+    parameters = default_parameters(cfg) if parameters is None else tuple(parameters)
+    for name in parameters:
+        _check_parameter(cfg, name)
+    if not result.is_optimal():
+        raise ConfigError("result", f"{result.status} (residual {result.complementarity_residual:.1e})",
+                          "an optimum (success and the final complementarity residual): the envelope theorem holds there only")
+    solver = build_solver(cfg) if solver is None else solver
+    tr = solver.transcription
+    if result.duals is None or len(result.duals[1]) != len(tr.lbg):
+        raise ConfigError("result.duals", None if result.duals is None else f"{len(result.duals[1])} multipliers",
+                          f"IPOPT's {len(tr.lbg)} constraint multipliers of this problem (a result solved in this session, "
+                          "or a gait file saved with them)")
+    x = tr.pack(result.q, result.v, result.u, result.lam, result.h)
+    p = tr.parameters(FINAL_EPS_MARGIN * cfg.complementarity_tol, cfg)
+    grad = np.asarray(lagrangian_gradient(solver)(x, p, result.duals[1])).ravel() / OBJECTIVE_SCALE
+    cet = float(result.cost_of_transport)
+    out = {}
+    for name in parameters:
+        value = parameter_value(cfg, name, solver)
+        if name == "wheel_reduction":
+            derivative = -2.0 * wheel_resistive_energy(result, solver) / (value * result.total_mass * GRAVITY * result.step_length)
+        else:
+            derivative = float(grad[NLP_PARAMETERS.index(name)])
+        out[name] = Sensitivity(name, value, derivative, cet)
+    return out
+
+
+def wheel_resistive_energy(result: GaitResult, solver: GaitSolver | None = None) -> float:
+    """E of the wheel motor's resistive term, h sum_{i=2..N} R_a / (k_t N_r)^2 u_i^2 [J]."""
+    cfg = result.config
+    robot = (solver or build_solver(cfg)).robot
+    k = list(robot.actuator_names).index(WHEEL_JOINT_NAME)
+    ratio = motor_reductions(cfg, robot)[k]
+    return float(result.h * cfg.ra_over_kt2 / ratio**2 * np.sum(result.u[1:, k] ** 2))
+
+
+@dataclass(frozen=True)
+class FiniteDifference:
+    """The central difference (c(p + d) - c(p - d)) / (2 d) of re-solved optima, and its two solves."""
+
+    parameter: str
+    value: float
+    step: float  # d [the parameter's unit]
+    derivative: float  # [1 / the parameter's unit]; nan if a solve failed
+    costs: tuple[float, float]  # c_et at p - d and p + d
+    statuses: tuple[str, str]
+    iterations: tuple[int, int]
+    cpu_seconds: float  # [s] of both solves
+
+
+def perturbed(config: ProblemConfig, parameter: str, value: float) -> ProblemConfig:
+    """``config`` with ``parameter`` set to ``value``."""
+    return config.replace(**{parameter: float(value)})
+
+
+def finite_difference(result: GaitResult, parameter: str, step: float | None = None,
+                      compiled: bool | None = None) -> FiniteDifference:
+    """d c_et / d ``parameter`` by a central difference of optima re-solved at p -+ ``step``.
+
+    Each solve starts from ``result``'s primal-dual point straight at the final relaxation.
+    ``step``: default :data:`FD_STEP` times the value. ``compiled``: for ``wheel_reduction`` (a new
+    problem per value) the perturbed problems' NLP is compiled (default) or run on CasADi's virtual machine.
+    """
+    cfg = result.config
+    value = parameter_value(cfg, parameter)
+    step = FD_STEP * abs(value) if step is None else float(step)
+    if not (math.isfinite(step) and step > 0):
+        raise ConfigError("step", step, "a finite step > 0")
+    costs, statuses, iterations, cpu = [], [], [], 0.0
+    for sign in (-1.0, 1.0):
+        target = perturbed(cfg, parameter, value + sign * step)
+        solver = build_solver(target, wait=True) if compiled is None else build_solver(target, compiled=compiled, wait=True)
+        solved = solver.solve(target, result, stages=())
+        costs.append(float(solved.cost_of_transport) if solved.is_optimal() else math.nan)
+        statuses.append(solved.status)
+        iterations.append(int(solved.iterations))
+        cpu += sum(s.get("cpu_seconds", 0.0) for s in solved.stages)
+    return FiniteDifference(parameter, value, step, (costs[1] - costs[0]) / (2.0 * step), tuple(costs), tuple(statuses),
+                            tuple(iterations), cpu)

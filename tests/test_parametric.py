@@ -1,0 +1,65 @@
+"""Parametric sensitivities (issue 20, item 6): d c_et / d (wheel mass, wheel gear ratio, R_a / k_t^2)
+from the NLP's multipliers, checked against central differences of re-solved optima (N = 20)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ernie_rws.cli import main
+from ernie_rws.errors import ConfigError
+from ernie_rws.model import GRAVITY
+from ernie_rws.parametric import FD_STEP, PARAMETERS, finite_difference, parametric_sensitivities, wheel_resistive_energy
+from ernie_rws.solve import build_solver
+from ernie_rws.transcription.energy import motor_constants
+
+# Relative agreement of the multipliers' derivative with the central difference at FD_STEP. Measured
+# (N = 20, the 10 kg wheel at v* 0.18, eta_neg 1): 8e-9 (mass), 8e-8 (gear ratio), 2e-8 (R_a / k_t^2),
+# and 1e-5 to 1e-6 at a 10x larger step (the O(step^2) truncation). 1e-5 sits 100x above the measured
+# error and far below the smallest error of a wrong derivative: the mass's weight term -c_et / m alone is
+# 16 % of d c_et / d m_w, a missed objective scale a factor of 10, a wrong multiplier sign 100 % and more.
+FD_RTOL = 1e-5
+
+
+def test_each_sensitivity_matches_a_central_difference_of_re_solved_optima(wheel_gait):
+    sens = parametric_sensitivities(wheel_gait)
+    assert tuple(sens) == PARAMETERS
+    for name, s in sens.items():
+        fd = finite_difference(wheel_gait, name, compiled=False)  # the virtual machine: no compilation in the fast tier
+        assert fd.statuses == ("Solve_Succeeded", "Solve_Succeeded"), (name, fd)
+        assert fd.step == pytest.approx(FD_STEP * s.value)
+        assert fd.derivative == pytest.approx(s.derivative, rel=FD_RTOL), name
+
+
+def test_objective_only_parameters_are_the_resistive_energy_and_the_mass_takes_the_dynamics(wheel_gait):
+    """R_a / k_t^2 enters the objective alone: its multiplier derivative is E_resistive / (R_a/k_t^2 m g d_s),
+    term by term; the mass's is not its weight term alone (it carries the dynamics' multipliers)."""
+    cfg, solver = wheel_gait.config, build_solver(wheel_gait.config)
+    sens = parametric_sensitivities(wheel_gait, solver=solver)
+    resistive = motor_constants(cfg, solver.robot).resistive
+    e_res = wheel_gait.h * float(((wheel_gait.u[1:] ** 2) * resistive).sum())
+    weight = wheel_gait.total_mass * GRAVITY * wheel_gait.step_length
+    assert sens["ra_over_kt2"].derivative == pytest.approx(e_res / (cfg.ra_over_kt2 * weight), rel=1e-9)
+    assert sens["wheel_reduction"].derivative == pytest.approx(
+        -2.0 * wheel_resistive_energy(wheel_gait, solver) / (sens["wheel_reduction"].value * weight), rel=1e-12)
+    weight_term = -wheel_gait.cost_of_transport / wheel_gait.total_mass
+    assert abs(sens["added_mass"].derivative - weight_term) > 0.5 * abs(weight_term)
+
+
+def test_bad_parameters_are_refused_naming_the_field(point_mass_gait):
+    with pytest.raises(ConfigError, match="parameter='mass'.*added_mass"):
+        parametric_sensitivities(point_mass_gait, ("mass",))
+    with pytest.raises(ConfigError, match="wheel_reduction.*only a wheel"):
+        parametric_sensitivities(point_mass_gait, ("wheel_reduction",))
+    with pytest.raises(ConfigError, match="step"):
+        finite_difference(point_mass_gait, "added_mass", step=-1.0)
+
+
+def test_the_cli_prints_each_derivative_of_a_gait_file(wheel_gait_file, wheel_gait, capsys):
+    assert main(["parametric", str(wheel_gait_file), "--json"]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.strip().splitlines()[1:]]
+    expected = parametric_sensitivities(wheel_gait)
+    assert [r["parameter"] for r in rows] == list(PARAMETERS)
+    for r in rows:
+        assert r["derivative"] == pytest.approx(expected[r["parameter"]].derivative, rel=1e-9)
