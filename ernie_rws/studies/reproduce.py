@@ -22,6 +22,7 @@ from .limits import LimitPlan, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
 from .readback import SOLVED
+from .relaxations import relaxation_groups, relaxation_pass, relaxation_section
 from .report import (
     convergence_report,
     formulation_table,
@@ -113,6 +114,7 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
                    + formulation_table(store, plan.formulation, plan.studies))
     sections = [("Grid convergence", convergence), ("Formulation variants", formulation)]
     sections.append(("The time-step bound", time_step_section(store, plan.runs())))
+    sections.append(("Relaxations cost no more", relaxation_section(store, relaxation_groups(plan.runs()))))
     found = stored_limits(plan.limits, store) if plan.limits is not None else []
     if found:
         figure = _save(plot_limits(found), out_dir, "limits")
@@ -202,6 +204,8 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
     run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
                         seeds=plan.search_seeds)
     second = run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass, skip_stored=False, **target)
+    # relaxations cost no more: each relaxed point (lambda_min 0, clearance k 1) from its default's ordered optimum
+    relaxations = run_chains(relaxation_groups(plan.runs()), store, solve_chain=relaxation_pass, skip_stored=False, **target)
     # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
     # seed the wheels' trials with the wheel idling), one case after the other
     if plan.limits is not None:
@@ -209,7 +213,7 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
     third = run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target)
     fourth = run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target)
-    for later in (second, third, fourth):
+    for later in (second, relaxations, third, fourth):
         run.absorb(later)
     return run
 
