@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from . import codegen
 from .config import FINAL_EPS_MARGIN, ProblemConfig
 from .errors import ConfigError
 from .model import GRAVITY
@@ -173,8 +174,10 @@ def finite_difference(result: GaitResult, parameter: str, step: float | None = N
     """d c_et / d ``parameter`` by a central difference of optima re-solved at p -+ ``step``.
 
     Each solve starts from ``result``'s primal-dual point straight at the final relaxation.
-    ``step``: default :data:`FD_STEP` times the value. ``compiled``: for ``wheel_reduction`` (a new
-    problem per value) the perturbed problems' NLP is compiled (default) or run on CasADi's virtual machine.
+    ``step``: default :data:`FD_STEP` times the value. ``compiled``: solve on the compiled library or on
+    CasADi's virtual machine (the same iterates); None: the library for the NLP parameters (the optimum's
+    own, already compiled), the virtual machine for ``wheel_reduction`` (a new NLP per value, whose
+    compilation would cost far more than the few warm iterations).
     """
     cfg = result.config
     value = parameter_value(cfg, parameter)
@@ -184,7 +187,8 @@ def finite_difference(result: GaitResult, parameter: str, step: float | None = N
     costs, statuses, iterations, cpu = [], [], [], 0.0
     for sign in (-1.0, 1.0):
         target = perturbed(cfg, parameter, value + sign * step)
-        solver = build_solver(target, wait=True) if compiled is None else build_solver(target, compiled=compiled, wait=True)
+        use_library = (parameter != "wheel_reduction" and codegen.enabled()) if compiled is None else compiled
+        solver = build_solver(target, compiled=use_library, wait=True)
         solved = solver.solve(target, result, stages=())
         costs.append(float(solved.cost_of_transport) if solved.is_optimal() else math.nan)
         statuses.append(solved.status)
