@@ -347,6 +347,10 @@ def _claims_sections(store: ResultStore, studies: list[Study], rule_studies: lis
             "## Orderings that physics guarantees", "", ordering_table(store, every), "",
             "## Optimal gaits (speed and step length free)", "", optimal_table(store, optimal), ""]
 
+SCIENCE_LINK = ("Parametric sensitivities of c_et (wheel mass, gear ratio, R_a/k_t^2), the relaxations checked to cost "
+                "no more, and Fig. 8's trend under the two rate rules explained: [science.md](science.md) "
+                "(`python benchmarks/science.py`).")
+
 
 def _figures_section(out_dir: Path) -> list[str]:
     lines = ["## Figures", ""]
@@ -361,6 +365,8 @@ def _figures_section(out_dir: Path) -> list[str]:
         lines += ["## Stability and robustness (beyond the paper)", "",
                   "The optimal gaits walked in MuJoCo under a feedback controller, their Floquet multipliers and "
                   "robustness margins: [stability.md](stability.md) (`ernie-rws simulate --report DIR`).", ""]
+    if (out_dir / "science.md").is_file():
+        lines += [SCIENCE_LINK, ""]
     return lines
 
 
