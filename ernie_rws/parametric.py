@@ -18,6 +18,9 @@ complementarity relaxation (the one IPOPT solved), so no re-solve is needed. The
   resistive term R_a / (k_t N_r)^2 u^2 of the wheel alone (the torque and rate limits are joint-side
   constants of Table I), so dJ*/dN_r is f's partial derivative, -2 E_res,wheel / (N_r m g d_s). It
   is compiled into the NLP (not a parameter), so its finite difference builds a problem per value.
+- ``wheel_motor_ratio`` (:data:`WHEEL_MOTOR_RATIO`, not among the defaults): the same gear ratio with
+  the wheel's joint-side limits following its motor, the torque limit proportional to N_r and the rate
+  limit to 1 / N_r; the bounds' multipliers add their share (:func:`wheel_limit_derivatives`).
 
 :func:`parametric_sensitivities` gives the derivatives, :func:`finite_difference` the central
 difference of re-solved optima, each warm-started from the optimum's primal-dual point straight at
@@ -39,11 +42,15 @@ from .model import GRAVITY
 from .result import GaitResult
 from .solve import GaitSolver, build_solver
 from .transcription.energy import WHEEL_JOINT_NAME, motor_reductions
-from .transcription.problem import OBJECTIVE_SCALE
+from .transcription.problem import OBJECTIVE_SCALE, U_SCALE
 from .transcription.problem import PARAMETERS as NLP_PARAMETERS
 
 PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2")  # the design parameters, in this order
-UNITS = {"added_mass": "kg", "wheel_reduction": "-", "ra_over_kt2": "W/(N m)^2"}
+# the wheel's gear ratio with the wheel's joint-side limits following its motor (whose own torque and speed stay):
+# torque limit proportional to N_r, rate limit to 1 / N_r (issue 20, item 6's co-design premise)
+WHEEL_MOTOR_RATIO = "wheel_motor_ratio"
+UNITS = {"added_mass": "kg", "wheel_reduction": "-", "ra_over_kt2": "W/(N m)^2", WHEEL_MOTOR_RATIO: "-"}
+ALL_PARAMETERS = (*PARAMETERS, WHEEL_MOTOR_RATIO)
 # relative step of the central difference. Measured (N = 20, 10 kg wheel at v* 0.18, eta_neg 1): the
 # re-solved c_et agree with the optimum's to ~1e-10 relative (IPOPT's tol 1e-8, scaled), so a step of
 # 1e-3 keeps the noise at ~1e-7 of the derivative while the truncation error, O(step^2), stays below 1e-5
@@ -73,16 +80,16 @@ class Sensitivity:
 def parameter_value(config: ProblemConfig, parameter: str, solver: GaitSolver | None = None) -> float:
     """The value of ``parameter`` (:data:`PARAMETERS`) in ``config``."""
     _check_parameter(config, parameter)
-    if parameter == "wheel_reduction":
+    if parameter in ("wheel_reduction", WHEEL_MOTOR_RATIO):
         robot = (solver or build_solver(config)).robot
         return float(motor_reductions(config, robot)[list(robot.actuator_names).index(WHEEL_JOINT_NAME)])
     return float(getattr(config, parameter))
 
 
 def _check_parameter(config: ProblemConfig, parameter: str) -> None:
-    if parameter not in PARAMETERS:
-        raise ConfigError("parameter", parameter, f"one of {list(PARAMETERS)}")
-    if parameter == "wheel_reduction" and not config.has_wheel:
+    if parameter not in ALL_PARAMETERS:
+        raise ConfigError("parameter", parameter, f"one of {list(ALL_PARAMETERS)}")
+    if parameter in ("wheel_reduction", WHEEL_MOTOR_RATIO) and not config.has_wheel:
         raise ConfigError("parameter", parameter, f"a parameter of a {config.robot} robot: "
                           f"{[p for p in PARAMETERS if p != 'wheel_reduction']} (only a wheel has a wheel motor)")
     if parameter == "added_mass" and config.robot == "base":
@@ -133,12 +140,28 @@ def parametric_sensitivities(result: GaitResult, parameters: tuple[str, ...] | N
     out = {}
     for name in parameters:
         value = parameter_value(cfg, name, solver)
-        if name == "wheel_reduction":
+        if name in ("wheel_reduction", WHEEL_MOTOR_RATIO):
             derivative = -2.0 * wheel_resistive_energy(result, solver) / (value * result.total_mass * GRAVITY * result.step_length)
+            if name == WHEEL_MOTOR_RATIO:  # + the limits' share: dJ/dB = -sum |lam_x| of the bounds +-B, chained through B(N_r)
+                torque, rate = wheel_limit_derivatives(result, solver)
+                derivative += (torque * cfg.wheel_torque_max - rate * cfg.wheel_rate_max) / value
         else:
             derivative = float(grad[NLP_PARAMETERS.index(name)])
         out[name] = Sensitivity(name, value, derivative, cet)
     return out
+
+
+def wheel_limit_derivatives(result: GaitResult, solver: GaitSolver) -> tuple[float, float]:
+    """d c_et / d (wheel torque limit [N m], wheel rate limit [rad/s]) from the bound multipliers: each limit B
+    bounds its variables within +-B, so dJ*/dB = -sum |lam_x| over them (CasADi's sign: lam_x > 0 on an upper
+    bound, < 0 on a lower one), in the variables' scaled units and the objective's scale."""
+    tr, robot = solver.transcription, solver.robot
+    L = tr.layout
+    lam_x = np.asarray(result.duals[0], dtype=float)[:-1].reshape(tr.N, L.block)
+    k = list(robot.actuator_names).index(WHEEL_JOINT_NAME)
+    torque = -np.abs(lam_x[:, L.u.start + k]).sum() / U_SCALE / OBJECTIVE_SCALE
+    rate = -np.abs(lam_x[:, L.nv + robot.index(WHEEL_JOINT_NAME)]).sum() / OBJECTIVE_SCALE
+    return float(torque), float(rate)
 
 
 def wheel_resistive_energy(result: GaitResult, solver: GaitSolver | None = None) -> float:
@@ -164,8 +187,12 @@ class FiniteDifference:
     cpu_seconds: float  # [s] of both solves
 
 
-def perturbed(config: ProblemConfig, parameter: str, value: float) -> ProblemConfig:
-    """``config`` with ``parameter`` set to ``value``."""
+def perturbed(config: ProblemConfig, parameter: str, value: float, solver: GaitSolver | None = None) -> ProblemConfig:
+    """``config`` with ``parameter`` set to ``value`` (for :data:`WHEEL_MOTOR_RATIO`, the wheel's limits scaled with it)."""
+    if parameter == WHEEL_MOTOR_RATIO:
+        ratio = float(value) / parameter_value(config, parameter, solver)
+        return config.replace(wheel_reduction=float(value), wheel_torque_max=config.wheel_torque_max * ratio,
+                              wheel_rate_max=config.wheel_rate_max / ratio)
     return config.replace(**{parameter: float(value)})
 
 
@@ -187,7 +214,7 @@ def finite_difference(result: GaitResult, parameter: str, step: float | None = N
     costs, statuses, iterations, cpu = [], [], [], 0.0
     for sign in (-1.0, 1.0):
         target = perturbed(cfg, parameter, value + sign * step)
-        use_library = (parameter != "wheel_reduction" and codegen.enabled()) if compiled is None else compiled
+        use_library = (parameter in NLP_PARAMETERS and codegen.enabled()) if compiled is None else compiled
         solver = build_solver(target, compiled=use_library, wait=True)
         solved = solver.solve(target, result, stages=())
         costs.append(float(solved.cost_of_transport) if solved.is_optimal() else math.nan)

@@ -10,9 +10,18 @@ import pytest
 from ernie_rws.cli import main
 from ernie_rws.errors import ConfigError
 from ernie_rws.model import GRAVITY
-from ernie_rws.parametric import FD_STEP, PARAMETERS, finite_difference, parametric_sensitivities, wheel_resistive_energy
-from ernie_rws.solve import build_solver
+from ernie_rws.parametric import (
+    FD_STEP,
+    PARAMETERS,
+    WHEEL_MOTOR_RATIO,
+    finite_difference,
+    parametric_sensitivities,
+    wheel_resistive_energy,
+)
+from ernie_rws.solve import build_solver, solve_gait
 from ernie_rws.transcription.energy import motor_constants
+
+from problems import case
 
 # Relative agreement of the multipliers' derivative with the central difference at FD_STEP. Measured
 # (N = 20, the 10 kg wheel at v* 0.18, eta_neg 1): 8e-9 (mass), 8e-8 (gear ratio), 2e-8 (R_a / k_t^2),
@@ -63,3 +72,18 @@ def test_the_cli_prints_each_derivative_of_a_gait_file(wheel_gait_file, wheel_ga
     assert [r["parameter"] for r in rows] == list(PARAMETERS)
     for r in rows:
         assert r["derivative"] == pytest.approx(expected[r["parameter"]].derivative, rel=1e-9)
+
+
+def test_a_gear_ratio_whose_limits_follow_the_motor_adds_the_rate_bounds_share():
+    """The 1 kg wheel saturates its rate bound: with the wheel's limits following its motor (torque ~ N_r, rate ~
+    1 / N_r) the rate bound's multipliers add to d c_et / d N_r, and a central difference of re-solved optima
+    (every limit moved with the ratio) agrees. Measured (N = 20, v* 0.18): -2.743e-4 against -3.019e-4 for
+    the resistive term alone, the difference 1.2e-5 relative; 1e-4 is 900x below the bound's 9 % share."""
+    light = solve_gait(case("wheel").replace(added_mass=1.0))
+    assert light.is_optimal()
+    sens = parametric_sensitivities(light, ("wheel_reduction", WHEEL_MOTOR_RATIO))
+    limits = sens[WHEEL_MOTOR_RATIO].derivative - sens["wheel_reduction"].derivative
+    assert limits > 0.05 * abs(sens["wheel_reduction"].derivative)  # a higher ratio lowers the rate limit: that costs
+    fd = finite_difference(light, WHEEL_MOTOR_RATIO, compiled=False)
+    assert fd.statuses == ("Solve_Succeeded", "Solve_Succeeded")
+    assert fd.derivative == pytest.approx(sens[WHEEL_MOTOR_RATIO].derivative, rel=1e-4)

@@ -6,14 +6,16 @@ import json
 
 from ..result import load_gait
 
-PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2")  # ernie_rws.parametric.PARAMETERS (the CLI starts without the solver)
+# ernie_rws.parametric.ALL_PARAMETERS (the CLI starts without the solver)
+PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2", "wheel_motor_ratio")
 
 
 def register(sub) -> None:
     p = sub.add_parser("parametric", help="parametric sensitivities of an optimum's c_et, from the NLP's multipliers")
     p.add_argument("gait", metavar="GAIT.npz", help="an optimum's gait file (saved with IPOPT's multipliers, as optimize --out does)")
     p.add_argument("--parameters", nargs="+", choices=PARAMETERS, metavar="NAME",
-                   help=f"of {', '.join(PARAMETERS)} (default: those the robot has)")
+                   help=f"of {', '.join(PARAMETERS)} (default: the first three the robot has; wheel_motor_ratio: "
+                        "the wheel's gear ratio with its torque and rate limits following the motor)")
     p.add_argument("--check", action="store_true", help="also a central finite difference of re-solved optima (two solves each)")
     p.add_argument("--json", action="store_true", help="print one JSON line per parameter")
     p.set_defaults(run=run)
