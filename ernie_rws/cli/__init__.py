@@ -11,7 +11,7 @@ from ..errors import ErnieError
 # optional dependencies, by the extra of pyproject.toml that installs them
 EXTRAS = {"mujoco": "sim", "scipy": "sim"}
 # subcommand modules, in the order of the pipeline
-COMMANDS = ("urdf", "variants", "optimize", "parametric", "demo", "sweep", "search", "figures", "reproduce", "convergence", "store", "simulate", "play",
+COMMANDS = ("urdf", "variants", "optimize", "parametric", "codesign", "demo", "sweep", "search", "figures", "reproduce", "convergence", "store", "simulate", "play",
             "plot")
 
 
