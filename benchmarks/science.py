@@ -5,6 +5,7 @@
     nice -n 19 python benchmarks/science.py parametric    # d c_et / d p by multipliers and central differences
     nice -n 19 python benchmarks/science.py relaxations   # lambda_min = 0 and clearance k = 1 from the default's optimum
     nice -n 19 python benchmarks/science.py fig8          # 1 kg and 10 kg wheel and point mass, both rules
+    nice -n 19 python benchmarks/science.py codesign      # the 10 kg wheel's best gear ratio (limits following the motor)
     python benchmarks/science.py write                    # docs/reproduction/science.md from the parts' JSON
 
 Gait files and each part's measurements go to ``--out`` (default out/science); every number of the
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from science_report import write
 
+from ernie_rws.codesign import optimal_ratio
 from ernie_rws.config import ProblemConfig
 from ernie_rws.parametric import finite_difference, parametric_sensitivities
 from ernie_rws.result import GaitResult, load_gait, save_gait
@@ -138,7 +140,9 @@ def part_parametric(gaits: Gaits, out: Path) -> None:
             cpu_sens = time.process_time() - c0
             for name, s in sens.items():
                 fd = finite_difference(result, name)
-                rows.append({"point": point, "case": label, "c_et": result.cost_of_transport, "parameter": name,
+                small = finite_difference(result, name, step=0.1 * fd.step) if abs(fd.derivative / s.derivative - 1) > 1e-5 else None
+                rows.append({"fd_small": None if small is None else small.derivative,
+                             "fd_small_iterations": None if small is None else list(small.iterations),"point": point, "case": label, "c_et": result.cost_of_transport, "parameter": name,
                              "value": s.value, "derivative": s.derivative, "elasticity": s.elasticity,
                              "fd": fd.derivative, "fd_step": fd.step, "fd_statuses": list(fd.statuses),
                              "fd_iterations": list(fd.iterations), "fd_cpu_s": fd.cpu_seconds, "multiplier_cpu_s": cpu_sens})
@@ -193,7 +197,36 @@ def part_fig8(gaits: Gaits, out: Path) -> None:
     (out / "fig8.json").write_text(json.dumps(rows, indent=1))
 
 
-PARTS = {"optima": part_optima, "parametric": part_parametric, "relaxations": part_relaxations, "fig8": part_fig8}
+CODESIGN_POINTS = {"optimal gait": {"speed": None}, "d_s/l 1.0": {"speed": None, "step_length": 1.0},
+                   "optimal gait, w_i = v_i": {"speed": None, "rate_rule": "backward-euler"}}
+
+
+def part_codesign(gaits: Gaits, out: Path) -> None:
+    """The wheel gear ratio minimising c_et (limits following the motor) for the 10 kg eta_neg 1 wheel."""
+    rows = []
+    for point, kw in CODESIGN_POINTS.items():
+        pm = gaits.best(headline(10.0, None, **kw), [("built-in", None)])
+        cfg = headline(10.0, 1.0, **kw)
+        seeds: list[tuple[str, object]] = [("built-in", None)] + ([("idle-wheel", idle_wheel_seed(pm, cfg))] if pm else [])
+        wheel = gaits.best(cfg, seeds)
+        c0 = time.process_time()
+        search = optimal_ratio(wheel, progress=lambda p, point=point: print(f"  {point} N_r {p.ratio:.2f}: {p.status} c_et "
+                                                              f"{p.cost_of_transport:.6f} g {p.slope:+.3e}", flush=True))
+        cpu = time.process_time() - c0
+        best = search.best
+        robot = build_solver(best.result.config, compiled=False).robot
+        k = list(robot.actuator_names).index("wheel")
+        rows.append({"point": point, "rule": cfg.rate_rule, "pm": pm.cost_of_transport, "pm_by_rule": pm.cost_of_transport_by_rule(),
+                     "start": wheel.cost_of_transport, "start_by_rule": wheel.cost_of_transport_by_rule(),
+                     "bracketed": search.bracketed, "cpu_s": cpu,
+                     "points": [[p.ratio, p.cost_of_transport, p.slope, p.status, p.iterations] for p in search.points],
+                     "best_ratio": best.ratio, "best": best.cost_of_transport, "best_by_rule": best.result.cost_of_transport_by_rule(),
+                     "best_torque_fraction": float(abs(best.result.u[:, k]).max() / best.result.config.wheel_torque_max),
+                     "best_rate": wheel_rate_peak(best.result, robot)})
+    (out / "codesign.json").write_text(json.dumps(rows, indent=1))
+
+
+PARTS = {"optima": part_optima, "parametric": part_parametric, "relaxations": part_relaxations, "fig8": part_fig8, "codesign": part_codesign}
 
 
 def main(argv=None) -> int:

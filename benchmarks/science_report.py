@@ -8,7 +8,7 @@ from pathlib import Path
 
 from fig8_report import fig8_section
 
-UNITS = {"added_mass": "1/kg", "wheel_reduction": "-", "ra_over_kt2": "(N m)^2/W"}
+UNITS = {"added_mass": "per kg", "wheel_reduction": "per unit of ratio", "ra_over_kt2": "per W/(N m)^2"}
 NAMES = {"added_mass": "m_w", "wheel_reduction": "N_r (wheel)", "ra_over_kt2": "R_a/k_t^2"}
 HEADER = """# The science of issue 20: parametric sensitivities, relaxations, the Fig. 8 trend
 
@@ -53,9 +53,39 @@ def parametric_section(rows: list[dict]) -> str:
     out += ["", f"{n_ok} of {len(rows)} central differences converged; the largest relative difference among them is {worst:.1e}. "
             "The multipliers' derivatives take "
             f"{max(r['multiplier_cpu_s'] for r in rows):.2f} s of CPU at most per optimum (all three), the central differences "
-            f"{sum(r['fd_cpu_s'] for r in rows):.0f} s in all (two warm solves per derivative, not counting the "
-            "compilation of the perturbed gear ratio's NLP)."]
+            f"{sum(r['fd_cpu_s'] for r in rows):.0f} s in all (two warm solves per derivative; a perturbed gear ratio "
+            "is a new NLP, solved on CasADi's virtual machine)."]
+    small = [r for r in rows if r.get("fd_small") is not None]
+    if small:
+        out += ["", "Where the difference exceeds 1e-5, the central difference again with a 10x smaller step (1e-4 p):", "",
+                "| point | case | p | step 1e-3 p: relative difference | step 1e-4 p: relative difference | re-solve iterations |",
+                "|---|---|---|---|---|---|"]
+        for r in small:
+            out.append(f"| {r['point']} | {r['case']} | {NAMES[r['parameter']]} | {_rel(r['fd'], r['derivative'])} | "
+                       f"{_rel(r['fd_small'], r['derivative'])} | {'/'.join(map(str, r['fd_small_iterations']))} |")
+    out += ["", _reduction_slopes(rows)]
     return "\n".join(out)
+
+
+def _reduction_slopes(rows: list[dict]) -> str:
+    """d(reduction)/d p of the eta_neg 1 wheel against its point mass, from the two optima's derivatives."""
+    lines = ["What the derivatives say about the reduction r = 1 - c_RWS / c_pm (eta_neg 1), "
+             "dr/dp = (c_RWS c_pm' - c_RWS' c_pm) / c_pm^2:", ""]
+    for point in dict.fromkeys(r["point"] for r in rows):
+        pm = {r["parameter"]: r for r in rows if r["point"] == point and "point mass" in r["case"]}
+        rw = {r["parameter"]: r for r in rows if r["point"] == point and "100 %" in r["case"]}
+        parts = []
+        for name in ("added_mass", "ra_over_kt2"):
+            if name in pm and name in rw:
+                c_pm, c_rw = pm[name]["c_et"], rw[name]["c_et"]
+                slope = (c_rw * pm[name]["derivative"] - rw[name]["derivative"] * c_pm) / c_pm**2
+                unit = "kg" if name == "added_mass" else "W/(N m)^2"
+                parts.append(f"{100 * slope:+.4f} points per {unit} of {NAMES[name]}")
+        if "wheel_reduction" in rw and "added_mass" in pm:
+            c_pm = pm["added_mass"]["c_et"]
+            parts.append(f"{-100 * rw['wheel_reduction']['derivative'] / c_pm:+.4f} points per unit of the wheel's N_r")
+        lines.append(f"- {point}: " + "; ".join(parts) + f" (r = {100 * (1 - rw['added_mass']['c_et'] / pm['added_mass']['c_et']):.2f} %).")
+    return "\n".join(lines)
 
 
 def relaxation_section(rows: list[dict]) -> str:
@@ -77,10 +107,11 @@ def relaxation_section(rows: list[dict]) -> str:
             f" ({r['seeded_iterations']}, {r['seeded_cpu_s']:.1f})"
         ind = "-" if r["independent"] is None else f"{r['independent']:.5f}"
         out.append(f"| {r['point']} | {r['case']} | {r['relaxation']} | {r['default']:.5f} | {ind} | {seeded} | "
-                   f"{'-' if kept is None else f'{kept:.5f}'} | {'-' if excess is None else f'{100 * excess:+.3f} %'} |")
+                   f"{'-' if kept is None else f'{kept:.5f}'} | {'-' if excess is None else f'{excess:+.1e}'} |")
     dearer = [r for r in rows if r["independent"] is not None and r["independent"] > r["default"] * (1 + 1e-5)]
     out += ["", f"Independently solved, {len(dearer)} of {len(rows)} relaxed points cost more than their default; "
-            f"after the pass {broken} of {len(rows)} do."]
+            f"after the pass {broken} of {len(rows)} do. (The old report's break at d_s/l 1.0, issue 20: point mass "
+            "0.12830 default against 0.12877 and 0.12868 relaxed; wheel 0.12482 against 0.12493 and 0.12515.)"]
     return "\n".join(out)
 
 
