@@ -168,12 +168,24 @@ def codesign_section(rows: list[dict]) -> str:
                    f"{r['best_rate']['fraction']:.2f} | {len(r['points']) - 1} ({'yes' if r['bracketed'] else 'no'}) | {r['cpu_s']:.0f} |")
     out += ["", "Every ratio the searches visited (N_r, c_et, d c_et / d ln N_r):", ""]
     for r in rows:
-        out.append(f"- {r['point']}, {names[r['rule']]}: " + "; ".join(
+        out.append(f"- {r['point']}: " + "; ".join(
             f"{p[0]:.1f}: {p[1]:.5f}, {p[2]:+.2e}" for p in r["points"]))
+    out += ["", "What the table shows:", ""]
+    for r in rows:
+        o = other[r["rule"]]
+        red_start, red_best = 100 * (1 - r["start"] / r["pm"]), 100 * (1 - r["best"] / r["pm"])
+        red_other = 100 * (1 - r["best_by_rule"][o] / r["pm_by_rule"][o])
+        end = ("a stationary point" if r["bracketed"] else
+               f"no sign change up to the bound {r['best_ratio']:g} (slope there {r['points'][-1][2]:+.1e} per unit of ln N_r)")
+        out.append(f"- {r['point']} ({names[r['rule']]}): the reduction goes from {red_start:.1f} % at 45.5 to {red_best:.1f} % "
+                   f"at N_r {r['best_ratio']:.1f} ({end}), the wheel's rate at {r['best_rate']['fraction']:.2f} of its limit "
+                   f"there; the same gaits evaluated under {names[o]}: {red_other:+.1f} %.")
     out += ["", "Not done: the wheel's mass and radius as design variables and the rotor's reflected inertia "
             "(J_rotor N_r^2, not in this model). In this model a wheel's mass and radius enter the dynamics only as the "
             "added mass at the hip and the inertia m_w r^2. J*(N_r) has many branches (measured at N = 20: re-solves at 0.97 "
-            "and 1.1 times the search's best ratio ended below it), so each best ratio is a stationary point of its branch."]
+            "and 1.1 times the search's best ratio ended below it), so each best ratio is a stationary point of its branch. "
+            "The reflected rotor inertia grows as N_r^2; without it the high ratios found here are what a ratio could do "
+            "at best, not a design."]
     return "\n".join(out)
 
 
