@@ -198,7 +198,8 @@ def part_fig8(gaits: Gaits, out: Path) -> None:
 
 
 CODESIGN_POINTS = {"optimal gait": {"speed": None}, "d_s/l 1.0": {"speed": None, "step_length": 1.0},
-                   "optimal gait, w_i = v_i": {"speed": None, "rate_rule": "backward-euler"}}
+                   "optimal gait, w_i = v_i": {"speed": None, "rate_rule": "backward-euler"},
+                   "d_s/l 1.0, w_i = v_i": {"speed": None, "step_length": 1.0, "rate_rule": "backward-euler"}}
 
 
 def part_codesign(gaits: Gaits, out: Path) -> None:
