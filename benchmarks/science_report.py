@@ -198,8 +198,9 @@ def codesign_section(rows: list[dict]) -> str:
         red_start, red_best = 100 * (1 - r["start"] / r["pm"]), 100 * (1 - r["best"] / r["pm"])
         red_other = 100 * (1 - r["best_by_rule"][o] / r["pm_by_rule"][o])
         end = ("a stationary point" if r["bracketed"] else
-               f"no sign change up to the bound {r['best_ratio']:g} (slope there {r['points'][-1][2]:+.1e} per unit of ln N_r)")
-        out.append(f"- {r['point']} ({names[r['rule']]}): the reduction goes from {red_start:.1f} % at 45.5 to {red_best:.1f} % "
+               f"no sign change up to the bound {r['best_ratio']:g}, slope there {r['points'][-1][2]:+.1e} per unit of ln N_r")
+        label = r["point"] if names[r["rule"]] in r["point"] else f"{r['point']} ({names[r['rule']]})"
+        out.append(f"- {label}: the reduction goes from {red_start:.1f} % at 45.5 to {red_best:.1f} % "
                    f"at N_r {r['best_ratio']:.1f} ({end}), the wheel's rate at {r['best_rate']['fraction']:.2f} of its limit "
                    f"there; the same gaits evaluated under {names[o]}: {red_other:+.1f} %.")
     out += ["", "Not done: the wheel's mass and radius as design variables and the rotor's reflected inertia "
