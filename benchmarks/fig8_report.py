@@ -98,6 +98,11 @@ def _summary(by: dict) -> str:
     regen = {m: [-1e3 * contributions(r, t)["wheel regenerated"] for r in rows(t, m, "wheel")] for m in masses}
     gap_lines = "; ".join(f"{RULE_NAMES[rule]}-optimised {m:g} kg: point mass {gaps(rule, m, 'pm')}, wheel {gaps(rule, m, 'wheel')}"
                           for rule in RULE_NAMES for m in masses)
+    def damping(rule, mass):
+        return _span([1e3 * r["wheel_rule_gap"]["inertia"] / r["weight_distance"] for r in rows(rule, mass, "wheel")], "{:.1f}")
+
+    exact = max(abs(g["gap"] / (g["inertia"] + g["torso"]) - 1) for r in by.values() if (g := r.get("wheel_rule_gap")))
+    regen_b = {m: [-1e3 * contributions(r, b)["wheel regenerated"] for r in rows(b, m, "wheel")] for m in masses}
     return "\n".join([
         "What the table shows:", "",
         f"- The trend: under the trapezoid rule the {light:g} kg wheel saves {_span(reductions(t, light))} %, the {heavy:g} kg "
@@ -111,8 +116,19 @@ def _summary(by: dict) -> str:
         f"rule its motor regenerates {_span(regen[light], '{:.1f}')}e-3 of c_et per half step ({heavy:g} kg: "
         f"{_span(regen[heavy], '{:.1f}')}e-3) and spends about as much, a large exchange the trapezoid rule books at the mean "
         f"of two rates; its touchdown interval has no consistent sign ({_span(wheel_td, '{:+.1f}')}e-3).",
-        "- So the trapezoid rule's falling trend goes with the light wheel's use of the uncharged term, near its rate "
-        "limit: the gaits that save most under the trapezoid rule are the ones the other rule charges most. Under w_i = v_i "
-        "the light wheel stays far below its limit and saves least, and the saving grows with the wheel's mass. The paper's "
-        "account of Fig. 8 (a light wheel saturates) describes the trapezoid optima here, not those of w_i = v_i.",
+        "- Why, for the wheel: its mass sits on the hip axis, so backward Euler gives I (omega_i - omega_{i-1}) = h u_i "
+        "(I = m_w r^2, omega its absolute rate). Over a half step the trapezoid rule then books the wheel motor's work as "
+        "-h sum u_i (p_{i-1} + p_i) / 2 (p the torso's pitch rate), whatever I is; w_i = v_i books h^2 sum u_i^2 / (2 I) "
+        "more, the backward-Euler damping of the wheel's spin, less a torso term "
+        f"(`ernie_rws.studies.wheel_energy.wheel_rule_gap`; on the wheel gaits of this table the two sides agree to {exact:.0e}). "
+        "So under the trapezoid rule a light wheel costs no more per unit of torque than a heavy one until its rate bound "
+        "binds (the radius table below). Under w_i = v_i it pays "
+        "the damping, which grows as 1 / I. That term, in 1e-3 of c_et: "
+        f"{light:g} kg wheel {damping(t, light)} (trapezoid-optimised) and {damping(b, light)} (w_i = v_i-optimised); "
+        f"{heavy:g} kg {damping(t, heavy)} and {damping(b, heavy)}.",
+        f"- So under the trapezoid rule the {light:g} kg wheel runs into its 240 rpm bound and saves most. Under "
+        f"w_i = v_i it avoids the damping by using the wheel less: it regenerates {_span(regen_b[light], '{:.1f}')}e-3 of "
+        f"c_et against {_span(regen[light], '{:.1f}')}e-3 under the trapezoid rule. It saves least, and the saving grows "
+        "with the wheel's mass. The paper's account of Fig. 8 (a light wheel saturates) describes the trapezoid optima "
+        "here, not those of w_i = v_i.",
     ])

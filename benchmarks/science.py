@@ -6,6 +6,7 @@
     nice -n 19 python benchmarks/science.py relaxations   # lambda_min = 0 and clearance k = 1 from the default's optimum
     nice -n 19 python benchmarks/science.py fig8          # 1 kg and 10 kg wheel and point mass, both rules
     nice -n 19 python benchmarks/science.py codesign      # the 10 kg wheel's best gear ratio (limits following the motor)
+    nice -n 19 python benchmarks/science.py radius        # the 10 kg wheel's c_et over its radius (inertia)
     python benchmarks/science.py write                    # docs/reproduction/science.md from the parts' JSON
 
 Gait files and each part's measurements go to ``--out`` (default out/science); every number of the
@@ -25,6 +26,7 @@ from science_report import write
 
 from ernie_rws.codesign import optimal_ratio
 from ernie_rws.config import ProblemConfig
+from ernie_rws.model import GRAVITY
 from ernie_rws.parametric import finite_difference, parametric_sensitivities
 from ernie_rws.result import GaitResult, load_gait, save_gait
 from ernie_rws.seed import FEASIBLE
@@ -33,7 +35,7 @@ from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import NAMES as RELAXATION_NAMES
 from ernie_rws.studies.relaxations import RELAXATIONS, relaxation_seed, relaxed
 from ernie_rws.studies.seeds import idle_wheel_seed
-from ernie_rws.studies.wheel_energy import energy_breakdown, wheel_rate_peak
+from ernie_rws.studies.wheel_energy import energy_breakdown, wheel_rate_peak, wheel_rule_gap
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "reproduction" / "science.md"
@@ -193,7 +195,9 @@ def part_fig8(gaits: Gaits, out: Path) -> None:
                     rows.append({"rule": rule, "mass": mass, "speed": speed, "case": case_label(result.config, regeneration=False),
                                  "c_et": result.cost_of_transport, "c_et_by_rule": result.cost_of_transport_by_rule(),
                                  "breakdown": energy_breakdown(result, robot),
-                                 "wheel_rate_peak": wheel_rate_peak(result, robot) if result.config.has_wheel else None})
+                                 "wheel_rate_peak": wheel_rate_peak(result, robot) if result.config.has_wheel else None,
+                                 "wheel_rule_gap": wheel_rule_gap(result, robot) if result.config.has_wheel else None,
+                                 "weight_distance": result.total_mass * GRAVITY * result.step_length})
     (out / "fig8.json").write_text(json.dumps(rows, indent=1))
 
 
@@ -227,7 +231,37 @@ def part_codesign(gaits: Gaits, out: Path) -> None:
     (out / "codesign.json").write_text(json.dumps(rows, indent=1))
 
 
-PARTS = {"optima": part_optima, "parametric": part_parametric, "relaxations": part_relaxations, "fig8": part_fig8, "codesign": part_codesign}
+RADII = (0.05, 0.075, 0.1, 0.15, 0.2)  # [m] the 10 kg wheel's radius (its inertia m_w r^2; N_r 45.5)
+
+
+def part_radius(gaits: Gaits, out: Path) -> None:
+    """c_et of the 10 kg eta_neg 1 wheel over its radius at the optimal gait, each rule: a chain outwards from r = 0.1."""
+    rows = []
+    for rule in RULES:
+        kw = {"speed": None, "rate_rule": rule}
+        pm = gaits.best(headline(10.0, None, **kw), [("built-in", None)])
+        start = gaits.best(headline(10.0, 1.0, **kw), [("built-in", None)])
+        solved = {start.config.wheel_radius: start}
+        for chain in ([r for r in RADII if r > 0.1], [r for r in reversed(RADII) if r < 0.1]):
+            seed = start
+            for radius in chain:
+                cfg = start.config.replace(wheel_radius=radius)
+                c0 = time.process_time()
+                result = build_solver(cfg, compiled=False, wait=True).solve(cfg, seed)
+                cpu = time.process_time() - c0
+                print(f"  {rule} r {radius}: {result.status} c_et {result.cost_of_transport:.6f} ({result.iterations} it, {cpu:.1f} s)", flush=True)
+                if result.is_optimal():
+                    solved[radius], seed = result, result
+                rows.append({"rule": rule, "radius": radius, "status": result.status, "iterations": result.iterations, "cpu_s": cpu})
+        for radius, result in sorted(solved.items()):
+            robot = build_solver(result.config, compiled=False).robot
+            rows.append({"rule": rule, "radius": radius, "c_et": result.cost_of_transport, "pm": pm.cost_of_transport,
+                         "by_rule": result.cost_of_transport_by_rule(), "pm_by_rule": pm.cost_of_transport_by_rule(),
+                         "rate": wheel_rate_peak(result, robot)["fraction"]})
+    (out / "radius.json").write_text(json.dumps(rows, indent=1))
+
+
+PARTS = {"optima": part_optima, "parametric": part_parametric, "relaxations": part_relaxations, "fig8": part_fig8, "codesign": part_codesign, "radius": part_radius}
 
 
 def main(argv=None) -> int:

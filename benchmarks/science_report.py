@@ -212,12 +212,40 @@ def codesign_section(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def radius_section(rows: list[dict]) -> str:
+    names = {"trapezoid": "trapezoid", "backward-euler": "w_i = v_i"}
+    other = {"trapezoid": "backward-euler", "backward-euler": "trapezoid"}
+    out = ["### The wheel's radius", "",
+           "The 10 kg wheel (eta_neg 1, N_r 45.5, Table I's limits) at the optimal gait over its radius: at a fixed mass the "
+           "radius sets only the inertia m_w r^2 (all of the mass sits at r on the hip axis). A chain outwards from "
+           "r = 0.1 m, each solve warm-started from its neighbour (virtual machine); the point mass is the same at every r.", "",
+           "| optimised under | r [m] | inertia [kg m^2] | c_et | reduction | wheel rate / limit | evaluated under the other rule: reduction |",
+           "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "c_et" not in r:
+            continue
+        o = other[r["rule"]]
+        out.append(f"| {names[r['rule']]} | {r['radius']:g} | {10.0 * r['radius'] ** 2:.4g} | {r['c_et']:.5f} | "
+                   f"{100 * (1 - r['c_et'] / r['pm']):+.1f} % | {r['rate']:.2f} | {100 * (1 - r['by_rule'][o] / r['pm_by_rule'][o]):+.1f} % |")
+    for rule in names:
+        costs = [r["c_et"] for r in rows if r["rule"] == rule and "c_et" in r]
+        radii = [r["radius"] for r in rows if r["rule"] == rule and "c_et" in r]
+        if costs:
+            out.append("")
+            out.append(f"Optimised under {names[rule]}, c_et over r {min(radii):g}-{max(radii):g} m spans "
+                       f"{max(costs) / min(costs) - 1:.1e} relative ({min(costs):.6f} to {max(costs):.6f}).")
+    failed = [r for r in rows if "c_et" not in r and not r["status"].startswith("Solve_Succeeded")]
+    if failed:
+        out += ["", "Not converged: " + "; ".join(f"{names[r['rule']]} r {r['radius']:g} ({r['status']})" for r in failed) + "."]
+    return "\n".join(out)
+
+
 def write(out: Path, doc: Path) -> Path:
     parts = [HEADER]
     for name, section in (("parametric", parametric_section), ("relaxations", relaxation_section)):
         path = out / f"{name}.json"
         parts.append(section(json.loads(path.read_text())) if path.exists() else f"## {name}\n\nNot run.")
-    for name, section in (("fig8", fig8_section), ("codesign", codesign_section)):
+    for name, section in (("fig8", fig8_section), ("codesign", codesign_section), ("radius", radius_section)):
         path = out / f"{name}.json"
         if path.exists():
             parts.append(section(json.loads(path.read_text())))

@@ -1,6 +1,13 @@
 """Where a gait's energy goes (issue 20, item 5): eqs. (12)-(13) by motor, by term and by phase, under
 each rate rule of eq. (14), and the wheel's rate against its limit.
 
+The wheel's own dynamics make the two rules' accounts of its motor exact to compare. Its mass sits on
+the hip axis, so with I = m_w r^2 and its absolute rate omega = (torso pitch rate p) + (its rate w relative
+to the torso), backward Euler gives I (omega_i - omega_{i-1}) = h u_i. Summed over a half step (omega
+periodic), the trapezoid rule books the wheel motor's mechanical energy as -h sum u_i (p_{i-1} + p_i) / 2,
+whatever I is, while w_i = v_i books :func:`wheel_rule_gap` more: h^2 sum u_i^2 / (2 I) (the backward-Euler
+damping of the wheel's spin) minus h sum u_i (p_i - p_{i-1}) / 2.
+
 The phases: the touchdown interval, the one interval of the half step with the largest velocity jump
 |v_i - v_{i-1}| (the transfer of support happens inside one backward-Euler interval), and the rest
 (single support). Under the trapezoid rule that interval's motor rate is the mean of the rates
@@ -57,3 +64,15 @@ def wheel_rate_peak(result: GaitResult, robot: ErnieModel) -> dict:
     for rule in RATE_RULES:
         out[rule] = float(np.abs(motor_rates(result.v, robot.B, rule)[:, k]).max())
     return out
+
+
+def wheel_rule_gap(result: GaitResult, robot: ErnieModel) -> dict[str, float]:
+    """The wheel motor's mechanical energy under w_i = v_i minus under the trapezoid rule [J], and its two parts:
+    ``"inertia"`` h^2 sum u_i^2 / (2 m_w r^2) and ``"torso"`` -h sum u_i (p_i - p_{i-1}) / 2 (p: torso pitch rate)."""
+    k = list(robot.actuator_names).index(WHEEL_JOINT_NAME)
+    u, h = np.asarray(result.u, dtype=float)[1:, k], float(result.h)
+    pitch = np.asarray(result.v, dtype=float)[:, robot.index("pitch")]
+    inertia = result.config.added_mass * result.config.wheel_radius ** 2
+    mech = {rule: float(h * np.sum(u * motor_rates(result.v, robot.B, rule)[:, k])) for rule in RATE_RULES}
+    return {"gap": mech["backward-euler"] - mech["trapezoid"], "inertia": float(h * h * np.sum(u * u) / (2.0 * inertia)),
+            "torso": float(-h * np.sum(u * np.diff(pitch)) / 2.0)}
