@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import pytest
 
+from ernie_rws.cli import main
 from ernie_rws.codesign import optimal_ratio
 from ernie_rws.errors import ConfigError
 from ernie_rws.parametric import WHEEL_MOTOR_RATIO, finite_difference
+from ernie_rws.result import save_gait
 
 
 def test_the_ratio_search_brackets_a_stationary_point_and_improves_on_the_start(wheel_gait):
@@ -29,3 +31,9 @@ def test_the_ratio_search_brackets_a_stationary_point_and_improves_on_the_start(
 def test_the_search_refuses_a_point_mass(point_mass_gait):
     with pytest.raises(ConfigError, match="robot.*wheel"):
         optimal_ratio(point_mass_gait)
+
+
+def test_the_cli_refuses_a_point_mass_gait_naming_the_field(point_mass_gait, tmp_path, capsys):
+    path = save_gait(point_mass_gait, tmp_path / "pm.npz")
+    assert main(["codesign", str(path)]) == 2
+    assert "result.config.robot='point-mass'" in capsys.readouterr().err
