@@ -131,9 +131,12 @@ def _fmt(x: float, digits: int = 4) -> str:
     return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}e}"
 
 
+PARAMETRIC_POINTS = {**POINTS, "optimal gait, w_i = v_i": {"speed": None, "rate_rule": "backward-euler"}}
+
+
 def part_parametric(gaits: Gaits, out: Path) -> None:
     rows = []
-    for point, kw in POINTS.items():
+    for point, kw in PARAMETRIC_POINTS.items():
         for label, result in headline_set(gaits, **kw).items():
             if result is None:
                 continue
