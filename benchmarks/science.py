@@ -157,7 +157,7 @@ def part_parametric(gaits: Gaits, out: Path) -> None:
 
 def part_relaxations(gaits: Gaits, out: Path) -> None:
     rows = []
-    for point, kw in POINTS.items():
+    for point, kw in PARAMETRIC_POINTS.items():
         for label, default in headline_set(gaits, **kw).items():
             if default is None:
                 continue
