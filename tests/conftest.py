@@ -71,3 +71,15 @@ def wheel_gait_file(tmp_path_factory, wheel_gait):
     from ernie_rws.result import save_gait
 
     return save_gait(wheel_gait, tmp_path_factory.mktemp("gaits") / "wheel.npz")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests that state a timeout above the default start first (the longest first), so that on xdist the
+    quick reproduction runs from the start on one worker while the other tests fill the other."""
+    default = float(config.getini("timeout") or 0)
+
+    def declared(item) -> float:
+        mark = item.get_closest_marker("timeout")
+        return float(mark.args[0]) if mark is not None and mark.args else default
+
+    items.sort(key=declared, reverse=True)  # stable: the collection order otherwise
