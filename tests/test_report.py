@@ -43,14 +43,14 @@ def claims_section(report: str) -> str:
     return section[:section.index("\n## ", 1)]
 
 
-def assert_every_claim_measured(report: str, allow_not_computed: bool = False, columns: int = 1) -> None:
-    """Every claim has one row; its first ``columns`` measured cells hold a number or 'infeasible'."""
+def assert_every_claim_measured(report: str, allow_not_computed: bool = False, columns: int = 1, first: int = 0) -> None:
+    """Every claim has one row; its ``columns`` measured cells from the ``first`` hold a number or 'infeasible'."""
     rows = claims_rows(report)
     for claim in CLAIMS:
         assert sum(claim in row[0] for row in rows) == 1, f"claim row {claim!r} missing or repeated"
     for claim, paper, *measured in rows:
         assert paper and all(measured), f"blank cell in row {claim!r}"
-        for cell in measured[:columns]:
+        for cell in measured[first:first + columns]:
             ok = NUMBER.match(cell) or cell.startswith("infeasible") or (allow_not_computed and cell.startswith(NOT_COMPUTED))
             assert ok, f"row {claim!r}: {cell!r} is neither a number nor 'infeasible'"
 
@@ -207,19 +207,35 @@ def _ordering_section(report: str) -> str:
 @pytest.mark.timeout(5400)
 def test_quick_reproduction_reports_every_claim_and_two_runs_agree(tmp_path, capsys):
     """``ernie-rws reproduce --quick --workers 2`` solves for real and reports every claim with a number or
-    'infeasible' under the paper's rate rule, and the headline claims under w_i = v_i; the ten figure
-    files are written; the orderings physics guarantees hold at every point; and a second run of the same
-    commit with 1 worker gives the same claims table, cell for cell."""
-    from ernie_rws.studies.reproduce import reproduce
+    'infeasible' under the paper's rate rule, and the headline claims under w_i = v_i; the refine pass
+    leads the claims table with the hybrid column, whose headline reductions are numbers read from
+    converged hybrid optima; the ten figure files are written; the orderings physics guarantees hold at
+    every point; and a second run of the same commit with 1 worker gives the same claims table, cell for cell."""
+    from ernie_rws.solve import SUCCESS
+    from ernie_rws.studies.readback import reduction_percent
+    from ernie_rws.studies.report import HYBRID_COLUMN, PAPER_FORMULATION_COLUMN
+    from ernie_rws.studies.reproduce import HYBRID_REPORT, reproduce
 
     t0 = time.perf_counter()
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "two"), "--workers", "2", "--no-progress"]) == 0
     elapsed = time.perf_counter() - t0
     report = (tmp_path / "two" / "report.md").read_text()
-    assert_every_claim_measured(report)
+    assert_every_claim_measured(report, first=1)  # the paper's formulation, after the hybrid column
     assert "## Claims" in capsys.readouterr().out
+    header = next(line for line in claims_section(report).splitlines() if line.startswith("| claim |"))
+    assert [c.strip() for c in header.split("|")[3:5]] == [HYBRID_COLUMN, PAPER_FORMULATION_COLUMN], header
     rows = claims_rows(report)
-    assert all(NUMBER.match(r[3]) for r in rows if "at the optimal gait" in r[0] or "(Fig. 5)" in r[0]), rows
+    headline = [r for r in rows if "at the optimal gait" in r[0] or "(Fig. 5)" in r[0]]
+    assert len(headline) == 4 and all(NUMBER.match(r[2]) and NUMBER.match(r[4]) for r in headline), rows
+    # the hybrid optimal-gait cell is the reduction of the two converged hybrid optima in the store
+    store = ResultStore(tmp_path / "two" / "store")
+    optimal = next(s for s in reproduction_plan(quick=True).hybrid_studies() if s.name == "optimal")
+    pm, wheel = (store.get(optimal.config(optimal.case(label), 10.0)) for label in ("10 kg point mass", "10 kg RWS, 100 % regeneration"))
+    for result in (pm, wheel):
+        assert result.config.transcription == "hybrid" and result.success and result.status in SUCCESS
+    cell = next(r[2] for r in rows if "at the optimal gait" in r[0])
+    assert cell.startswith(f"{reduction_percent(wheel.cost_of_transport, pm.cost_of_transport):.1f} %"), cell
+    assert (tmp_path / "two" / HYBRID_REPORT).is_file()
     assert _ordering_section(report).strip().endswith("at every axis value of every study."), _ordering_section(report)
     for n in (4, 5, 7, 8):
         assert (tmp_path / "two" / f"fig{n}.png").is_file() and (tmp_path / "two" / f"fig{n}.svg").is_file()

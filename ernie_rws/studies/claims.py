@@ -83,6 +83,9 @@ def _range_claim(claim: str, paper: str, reds: list[Reduction] | None, symbol: s
            f"({len(ok)} of {len(reds)} points)"
     if bad:
         text += f"; infeasible at {symbol} {_values(bad)}"
+    missing = [r.value for r in reds if r.state == MISSING]
+    if missing:
+        text += f"; {NOT_COMPUTED} at {symbol} {_values(missing)}"
     return Claim(claim, paper, text, hi)
 
 
@@ -184,9 +187,10 @@ def _fig8_claims(store: ResultStore, fig8: Study | None) -> list[Claim]:
         reds = reds8[case.label]
         ok = [r.percent for r in reds if r.state == SOLVED]
         claim = f"mean c_et reduction over speed, {mass:g} kg RWS vs {mass:g} kg point mass, eta_neg 1 (Fig. 8)"
+        missing = [r.value for r in reds if r.state == MISSING]
         if ok:
-            rows.append(Claim(claim, paper, f"{_pct(sum(ok) / len(ok))} (mean over {len(ok)} of {len(reds)} speeds)",
-                              sum(ok) / len(ok)))
+            rows.append(Claim(claim, paper, f"{_pct(sum(ok) / len(ok))} (mean over {len(ok)} of {len(reds)} speeds)"
+                              + (f"; {NOT_COMPUTED} at v* {_values(missing)}" if missing else ""), sum(ok) / len(ok)))
         else:
             rows.append(Claim(claim, paper, _unsolved([r.state for r in reds])))
     return rows + [_saturation_claim(store, fig8)]

@@ -57,14 +57,37 @@ RULE_COLUMNS = {"trapezoid": "this toolkit (optimised under eq. 14's trapezoid r
                 "backward-euler": "this toolkit (optimised under w_i = v_i)"}
 
 
-def claims_table(rows: list[Claim], other: list[Claim] | None = None) -> str:
+HYBRID_COLUMN = "hybrid (physically consistent)"
+PAPER_FORMULATION_COLUMN = "contact-implicit, eq. 14's trapezoid rates (the paper's formulation)"
+
+
+def claims_table(rows: list[Claim], other: list[Claim] | None = None, hybrid: list[Claim] | None = None) -> str:
     """The claims table; with ``other`` (the same claims from the studies optimised under w_i = v_i)
-    a column for each rate rule."""
-    if other is None:
+    a column for each rate rule; with ``hybrid`` (the same claims on the refined, hybrid optima) that
+    column first, then the paper's formulation."""
+    if other is None and hybrid is None:
         return markdown_table(["claim", "paper", "this toolkit"], [[c.claim, c.paper, c.measured] for c in rows])
-    by_claim = {c.claim: c.measured for c in other}  # a study not run under the other rule: "not computed"
-    return markdown_table(["claim", "paper", RULE_COLUMNS["trapezoid"], RULE_COLUMNS["backward-euler"]],
-                          [[c.claim, c.paper, c.measured, by_claim.get(c.claim, NOT_COMPUTED)] for c in rows])
+    columns, cells = ["claim", "paper"], [[c.claim, c.paper] for c in rows]
+    if hybrid is not None:
+        by_claim = {c.claim: c.measured for c in hybrid}
+        columns.append(HYBRID_COLUMN)
+        for row, c in zip(cells, rows, strict=True):
+            row.append(by_claim.get(c.claim, NOT_COMPUTED))
+    columns.append(PAPER_FORMULATION_COLUMN if hybrid is not None else RULE_COLUMNS["trapezoid"])
+    for row, c in zip(cells, rows, strict=True):
+        row.append(c.measured)
+    if other is not None:
+        by_claim = {c.claim: c.measured for c in other}  # a study not run under the other rule: "not computed"
+        columns.append(RULE_COLUMNS["backward-euler"])
+        for row, c in zip(cells, rows, strict=True):
+            row.append(by_claim.get(c.claim, NOT_COMPUTED))
+    return markdown_table(columns, cells)
+
+
+def hybrid_claims(store: ResultStore, hybrid_studies: list[Study]) -> list[Claim]:
+    """The claims on the hybrid optima: the reductions at the optimal gait, over speed (Fig. 5), over step
+    length (Fig. 7) and over wheel mass (Fig. 8); a point not refined is missing, never counted."""
+    return [c for c in claims(store, hybrid_studies) if "reduction" in c.claim]
 
 
 def ordering_table(store: ResultStore, studies: list[Study]) -> str:
@@ -76,7 +99,7 @@ def ordering_table(store: ResultStore, studies: list[Study]) -> str:
                 f"regeneration (to a relative {ORDERING_RTOL:g}), at every axis value of every study.")
     rows = [[v.study, f"{_axis_symbol(studies, v.study)} {v.value:g}",
              v.rule, f"{v.cost:.5f}", f"{v.bound_cost:.5f}", f"{100 * (v.cost / v.bound_cost - 1):.2f} %",
-             v.point.rate_rule] for v in found]
+             v.point.rate_rule if v.point.transcription != "hybrid" else "hybrid"] for v in found]
     return markdown_table(["study", "point", "ordering", "c_et", "bound's c_et", "excess", "rate rule"], rows)
 
 
@@ -169,14 +192,33 @@ def _cost_text(red: Reduction | None) -> tuple[str, str, str]:
     return (f"{red.percent:.1f} %" if red.state == "solved" else red.state), cost[0], cost[1]
 
 
-def formulation_table(store: ResultStore, variants: list[Variant], studies: list[Study]) -> str:
+def formulation_table(store: ResultStore, variants: list[Variant], studies: list[Study], *,
+                      hybrid: list[Variant] | None = None, hybrid_studies: list[Study] | None = None) -> str:
     """Markdown: per formulation variant (and the default, from the paper's ``optimal`` and ``fig7``
     studies) the wheel's c_et reduction at the optimal gait and at d_s/l 1.0 (eta_neg 1), with the
-    c_et of the point mass and of the wheel beside each."""
+    c_et of the point mass and of the wheel beside each; with ``hybrid`` (variants on the hybrid
+    transcription, and the paper's studies there, ``hybrid_studies``) the same on the hybrid optima
+    first ("not computed" for a variant not refined)."""
     rows = sensitivity_rows(store, variants, studies)
     header = ["variant", "reduction, optimal gait", "c_et point mass", "c_et RWS",
               f"reduction, d_s/l {LONG_STEP:.1f}", "c_et point mass", "c_et RWS"]
-    return markdown_table(header, [[r.label, *_cost_text(r.optimal), *_cost_text(r.long_step)] for r in rows]) + "\n"
+    if hybrid is None:
+        return markdown_table(header, [[r.label, *_cost_text(r.optimal), *_cost_text(r.long_step)] for r in rows]) + "\n"
+    refined = {r.label: r for r in sensitivity_rows(store, hybrid, hybrid_studies or [])}
+    header = ["variant", "hybrid: reduction, optimal gait", f"hybrid: reduction, d_s/l {LONG_STEP:.1f}",
+              *[f"contact-implicit: {h}" for h in header[1:]]]
+    cells = []
+    for r in rows:
+        h = refined.get(r.label)
+        hybrid_cells = [_hybrid_cell(h.optimal), _hybrid_cell(h.long_step)] if h is not None else ["not computed"] * 2
+        cells.append([r.label, *hybrid_cells, *_cost_text(r.optimal), *_cost_text(r.long_step)])
+    return markdown_table(header, cells) + "\n"
+
+
+def _hybrid_cell(red: Reduction | None) -> str:
+    """A hybrid reduction with the two c_et it is read from."""
+    reduction, base, wheel = _cost_text(red)
+    return reduction if red is None or red.state != SOLVED else f"{reduction} ({base} / {wheel})"
 
 
 def _reduction_cell(cost: float, baseline: float) -> str:
@@ -290,20 +332,22 @@ def convergence_report(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> str
 
 def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: list[Study],
                  sensitivity: list[Variant] | None = None, *, run=None, rule_studies: list[Study] | None = None,
-                 sections: list[tuple[str, str]] = ()) -> Path:
+                 sections: list[tuple[str, str]] = (), hybrid_studies: list[Study] | None = None) -> Path:
     """Write ``out_dir/report.md`` from ``store``; figures already drawn into ``out_dir`` are linked.
 
     studies: the paper's studies (by name: optimal, fig4, fig5, fig7, fig8); sensitivity: the
     variants whose studies were run (None: no sensitivity table); rule_studies: the paper's studies
-    optimised under w_i = v_i (a second column of the claims table); sections: further (title,
+    optimised under w_i = v_i (a second column of the claims table); hybrid_studies: the refine pass's
+    studies (the hybrid column, first in the claims table); sections: further (title,
     markdown) sections, written before the figures; run: the
     :class:`~ernie_rws.studies.execution.RunReport` of the run, if any, for its timing.
     """
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    every = list(studies) + [s for v in (sensitivity or []) for s in v.studies] + list(rule_studies or [])
-    lines = _head(store, out_dir, run) + _claims_sections(store, studies, rule_studies, every)
+    every = (list(studies) + [s for v in (sensitivity or []) for s in v.studies] + list(rule_studies or [])
+             + list(hybrid_studies or []))
+    lines = _head(store, out_dir, run) + _claims_sections(store, studies, rule_studies, every, hybrid_studies)
     if sensitivity is not None:
         note = ("Each variant changes one number the paper leaves open (PROBLEM.md); the default row is the paper's "
                 "studies above." + (" 'not computed' at d_s/l 1.0: that run recomputed the optimal-gait claim only."
@@ -314,7 +358,7 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
     lines += _figures_section(out_dir) + _counts_section(store, every)
     lines += ["## Data", ""]
     for s in every:
-        rule = "" if s.cases[0].config.rate_rule == "trapezoid" else f" [optimised under {s.cases[0].config.rate_rule}]"
+        rule = _study_tag(s)
         lines += [f"### {s.name}{rule}: {s.title}", "", study_table(store, s), ""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")
@@ -333,16 +377,34 @@ def _head(store: ResultStore, out_dir: Path, run) -> list[str]:
     return lines
 
 
+def _study_tag(study: Study) -> str:
+    """How a study's points were optimised, for its heading: nothing for the paper's formulation."""
+    config = study.cases[0].config
+    if config.transcription == "hybrid":
+        return f" [hybrid, N_h = {config.N}]"
+    return "" if config.rate_rule == "trapezoid" else f" [optimised under {config.rate_rule}]"
+
+
+HYBRID_NOTE = ("The hybrid column: each point of the paper's studies re-optimised on the hybrid transcription "
+               "(single support collocated by Hermite-Simpson, a rigid impact; no rate rule), refined from the stored "
+               "contact-implicit optimum under each rate rule that was run, the cheaper converged result kept, the "
+               "orderings physics guarantees checked on the hybrid results (`ernie_rws.studies.refinement`). A point "
+               "not refined is counted as not computed, never as a cost.")
+
+
 def _claims_sections(store: ResultStore, studies: list[Study], rule_studies: list[Study] | None,
-                     every: list[Study]) -> list[str]:
-    """The claims table (a column per rate rule), the orderings and the optimal gaits."""
+                     every: list[Study], hybrid_studies: list[Study] | None = None) -> list[str]:
+    """The claims table (the hybrid column first when there is one, then a column per rate rule), the
+    orderings and the optimal gaits."""
     other = claims(store, rule_studies) if rule_studies else None
+    hybrid = hybrid_claims(store, hybrid_studies) if hybrid_studies else None
     rule_note = ("Eq. (14) takes each motor's rate by the trapezoid rule, w_i = (v_{i-1} + v_i) / 2, while the "
                  "backward-Euler dynamics move the joints at v_i over interval i; the second column repeats every "
                  "study optimised under w_i = v_i (`rate_rule='backward-euler'`). Every gait's energy under both "
                  "rules is in the data tables' studies' gait files and in the optimal-gait table.")
     optimal = {s.name: s for s in studies}.get("optimal")
-    return ["", "## Claims", "", claims_table(claims(store, studies), other), "",
+    return ["", "## Claims", "", claims_table(claims(store, studies), other, hybrid), "",
+            *([HYBRID_NOTE, ""] if hybrid is not None else []),
             *([rule_note, ""] if other is not None else []),
             "## Orderings that physics guarantees", "", ordering_table(store, every), "",
             "## Optimal gaits (speed and step length free)", "", optimal_table(store, optimal), ""]
@@ -386,3 +448,78 @@ def time_step_section(store: ResultStore, studies: list[Study]) -> str:
             for c in census]
     return "\n".join([intro, "", markdown_table(["study", "optima on h_max", "where (axis value: cases)"], rows), "",
                       "No other study's optimum sits on h_max."])
+
+
+def hybrid_seed_table(store: ResultStore, hybrid_studies: list[Study]) -> str:
+    """Markdown: what seeded the kept result of the hybrid points (unique configurations), by seed kind and
+    rate rule, and how many points were refined from one or from two rate rules' optima."""
+    unique = {p.config.key(): p for p in all_points(store, hybrid_studies)}.values()
+    kept: dict[str, int] = {}
+    sources: dict[int, int] = {}
+    for p in unique:
+        if p.state == MISSING:
+            continue
+        if p.solved:
+            fields = (p.seed or "unknown").split(":")
+            name = ":".join(fields[:2]) if fields[0] == "refined" else fields[0]
+            kept[name] = kept.get(name, 0) + 1
+        record = store.record(p.config) or {}
+        n = len({str(a.get("seed", "")).split(":")[1] for a in record.get("attempts", [])
+                 if str(a.get("seed", "")).startswith("refined:")})
+        sources[n] = sources.get(n, 0) + 1
+    rows = [[f"kept result seeded from {k}", n] for k, n in sorted(kept.items())]
+    rows += [[f"points refined from {k} rate rule{'s' if k != 1 else ''}' optima", n] for k, n in sorted(sources.items())]
+    return markdown_table(["", "hybrid points"], rows) if rows else f"*{NOT_COMPUTED}*"
+
+
+def unconverged_table(store: ResultStore, studies: list[Study]) -> str:
+    """Markdown: every stored point of ``studies`` that did not converge, with its status and attempts."""
+    rows = []
+    for s in studies:
+        for pts in study_points(store, s).values():
+            rows += [[s.name + _study_tag(s), p.case, f"{AXES[s.axis].symbol} {p.value:g}", p.status or "", p.attempts]
+                     for p in pts if p.state == INFEASIBLE]
+    if not rows:
+        return "Every stored hybrid point converged."
+    return markdown_table(["study", "case", "point", "status", "attempts"], rows)
+
+
+def write_hybrid_report(store: ResultStore | str | Path, path: str | Path, studies: list[Study], hybrid_studies: list[Study],
+                        rule_studies: list[Study] | None = None, formulation: list[Variant] | None = None,
+                        hybrid_variants: list[Variant] | None = None, *, run=None, preface: str = "") -> Path:
+    """Write the refine pass's report to ``path``: the claims table led by the hybrid column, the orderings
+    on the hybrid results, what seeded them, the formulation variants (a), (b) refined, the points that did
+    not converge, the counts and the data of each study on both transcriptions. ``preface``: markdown after
+    the introduction (how the store was made)."""
+    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    variant_studies = [s for v in (hybrid_variants or []) for s in v.studies]
+    N_h = hybrid_studies[0].cases[0].config.N if hybrid_studies else None
+    lines = ["# The paper's claims on physically consistent gaits (the refine pass)", "",
+             "Every optimum of the paper's studies a reduction is read from (the optimal gait, Figs. 5, 7 and 8) and of "
+             f"the formulation variants (a) and (b), re-optimised on the hybrid transcription (N_h = {N_h}), warm from the "
+             "stored contact-implicit optima (`ernie-rws reproduce`, its refine pass). Written from the store "
+             f"`{os.path.relpath(store.root, path.parent)}` on {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}."]
+    if run is not None:
+        lines += ["", (f"Run: {run.n_points} points, {run.n_done_before} done before, {run.n_solved} solved and "
+                       f"{run.n_infeasible} not converged in this run, {run.elapsed:.0f} s wall time.")]
+    if preface:
+        lines += ["", preface]
+    other = claims(store, rule_studies) if rule_studies else None
+    lines += ["", "## Claims", "", claims_table(claims(store, studies), other, hybrid_claims(store, hybrid_studies)), "",
+              HYBRID_NOTE, "",
+              "## Orderings on the hybrid results", "", ordering_table(store, hybrid_studies + variant_studies), "",
+              "## Seeds of the hybrid points", "", hybrid_seed_table(store, hybrid_studies + variant_studies), "",
+              "## Hybrid points that did not converge", "", unconverged_table(store, hybrid_studies + variant_studies), ""]
+    if hybrid_variants:
+        lines += ["## Formulation variants (a) and (b) re-optimised", "",
+                  formulation_table(store, formulation or [], studies, hybrid=hybrid_variants, hybrid_studies=hybrid_studies), ""]
+    lines += ["## Counts", "", counts_table(store, hybrid_studies + variant_studies), "", "## Data", ""]
+    by_name = {s.name: s for s in studies}
+    for h in hybrid_studies + variant_studies:
+        lines += [f"### {h.name}{_study_tag(h)}: {h.title}", "", study_table(store, h), ""]
+        if h.name in by_name:
+            lines += ["The same study, contact-implicit (the paper's formulation):", "", study_table(store, by_name[h.name]), ""]
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path

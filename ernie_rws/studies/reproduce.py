@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..config import ProblemConfig
+from ..errors import ConfigError
 from .binding import limit_bindings
 from .continuation import continuation_chain
 from .convergence import GRIDS, QUICK_GRIDS, convergence_chains, convergence_groups, convergence_pass
@@ -22,6 +23,15 @@ from .limits import LimitPlan, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
 from .readback import SOLVED
+from .refinement import (
+    QUICK_REFINE_INTERVALS,
+    REFINE_INTERVALS,
+    hybrid_solve,
+    refine_pass_tasks,
+    refined_studies,
+    refined_variants,
+    rule_pairs,
+)
 from .report import (
     convergence_report,
     formulation_table,
@@ -29,6 +39,7 @@ from .report import (
     search_section,
     time_step_section,
     wheel_strategy_table,
+    write_hybrid_report,
     write_report,
 )
 from .sensitivity import Variant, formulation_variants, sensitivity_rows, sensitivity_studies, sensitivity_variants
@@ -39,6 +50,11 @@ STORE_DIR = "store"
 FIGURE_DPI = 120
 OTHER_RULE = "backward-euler"  # the rate rule the studies are also optimised under (w_i = v_i)
 QUICK_RULE_STUDIES = ("optimal", "fig5")  # in quick mode only the headline studies are repeated under it
+HYBRID_REPORT = "hybrid-claims.md"
+# the parts of a reproduction (``ernie-rws reproduce --only``): the paper's studies (and their ordering
+# pass), the same optimised under w_i = v_i, the sensitivity variants, the formulation variants, the
+# multi-start search, the feasibility limit, the grid convergence, the refine pass
+PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine")
 
 
 def unique_chains(studies: list[Study]) -> list[list[ProblemConfig]]:
@@ -68,10 +84,22 @@ class Plan:
     limits: LimitPlan | None = None
     quick: bool = False
     search_seeds: int | None = None  # seeds per searched configuration (None: the search plan's)
+    parts: frozenset[str] = frozenset(PARTS)  # what runs (see PARTS); the report reads whatever is stored
+    refine: int | None = None  # N_h of the refine pass (None: no refine pass)
+    refine_formulation: list[Variant] = dataclasses.field(default_factory=list)  # variants the refine pass covers
 
     def runs(self) -> list[Study]:
         """Every study to solve."""
-        return self.studies + sensitivity_studies(self.variants) + self.rule_studies + sensitivity_studies(self.formulation)
+        studies = self.studies if "paper" in self.parts else []
+        return studies + sensitivity_studies(self.variants) + self.rule_studies + sensitivity_studies(self.formulation)
+
+    def hybrid_studies(self) -> list[Study]:
+        """The paper's studies the refine pass covers, on the hybrid transcription (empty without the pass)."""
+        return refined_studies(self.studies, self.refine) if self.refine is not None else []
+
+    def hybrid_variants(self) -> list[Variant]:
+        """The formulation variants the refine pass covers, on the hybrid transcription."""
+        return refined_variants(self.refine_formulation, self.refine) if self.refine is not None else []
 
     def chains(self) -> list[list[ProblemConfig]]:
         return unique_chains(self.runs())
@@ -83,10 +111,35 @@ class Plan:
         return [g for g in convergence_groups(self.grids) if not any(c.key() in studied for c in g)]
 
 
-def reproduction_plan(quick: bool = False) -> Plan:
-    """The studies of a (quick) reproduction."""
-    return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick), rule_studies(quick),
-                QUICK_GRIDS if quick else GRIDS, formulation_variants(quick), limits_plan(quick), quick)
+def parse_parts(only: str | None) -> frozenset[str]:
+    """The parts of ``--only`` (comma-separated names of :data:`PARTS`; None: all)."""
+    if only is None:
+        return frozenset(PARTS)
+    names = [n.strip() for n in only.split(",") if n.strip()]
+    bad = [n for n in names if n not in PARTS]
+    if bad or not names:
+        raise ConfigError("only", only, f"comma-separated parts of {list(PARTS)}")
+    return frozenset(names)
+
+
+def reproduction_plan(quick: bool = False, parts: frozenset[str] | None = None) -> Plan:
+    """The studies of a (quick) reproduction; ``parts`` (default: all of :data:`PARTS`) what runs.
+
+    A part left out runs nothing, and the report leaves out its sections (the paper's studies are
+    always the report's subject: left out, they are read from the store as they stand). The refine
+    pass covers the paper's studies of :data:`~ernie_rws.studies.refinement.REFINED_STUDIES` and the
+    formulation variants (a) and (b), whichever of their contact-implicit optima the store holds.
+    """
+    parts = frozenset(PARTS) if parts is None else frozenset(parts)
+    bad = sorted(parts - set(PARTS))
+    if bad:
+        raise ConfigError("parts", bad, f"names of {list(PARTS)}")
+    return Plan(paper_studies(quick), sensitivity_variants(quick, long_step=not quick) if "sensitivity" in parts else [],
+                rule_studies(quick) if "rules" in parts else [], (QUICK_GRIDS if quick else GRIDS) if "convergence" in parts else (),
+                formulation_variants(quick) if "formulation" in parts else [],
+                limits_plan(quick) if "limits" in parts else None, quick, parts=parts,
+                refine=(QUICK_REFINE_INTERVALS if quick else REFINE_INTERVALS) if "refine" in parts else None,
+                refine_formulation=formulation_variants(quick))
 
 
 def _save(fig, out_dir: Path, name: str) -> str:
@@ -96,29 +149,38 @@ def _save(fig, out_dir: Path, name: str) -> str:
 
 
 def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[str, str]]:
-    """The report's sections beyond the paper's claims: (title, markdown), figures drawn into ``out_dir``."""
-    search = (search_section(store, plan.quick)
-              + f"\n\n![Local optima]({_save(plot_search_histograms(store, plan.quick), out_dir, 'search')})")
-    strategy = ("The paper describes a strong positive wheel torque shortly before touchdown. Among the searched "
-                "optima of the eta_neg 1 wheel:\n\n" + wheel_strategy_table(store, plan.quick)
-                + f"\n\n![Wheel torque]({_save(plot_wheel_strategies(store, plan.quick), out_dir, 'wheel_strategy')})")
-    _save(plot_convergence(store, plan.grids), out_dir, "convergence")
-    convergence = (f"c_et of the 10 kg point mass and the 10 kg wheel (eta_neg 1) at N = {', '.join(map(str, plan.grids))}, "
-                   "optimised under each rate rule, both energies of each optimum, and the N from which each figure is "
-                   "within 0.5 % of the finest grid (the reduction: within 0.5 point). `ernie-rws convergence --out DIR` "
-                   "runs this study alone.\n\n" + convergence_report(store, plan.grids) +
-                   "\n\n![Grid convergence](convergence.png)")
-    formulation = ("Each variant changes one modelling choice (issue 10, item 7); the point mass is re-solved only "
-                   "where the change applies to it. The default row is the paper's studies.\n\n"
-                   + formulation_table(store, plan.formulation, plan.studies))
-    sections = [("Grid convergence", convergence), ("Formulation variants", formulation)]
+    """The report's sections beyond the paper's claims: (title, markdown), figures drawn into ``out_dir``;
+    a part the plan leaves out (:data:`PARTS`) has no section."""
+    sections = []
+    if plan.grids:
+        _save(plot_convergence(store, plan.grids), out_dir, "convergence")
+        convergence = (f"c_et of the 10 kg point mass and the 10 kg wheel (eta_neg 1) at N = {', '.join(map(str, plan.grids))}, "
+                       "optimised under each rate rule, both energies of each optimum, and the N from which each figure is "
+                       "within 0.5 % of the finest grid (the reduction: within 0.5 point). `ernie-rws convergence --out DIR` "
+                       "runs this study alone.\n\n" + convergence_report(store, plan.grids) +
+                       "\n\n![Grid convergence](convergence.png)")
+        sections.append(("Grid convergence", convergence))
+    if plan.formulation or plan.hybrid_variants():
+        formulation = ("Each variant changes one modelling choice (issue 10, item 7); the point mass is re-solved only "
+                       "where the change applies to it. The default row is the paper's studies."
+                       + (" The hybrid columns: the same configurations re-optimised on the hybrid transcription "
+                          "(refined from their contact-implicit optima)." if plan.hybrid_variants() else "") + "\n\n"
+                       + formulation_table(store, plan.formulation or plan.refine_formulation, plan.studies,
+                                           hybrid=plan.hybrid_variants(), hybrid_studies=plan.hybrid_studies()))
+        sections.append(("Formulation variants", formulation))
     sections.append(("The time-step bound", time_step_section(store, plan.runs())))
     found = stored_limits(plan.limits, store) if plan.limits is not None else []
     if found:
         figure = _save(plot_limits(found), out_dir, "limits")
         body = limits_section(store, found, limit_bindings(found, resolve=False), figure)
         sections.append(("The feasibility limit", body.split("\n", 2)[2] if body.startswith("## ") else body))
-    sections += [("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
+    if "search" in plan.parts:
+        search = (search_section(store, plan.quick)
+                  + f"\n\n![Local optima]({_save(plot_search_histograms(store, plan.quick), out_dir, 'search')})")
+        strategy = ("The paper describes a strong positive wheel torque shortly before touchdown. Among the searched "
+                    "optima of the eta_neg 1 wheel:\n\n" + wheel_strategy_table(store, plan.quick)
+                    + f"\n\n![Wheel torque]({_save(plot_wheel_strategies(store, plan.quick), out_dir, 'wheel_strategy')})")
+        sections += [("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
     return [("Why these numbers differ from the paper", _why(store, plan, found)), *sections]
 
 
@@ -158,12 +220,17 @@ def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Pla
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     draw_figures(store, out_dir, plan.studies)
-    return write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
-                        sections=extra_sections(store, out_dir, plan))
+    path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
+                        sections=extra_sections(store, out_dir, plan), hybrid_studies=plan.hybrid_studies())
+    if plan.refine is not None:
+        write_hybrid_report(store, out_dir / HYBRID_REPORT, plan.studies, plan.hybrid_studies(), plan.rule_studies,
+                            plan.refine_formulation, plan.hybrid_variants(), run=run)
+    return path
 
 
 def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
-              progress: bool = True, solve=None, search_seeds: int | None = None) -> Path:
+              progress: bool = True, solve=None, search_seeds: int | None = None, parts: frozenset[str] | None = None,
+              refine_solve=None) -> Path:
     """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
     ``out_dir/report.md``; returns the report's path.
 
@@ -177,14 +244,17 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     on which task ran first.
 
     workers: local worker processes (default: one per CPU); scheduler: a Dask scheduler address
-    instead; quick: the coarse grids (CI); solve: the optimiser (default ``solve_gait``).
-    Raises :class:`ChainError` after writing the report if a chain raised (a bug or a dead worker);
+    instead; quick: the coarse grids (CI); solve: the optimiser (default ``solve_gait``); parts: what runs
+    (:data:`PARTS`, default all); refine_solve: the refine pass's optimiser (default
+    :func:`~ernie_rws.studies.refinement.hybrid_solve`). With the refine pass, ``out_dir/hybrid-claims.md``
+    is written too. Raises :class:`ChainError` after writing the report if a chain raised (a bug or a dead worker);
     re-run to resume.
     """
     out_dir = Path(out_dir)
-    plan = dataclasses.replace(reproduction_plan(quick), search_seeds=search_seeds)
+    plan = dataclasses.replace(reproduction_plan(quick, parts), search_seeds=search_seeds)
     store = ResultStore(out_dir / STORE_DIR)
-    run = run_passes(plan, store, solve=solve, workers=workers, scheduler=scheduler, progress=progress)
+    run = run_passes(plan, store, solve=solve, workers=workers, scheduler=scheduler, progress=progress,
+                     refine_solve=refine_solve)
     path = write_reproduction_report(store, out_dir, plan, run=run)
     if run.errors:
         raise ChainError(run)
@@ -192,26 +262,45 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
 
 
 def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | None = None, scheduler: str | None = None,
-               progress: bool = True) -> RunReport:
-    """Every pass of a reproduction into ``store`` (see :func:`reproduce`); returns one report of them all
-    (:meth:`RunReport.absorb`: the later passes' new points, solves, errors and time added to the first's)."""
+               progress: bool = True, refine_solve=None) -> RunReport:
+    """Every pass of a reproduction into ``store`` (see :func:`reproduce`), those of the plan's parts; returns
+    one report of them all (:meth:`RunReport.absorb`: the later passes' new points, solves, errors and time
+    added to the first's)."""
     target = {"solve": solve, "workers": workers, "scheduler": scheduler, "progress": progress, "raise_on_error": False}
     run = run_chains(plan.chains(), store, solve_chain=continuation_chain, **target)
     # the multi-start search of the headline configurations (points of the studies): each point keeps the
     # cheapest of its chain's result and the search's; the ordering pass then starts from those
-    run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
-                        seeds=plan.search_seeds)
-    second = run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass, skip_stored=False, **target)
+    if "search" in plan.parts:
+        run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
+                            seeds=plan.search_seeds)
+    later = [run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass, skip_stored=False, **target)]
     # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
     # seed the wheels' trials with the wheel idling), one case after the other
     if plan.limits is not None:
         run_limits(plan.limits, store, solve=solve if solve is not None else default_solve())
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
-    third = run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target)
-    fourth = run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target)
-    for later in (second, third, fourth):
-        run.absorb(later)
+    later.append(run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target))
+    later.append(run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target))
+    if plan.refine is not None:
+        later += run_refine_pass(plan, store, {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve})
+    for report in later:
+        run.absorb(report)
     return run
+
+
+def run_refine_pass(plan: Plan, store: ResultStore, target: dict) -> list[RunReport]:
+    """The refine pass (:mod:`~ernie_rws.studies.refinement`): the paper's studies' points, each from its
+    stored contact-implicit optimum under every rate rule, then the formulation variants' (after them: a
+    variant's point mass may be the paper's); ``target``: run_chains's keywords (solve: the hybrid optimiser)."""
+    reports = []
+    refined = {s.name for s in plan.hybrid_studies()}
+    paper = rule_pairs([s for s in plan.studies if s.name in refined], rule_studies(plan.quick))
+    chosen = {v.label for v in plan.hybrid_variants()}
+    variants = [(s, [s]) for v in plan.refine_formulation if v.label in chosen for s in v.studies]
+    for pairs in (paper, variants):
+        groups, task = refine_pass_tasks(pairs, plan.refine)
+        reports.append(run_chains(groups, store, solve_chain=task, skip_stored=False, **target))
+    return reports
 
 
 def run_convergence(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,

@@ -44,6 +44,7 @@ class SeedKind(Enum):
     RESULT = "result"  # another variant's optimum (a search)
     PENDULUM = "pendulum"  # a perturbed pendulum seed (a search)
     SEARCH = "search"  # seed <index> of a multi-start search
+    REFINED = "refined"  # a contact-implicit optimum refined on the hybrid transcription, by its rate rule and key
 
 
 def seed_label(kind: SeedKind, *sources) -> str:

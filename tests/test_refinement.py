@@ -1,0 +1,137 @@
+"""The refine pass (ernie_rws.studies.refinement): contact-implicit optima of a study refined on the
+hybrid transcription through run_chains, resumed without re-solving, and the orderings checked there."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+
+import pytest
+
+from ernie_rws.errors import ConfigError
+from ernie_rws.refine import solve_hybrid
+from ernie_rws.studies import ResultStore, run_chains
+from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
+from ernie_rws.studies.records import attempt_record
+from ernie_rws.studies.refinement import as_robot, hybrid_study, refine_pass_tasks, rule_pairs
+from ernie_rws.studies.report import HYBRID_COLUMN, PAPER_FORMULATION_COLUMN, claims_table, hybrid_claims
+from ernie_rws.studies.reproduce import PARTS, parse_parts, reproduction_plan
+from ernie_rws.studies.study import Case, Study
+
+from problems import SPEED, case
+
+N_H = 10
+
+
+def _study() -> Study:
+    """The fast tier's point mass and 10 kg wheel (eta_neg 1) at v* 0.18 as a one-point Fig. 5."""
+    pm, wheel = case("point_mass"), case("wheel")
+    return Study("fig5", "speed", (SPEED,), (Case("10 kg point mass", pm), Case("10 kg RWS", wheel, "10 kg point mass")))
+
+
+class Counting:
+    """A hybrid solve (on CasADi's virtual machine while the library compiles) that counts its calls."""
+
+    def __init__(self):
+        self.calls = []
+
+    def __call__(self, config, seed=None):
+        self.calls.append((config.key(), seed.config.key()))
+        return solve_hybrid(config, seed)
+
+
+def _run(store, solve):
+    groups, task = refine_pass_tasks(rule_pairs([_study()]), N_H)
+    with cf.ThreadPoolExecutor(1) as pool:  # the run_chains machinery, in this process (no spawn, no rebuild)
+        return run_chains(groups, store, solve=solve, solve_chain=task, executor=pool, progress=False,
+                          skip_stored=False, raise_on_error=False)
+
+
+@pytest.fixture(scope="module")
+def refined_store(tmp_path_factory, point_mass_gait, wheel_gait):
+    store = ResultStore(tmp_path_factory.mktemp("refine") / "store")
+    store.put(point_mass_gait)
+    store.put(wheel_gait)
+    solve = Counting()
+    report = _run(store, solve)
+    return store, solve, report
+
+
+def test_refine_pass_stores_hybrid_optima_seeded_from_the_contact_implicit_ones(refined_store, point_mass_gait, wheel_gait):
+    """Each point of the study gets a converged hybrid result under its own key, seeded from its stored
+    contact-implicit optimum (the label names the rate rule and the source's key); the column reads it."""
+    store, solve, report = refined_store
+    assert not report.errors, report.errors
+    hybrid = hybrid_study(_study(), N_H)
+    for source, c in zip((point_mass_gait, wheel_gait), hybrid.cases, strict=True):
+        config = hybrid.config(c, SPEED)
+        result = store.get(config)
+        assert result is not None and result.success and result.config.transcription == "hybrid" and result.config.N == N_H
+        assert config.key() != source.config.key()
+        assert store.record(config)["attempts"][0]["seed"] == f"refined:trapezoid:{source.config.key()}"
+    assert len(solve.calls) >= 2
+    (row,) = [c for c in hybrid_claims(store, [hybrid]) if "eta_neg 1 (Fig. 5)" in c.claim]
+    assert row.measured.startswith(f"{row.value:.1f} to {row.value:.1f} % over v* 0.18-0.18 (1 of 1 points)")
+
+
+def test_refine_pass_resumes_without_solving_again(refined_store):
+    """A second run over the same store solves nothing: every (point, seed) pair was tried."""
+    store, _, _ = refined_store
+    again = Counting()
+    report = _run(store, again)
+    assert again.calls == [] and not report.errors and report.n_solved == 0
+
+
+def test_ordering_check_resolves_a_wheel_made_dearer_than_its_point_mass(tmp_path, refined_store):
+    """A stored hybrid wheel result made 30 % dearer than its hybrid point mass is solved again from the
+    point mass's hybrid optimum with the wheel idling; afterwards the ordering holds or is reported."""
+    store, _, _ = refined_store
+    hybrid = hybrid_study(_study(), N_H)
+    pm_config, wheel_config = (hybrid.config(c, SPEED) for c in hybrid.cases)
+    copy = ResultStore(tmp_path / "store")
+    for key in store.keys():
+        copy.put_files(store.record(key), store.gait_path(key).read_bytes() if store.gait_path(key).is_file() else None)
+    pm = copy.get(pm_config)
+    wheel = copy.get(wheel_config)
+    dear = dataclasses.replace(wheel, cost_of_transport=1.3 * pm.cost_of_transport)
+    copy.put(dear, attempts=[*copy.record(wheel_config)["attempts"][:-1], attempt_record(dear, seed=copy.record(wheel_config)["attempts"][-1]["seed"])])
+    assert [v.rule for v in ordering_violations(copy, [hybrid])] == [WHEEL_ABOVE_POINT_MASS]
+    solve = Counting()
+    _run(copy, solve)
+    assert solve.calls == [(wheel_config.key(), pm_config.key())]  # only the broken point, from its bound
+    seeds = [a["seed"] for a in copy.record(wheel_config)["attempts"]]
+    assert seeds[-1] == f"idle-wheel:{pm_config.key()}"
+    fixed = copy.get(wheel_config)
+    assert fixed.cost_of_transport < dear.cost_of_transport or ordering_violations(copy, [hybrid])
+    assert (fixed.cost_of_transport <= pm.cost_of_transport * (1 + 1e-5)) != bool(ordering_violations(copy, [hybrid]))
+
+
+def test_idle_wheel_gait_keeps_the_point_mass_motion(refined_store):
+    """A hybrid point-mass gait as a wheel gait: same joints, wheel rate minus the pitch rate, no wheel torque."""
+    store, _, _ = refined_store
+    hybrid = hybrid_study(_study(), N_H)
+    pm_config, wheel_config = (hybrid.config(c, SPEED) for c in hybrid.cases)
+    pm = store.get(pm_config)
+    idle = as_robot(pm, wheel_config)
+    ip, iw = idle.coordinate_names.index("pitch"), idle.coordinate_names.index("wheel")
+    assert idle.q.shape[1] == pm.q.shape[1] + 1 and (idle.u[:, -1] == 0).all()
+    assert (idle.v[:, iw] == -idle.v[:, ip]).all() and idle.impact["v_plus"][iw] == -idle.impact["v_plus"][ip]
+    back = as_robot(idle, pm_config)
+    assert (back.q == pm.q).all() and back.coordinate_names == pm.coordinate_names
+
+
+def test_claims_table_leads_with_the_hybrid_column(refined_store):
+    store, _, _ = refined_store
+    hybrid = hybrid_study(_study(), N_H)
+    claims = hybrid_claims(store, [hybrid])
+    header = claims_table(claims, hybrid=claims).splitlines()[0]
+    assert header.index(HYBRID_COLUMN) < header.index(PAPER_FORMULATION_COLUMN)
+
+
+def test_only_names_the_parts_and_refuses_others():
+    assert parse_parts("paper,refine") == {"paper", "refine"} and parse_parts(None) == set(PARTS)
+    with pytest.raises(ConfigError, match=r"only='paper,refines' is not allowed; comma-separated parts of \['paper'"):
+        parse_parts("paper,refines")
+    plan = reproduction_plan(True, parse_parts("refine"))
+    assert plan.chains() == [] and plan.refine == 10 and [s.name for s in plan.hybrid_studies()] == ["optimal", "fig5", "fig7", "fig8"]
+    assert [v.label for v in plan.hybrid_variants()] == ["(a) one N_r for every motor: wheel 91:1"]  # quick: (a) only
