@@ -7,14 +7,22 @@ import concurrent.futures as cf
 import dataclasses
 
 import pytest
+from test_report import claims_rows
 
 from ernie_rws.errors import ConfigError
 from ernie_rws.refine import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
 from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
+from ernie_rws.studies.readback import reduction_percent
 from ernie_rws.studies.records import attempt_record
 from ernie_rws.studies.refinement import as_robot, hybrid_study, refine_pass_tasks, rule_pairs
-from ernie_rws.studies.report import HYBRID_COLUMN, PAPER_FORMULATION_COLUMN, claims_table, hybrid_claims
+from ernie_rws.studies.report import (
+    HYBRID_COLUMN,
+    PAPER_FORMULATION_COLUMN,
+    claims_table,
+    hybrid_claims,
+    write_hybrid_report,
+)
 from ernie_rws.studies.reproduce import PARTS, parse_parts, reproduction_plan
 from ernie_rws.studies.study import Case, Study
 
@@ -135,3 +143,17 @@ def test_only_names_the_parts_and_refuses_others():
     plan = reproduction_plan(True, parse_parts("refine"))
     assert plan.chains() == [] and plan.refine == 10 and [s.name for s in plan.hybrid_studies()] == ["optimal", "fig5", "fig7", "fig8"]
     assert [v.label for v in plan.hybrid_variants()] == ["(a) one N_r for every motor: wheel 91:1"]  # quick: (a) only
+
+
+def test_hybrid_report_reads_converged_points_and_says_what_is_missing(tmp_path, refined_store):
+    """The refine pass's report: the hybrid column holds the reduction of the two converged hybrid optima;
+    a claim whose case the study does not hold is 'not computed'; the orderings hold."""
+    store, _, _ = refined_store
+    hybrid = hybrid_study(_study(), N_H)
+    pm, wheel = (store.get(hybrid.config(c, SPEED)) for c in hybrid.cases)
+    text = write_hybrid_report(store, tmp_path / "hybrid-claims.md", [_study()], [hybrid]).read_text()
+    rows = {r[0]: r for r in claims_rows(text)}
+    expected = f"{reduction_percent(wheel.cost_of_transport, pm.cost_of_transport):.1f}"
+    assert rows["range of the c_et reduction over speed, 10 kg RWS, eta_neg 1 (Fig. 5)"][2].startswith(f"{expected} to {expected} %")
+    assert rows["range of the c_et reduction over speed, 10 kg RWS, eta_neg 0 (Fig. 5)"][2] == "not computed"
+    assert "at every axis value of every study." in text

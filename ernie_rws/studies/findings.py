@@ -60,7 +60,10 @@ def rule_sentences(store: ResultStore, studies: Sequence[Study], rule_studies: S
 
 
 def convergence_sentences(store: ResultStore, grids: Sequence[int]) -> list[str]:
-    """How far c_et and the reduction at v* 0.18 and at the optimal gait move from N = 60 to the finest grid."""
+    """How far c_et and the reduction at v* 0.18 and at the optimal gait move from N = 60 to the finest grid
+    (nothing without grids: a run without the convergence study)."""
+    if not grids:
+        return []
     rows = convergence_rows(store, tuple(grids))
     out = []
     finest = max(grids)

@@ -218,7 +218,9 @@ def formulation_table(store: ResultStore, variants: list[Variant], studies: list
 def _hybrid_cell(red: Reduction | None) -> str:
     """A hybrid reduction with the two c_et it is read from."""
     reduction, base, wheel = _cost_text(red)
-    return reduction if red is None or red.state != SOLVED else f"{reduction} ({base} / {wheel})"
+    if red is None or red.state == MISSING:
+        return NOT_COMPUTED
+    return reduction if red.state != SOLVED else f"{reduction} ({base} / {wheel})"
 
 
 def _reduction_cell(cost: float, baseline: float) -> str:
@@ -513,8 +515,11 @@ def write_hybrid_report(store: ResultStore | str | Path, path: str | Path, studi
               "## Seeds of the hybrid points", "", hybrid_seed_table(store, hybrid_studies + variant_studies), "",
               "## Hybrid points that did not converge", "", unconverged_table(store, hybrid_studies + variant_studies), ""]
     if hybrid_variants:
+        chosen = [v for v in formulation or [] if v.label in {h.label for h in hybrid_variants}]
         lines += ["## Formulation variants (a) and (b) re-optimised", "",
-                  formulation_table(store, formulation or [], studies, hybrid=hybrid_variants, hybrid_studies=hybrid_studies), ""]
+                  "The wheel's reduction (c_et point mass / c_et RWS) at the optimal gait and at d_s/l 1.0 (eta_neg 1); "
+                  "the default row is the paper's studies.", "",
+                  formulation_table(store, chosen, studies, hybrid=hybrid_variants, hybrid_studies=hybrid_studies), ""]
     lines += ["## Counts", "", counts_table(store, hybrid_studies + variant_studies), "", "## Data", ""]
     by_name = {s.name: s for s in studies}
     for h in hybrid_studies + variant_studies:
