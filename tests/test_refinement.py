@@ -76,7 +76,8 @@ def test_refine_pass_stores_hybrid_optima_seeded_from_the_contact_implicit_ones(
         result = store.get(config)
         assert result is not None and result.success and result.config.transcription == "hybrid" and result.config.N == N_H
         assert config.key() != source.config.key()
-        assert store.record(config)["attempts"][0]["seed"] == f"refined:trapezoid:{source.config.key()}"
+        sha = store.record(source.config)["gait_sha256"][:12]
+        assert store.record(config)["attempts"][0]["seed"] == f"refined:trapezoid:{source.config.key()}:{sha}"
     assert len(solve.calls) >= 2
     (row,) = [c for c in hybrid_claims(store, [hybrid]) if "eta_neg 1 (Fig. 5)" in c.claim]
     assert row.measured.startswith(f"{row.value:.1f} to {row.value:.1f} % over v* 0.18-0.18 (1 of 1 points)")
@@ -90,15 +91,32 @@ def test_refine_pass_resumes_without_solving_again(refined_store):
     assert again.calls == [] and not report.errors and report.n_solved == 0
 
 
+def _copy(store: ResultStore, root) -> ResultStore:
+    copy = ResultStore(root)
+    for key in store.keys():
+        copy.put_files(store.record(key), store.gait_path(key).read_bytes() if store.gait_path(key).is_file() else None)
+    return copy
+
+
+def test_a_source_stored_again_is_refined_again(tmp_path, refined_store, wheel_gait):
+    """A contact-implicit optimum replaced in the store (a later pass improved it) is refined again on a
+    re-run; the unchanged one is not."""
+    store, _, _ = refined_store
+    copy = _copy(store, tmp_path / "store")
+    copy.put(dataclasses.replace(wheel_gait, seed="improved elsewhere"))
+    solve = Counting()
+    _run(copy, solve)
+    hybrid = hybrid_study(_study(), N_H)
+    assert [key for key, _ in solve.calls] == [hybrid.config(hybrid.cases[1], SPEED).key()]
+
+
 def test_ordering_check_resolves_a_wheel_made_dearer_than_its_point_mass(tmp_path, refined_store):
     """A stored hybrid wheel result made 30 % dearer than its hybrid point mass is solved again from the
     point mass's hybrid optimum with the wheel idling; afterwards the ordering holds or is reported."""
     store, _, _ = refined_store
     hybrid = hybrid_study(_study(), N_H)
     pm_config, wheel_config = (hybrid.config(c, SPEED) for c in hybrid.cases)
-    copy = ResultStore(tmp_path / "store")
-    for key in store.keys():
-        copy.put_files(store.record(key), store.gait_path(key).read_bytes() if store.gait_path(key).is_file() else None)
+    copy = _copy(store, tmp_path / "store")
     pm = copy.get(pm_config)
     wheel = copy.get(wheel_config)
     dear = dataclasses.replace(wheel, cost_of_transport=1.3 * pm.cost_of_transport)

@@ -5,7 +5,7 @@ Every point of the paper's studies that a reduction is read from (the optimal ga
 same cases on the hybrid transcription, N_h Hermite-Simpson intervals, its own store key through the
 ``transcription`` field). The hybrid transcription has no rate rule, so one hybrid point has a
 source per rate rule its contact-implicit studies were optimised under: it is refined from each
-stored optimum (:func:`~ernie_rws.refine.solve_hybrid`, seed label ``refined:<rule>:<key>``) and
+stored optimum (:func:`~ernie_rws.refine.solve_hybrid`, seed label ``refined:<rule>:<key>:<sha>``) and
 keeps the cheapest converged result; every attempt is recorded, and a point none of whose attempts
 converged is stored as not converged (with its status), never as an optimum. A point with no
 converged source is left out (missing, not computed).
@@ -123,9 +123,12 @@ def as_robot(result: GaitResult, config: ProblemConfig) -> GaitResult:
                                actuator_names=tuple(result.actuator_names[j] for j in ku), impact=impact, duals=None)
 
 
-def refined_label(source: ProblemConfig) -> str:
-    """The seed label of a refinement from a contact-implicit optimum: ``refined:<rate rule>:<key>``."""
-    return seed_label(SeedKind.REFINED, source.rate_rule, source.key())
+def refined_label(source: ProblemConfig, store: ResultStore) -> str:
+    """The seed label of a refinement from a stored contact-implicit optimum: ``refined:<rate rule>:<key>:<sha>``,
+    the last field the first 12 hex digits of its gait file's SHA-256, so that a source improved later (a
+    later ordering pass, a search) is refined again on a re-run, and an unchanged one is not."""
+    digest = str((store.record(source) or {}).get("gait_sha256", ""))[:12]
+    return seed_label(SeedKind.REFINED, source.rate_rule, source.key(), digest)
 
 
 def bound_label(bound: ProblemConfig) -> str:
@@ -209,7 +212,7 @@ def refine_group(group: Sequence[ProblemConfig], store: ResultStore, solve: Solv
             if seed is None:
                 continue
             found = True
-            label = refined_label(source)
+            label = refined_label(source, store)
             if label not in p.tried:
                 p.offer(_attempt(config, label, seed, solve, p.attempts))
         outcome = p.save(store)
