@@ -164,7 +164,8 @@ def solve_hybrid(config: ProblemConfig, seed: GaitResult, *, raise_on_failure: b
     x = np.asarray(sol["x"]).ravel()
     duals = (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
     label = f"refined:{seed.config.transcription}:{seed.config.key()}"
-    result = hybrid_result(tr, x, p, status in SUCCESS, status, int(stats.get("iter_count", 0)), seconds, label, duals)
+    result = hybrid_result(tr, x, p, status in SUCCESS, status, int(stats.get("iter_count", 0)), seconds, label, duals,
+                           config=config)
     if raise_on_failure and not result.is_optimal():
         raise SolveError(f"IPOPT did not converge on the hybrid transcription: {status}", result)
     return result
@@ -185,8 +186,11 @@ def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np
     return float(per_motor.sum()), per_motor
 
 
-def hybrid_result(tr: HybridTranscription, x, p, success, status, iterations, seconds, seed_label, duals) -> GaitResult:
-    cfg, robot = tr.config, tr.robot
+def hybrid_result(tr: HybridTranscription, x, p, success, status, iterations, seconds, seed_label, duals,
+                  config: ProblemConfig | None = None) -> GaitResult:
+    """The result of a solve of ``config`` (default: the configuration ``tr`` was built for; a cached solver
+    serves every configuration of its structure, e.g. a sweep along speed, so the solve's own must be given)."""
+    cfg, robot = (tr.config if config is None else config), tr.robot
     z = tr.unpack(x)
     n = tr.points
     t = cfg.N * z["h"] * mesh(cfg.N, cfg.mesh_grading)[1]

@@ -175,3 +175,15 @@ def test_hybrid_report_reads_converged_points_and_says_what_is_missing(tmp_path,
     assert rows["range of the c_et reduction over speed, 10 kg RWS, eta_neg 1 (Fig. 5)"][2].startswith(f"{expected} to {expected} %")
     assert rows["range of the c_et reduction over speed, 10 kg RWS, eta_neg 0 (Fig. 5)"][2] == "not computed"
     assert "at every axis value of every study." in text
+
+
+def test_one_solver_structure_solves_each_speed_as_its_own_configuration(point_mass_gait):
+    """Two speeds share one built hybrid solver (one structure); each result carries the configuration it
+    was solved for, and its gait moves at that speed (a result once took the first solve's configuration,
+    and the store filed every speed of a sweep under the first one's key)."""
+    first = hybrid_study(_study(), N_H).cases[0].config
+    for speed in (SPEED, 0.2):
+        config = first.replace(speed=speed)
+        result = solve_hybrid(config, point_mass_gait)
+        assert result.success and result.config.key() == config.key()
+        assert result.speed == pytest.approx(speed, abs=1e-6)
