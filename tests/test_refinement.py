@@ -9,6 +9,7 @@ import dataclasses
 import pytest
 from test_report import claims_rows
 
+from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
 from ernie_rws.refine import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
@@ -187,3 +188,31 @@ def test_one_solver_structure_solves_each_speed_as_its_own_configuration(point_m
         result = solve_hybrid(config, point_mass_gait)
         assert result.success and result.config.key() == config.key()
         assert result.speed == pytest.approx(speed, abs=1e-6)
+
+
+def test_refine_pass_runs_on_dask_and_its_points_reach_the_client_store(tmp_path):
+    """The refine pass's tasks on a Dask LocalCluster (fake solves): each hybrid point is refined on a worker
+    from the contact-implicit optimum it reads through the client, and comes back into the client's store."""
+    import distributed
+
+    import _fake_solve as fake
+
+    pm, wheel = (ProblemConfig(N=fake.N, robot=r, added_mass=10.0, speed=0.2) for r in ("point-mass", "wheel"))
+    study = Study("fig5", "speed", (0.2, 0.25), (Case("10 kg point mass", pm), Case("10 kg RWS", wheel, "10 kg point mass")))
+    store = ResultStore(tmp_path / "store")
+    for c in study.cases:
+        for v in study.values:
+            store.put(fake.make_result(study.config(c, v)))
+    groups, task = refine_pass_tasks(rule_pairs([study]), 4)
+    # dashboard on a free port: another run's dashboard on 8787 would warn, and warnings are errors here
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0") as cluster:
+        report = run_chains(groups, store, solve=fake.fake_solve, solve_chain=task, scheduler=cluster.scheduler_address,
+                            progress=False, skip_stored=False)
+    assert report.errors == [] and report.n_solved == 4
+    hybrid = hybrid_study(study, 4)
+    for c, hc in zip(study.cases, hybrid.cases, strict=True):
+        for v in study.values:
+            source = study.config(c, v)
+            seed = store.record(hybrid.config(hc, v))["attempts"][0]["seed"]
+            assert seed == f"refined:trapezoid:{source.key()}:{store.record(source)['gait_sha256'][:12]}"
+    assert store.check().ok and store.check().n_points == 8
