@@ -499,9 +499,10 @@ def write_hybrid_report(store: ResultStore | str | Path, path: str | Path, studi
     variant_studies = [s for v in (hybrid_variants or []) for s in v.studies]
     N_h = hybrid_studies[0].cases[0].config.N if hybrid_studies else None
     lines = ["# The paper's claims on physically consistent gaits (the refine pass)", "",
-             "Every optimum of the paper's studies a reduction is read from (the optimal gait, Figs. 5, 7 and 8) and of "
-             f"the formulation variants (a) and (b), re-optimised on the hybrid transcription (N_h = {N_h}), warm from the "
-             "stored contact-implicit optima (`ernie-rws reproduce`, its refine pass). Written from the store "
+             "The refine pass of `ernie-rws reproduce` re-optimises every optimum of the paper's studies a reduction is "
+             "read from (the optimal gait, Figs. 5, 7 and 8) and of the formulation variants (a) and (b) on the hybrid "
+             f"transcription (N_h = {N_h}), warm from the stored contact-implicit optima; a point whose contact-implicit "
+             "optimum the store does not hold is not computed (see the counts). Written from the store "
              f"`{os.path.relpath(store.root, path.parent)}` on {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}."]
     if run is not None:
         lines += ["", (f"Run: {run.n_points} points, {run.n_done_before} done before, {run.n_solved} solved and "
