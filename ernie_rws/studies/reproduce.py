@@ -165,7 +165,7 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
                        "where the change applies to it. The default row is the paper's studies."
                        + (" The hybrid columns: the same configurations re-optimised on the hybrid transcription "
                           "(refined from their contact-implicit optima)." if plan.hybrid_variants() else "") + "\n\n"
-                       + formulation_table(store, plan.formulation or plan.refine_formulation, plan.studies,
+                       + formulation_table(store, plan.formulation or _refined(plan), plan.studies,
                                            hybrid=plan.hybrid_variants(), hybrid_studies=plan.hybrid_studies()))
         sections.append(("Formulation variants", formulation))
     sections.append(("The time-step bound", time_step_section(store, plan.runs())))
@@ -182,6 +182,12 @@ def extra_sections(store: ResultStore, out_dir: Path, plan: Plan) -> list[tuple[
                     + f"\n\n![Wheel torque]({_save(plot_wheel_strategies(store, plan.quick), out_dir, 'wheel_strategy')})")
         sections += [("Multi-start search of the headline configurations", search), ("The paper's wheel strategy", strategy)]
     return [("Why these numbers differ from the paper", _why(store, plan, found)), *sections]
+
+
+def _refined(plan: Plan) -> list[Variant]:
+    """The formulation variants the refine pass covers, as the contact-implicit variants they are refined from."""
+    chosen = {v.label for v in plan.hybrid_variants()}
+    return [v for v in plan.refine_formulation if v.label in chosen]
 
 
 def _why(store: ResultStore, plan: Plan, found: list) -> str:
@@ -295,8 +301,7 @@ def run_refine_pass(plan: Plan, store: ResultStore, target: dict) -> list[RunRep
     reports = []
     refined = {s.name for s in plan.hybrid_studies()}
     paper = rule_pairs([s for s in plan.studies if s.name in refined], rule_studies(plan.quick))
-    chosen = {v.label for v in plan.hybrid_variants()}
-    variants = [(s, [s]) for v in plan.refine_formulation if v.label in chosen for s in v.studies]
+    variants = [(s, [s]) for v in _refined(plan) for s in v.studies]
     for pairs in (paper, variants):
         groups, task = refine_pass_tasks(pairs, plan.refine)
         reports.append(run_chains(groups, store, solve_chain=task, skip_stored=False, **target))
