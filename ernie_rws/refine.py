@@ -13,6 +13,7 @@ The NLP goes through the same code generation and cache as the contact-implicit 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -35,6 +36,9 @@ from .transcription.hybrid import STANCE, SWING, HybridTranscription, build_hybr
 
 DEFAULT_INTERVALS = 20  # Hermite-Simpson intervals of a refined gait (see docs/reproduction for the grid study)
 REFINE_OPTIONS = {**STAGE_OPTIONS["cold"], "bound_push": 1e-6, "bound_frac": 1e-6}  # a primal start close to the optimum
+# a start at a feasible point of known cost (a bound of an ordering): a small barrier, so that the solve
+# does not leave it for the interior first (as the contact-implicit ordering pass's feasible starts)
+FEASIBLE_OPTIONS = {**REFINE_OPTIONS, "mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9}
 
 
 @dataclass
@@ -46,16 +50,17 @@ class HybridSolver:
     transcription: HybridTranscription
     library: str | None
     compiling: object = None
-    _solver: ca.Function | None = None
+    _solvers: dict = dataclasses.field(default_factory=dict)  # feasible start (bool) -> IPOPT instance
 
-    def nlpsol(self) -> ca.Function:
+    def nlpsol(self, feasible: bool = False) -> ca.Function:
         if self.library is None and self.compiling is not None and self.compiling.poll() is not None:
-            self.compiling, self.library, self._solver = None, codegen.cached_library(self.transcription.nlp), None
-        if self._solver is None:
-            opts = _ipopt_options(self.config, **REFINE_OPTIONS)
+            self.compiling, self.library = None, codegen.cached_library(self.transcription.nlp)
+            self._solvers.clear()
+        if feasible not in self._solvers:
+            opts = _ipopt_options(self.config, **(FEASIBLE_OPTIONS if feasible else REFINE_OPTIONS))
             source = self.library if self.library is not None else codegen.nlp_function(self.transcription.nlp)
-            self._solver = ca.nlpsol("ernie_hybrid", "ipopt", source, opts)
-        return self._solver
+            self._solvers[feasible] = ca.nlpsol("ernie_hybrid", "ipopt", source, opts)
+        return self._solvers[feasible]
 
 
 _SOLVERS: dict[tuple, HybridSolver] = {}
@@ -148,14 +153,17 @@ def hybrid_config(source: ProblemConfig, N: int = DEFAULT_INTERVALS, **changes) 
 
 
 # -- solving ---------------------------------------------------------------------------------
-def solve_hybrid(config: ProblemConfig, seed: GaitResult, *, raise_on_failure: bool = False, wait: bool | None = None) -> GaitResult:
-    """The energy-optimal half step of ``config`` (``transcription="hybrid"``) from the gait ``seed``."""
+def solve_hybrid(config: ProblemConfig, seed: GaitResult, *, raise_on_failure: bool = False, wait: bool | None = None,
+                 feasible: bool = False) -> GaitResult:
+    """The energy-optimal half step of ``config`` (``transcription="hybrid"``) from the gait ``seed``;
+    ``feasible``: the seed is a feasible point of this problem (an ordering's bound), started with a
+    small barrier (:data:`FEASIBLE_OPTIONS`) so that the solve ends no dearer than it."""
     solver = build_hybrid_solver(config, wait=wait)
     tr, robot = solver.transcription, solver.robot
     z = hybrid_seed(seed, config, robot)
     x0 = np.clip(tr.pack(z["q"], z["v"], z["a"], z["u"], z["lam"], z["h"], z["v_plus"], z["impulse"]), tr.lbx, tr.ubx)
     p = tr.parameters(config)
-    nlp = solver.nlpsol()
+    nlp = solver.nlpsol(feasible)
     t0 = time.perf_counter()
     sol = nlp(x0=x0, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg, p=p)
     seconds = time.perf_counter() - t0

@@ -44,9 +44,9 @@ class Counting:
     def __init__(self):
         self.calls = []
 
-    def __call__(self, config, seed=None):
+    def __call__(self, config, seed=None, feasible=False):
         self.calls.append((config.key(), seed.config.key()))
-        return solve_hybrid(config, seed)
+        return solve_hybrid(config, seed, feasible=feasible)
 
 
 def _run(store, solve):
@@ -125,9 +125,10 @@ def test_ordering_check_resolves_a_wheel_made_dearer_than_its_point_mass(tmp_pat
     assert [v.rule for v in ordering_violations(copy, [hybrid])] == [WHEEL_ABOVE_POINT_MASS]
     solve = Counting()
     _run(copy, solve)
-    assert solve.calls == [(wheel_config.key(), pm_config.key())]  # only the broken point, from its bound
+    assert solve.calls[0] == (wheel_config.key(), pm_config.key())  # only the broken point, from its bound
+    assert set(solve.calls) == {solve.calls[0]}
     seeds = [a["seed"] for a in copy.record(wheel_config)["attempts"]]
-    assert seeds[-1] == f"idle-wheel:{pm_config.key()}"
+    assert seeds[len(seeds) - len(solve.calls)] == f"idle-wheel:{pm_config.key()}"
     fixed = copy.get(wheel_config)
     assert fixed.cost_of_transport < dear.cost_of_transport or ordering_violations(copy, [hybrid])
     assert (fixed.cost_of_transport <= pm.cost_of_transport * (1 + 1e-5)) != bool(ordering_violations(copy, [hybrid]))
@@ -216,3 +217,34 @@ def test_refine_pass_runs_on_dask_and_its_points_reach_the_client_store(tmp_path
             seed = store.record(hybrid.config(hc, v))["attempts"][0]["seed"]
             assert seed == f"refined:trapezoid:{source.key()}:{store.record(source)['gait_sha256'][:12]}"
     assert store.check().ok and store.check().n_points == 8
+
+
+class Trapped(Counting):
+    """A hybrid solve whose start from the interior ends in a local optimum 20 % dearer (made so), and
+    whose feasible start (small barrier) is the real solve."""
+
+    def __call__(self, config, seed=None, feasible=False):
+        result = super().__call__(config, seed, feasible)
+        if feasible or not result.success:
+            return result
+        return dataclasses.replace(result, cost_of_transport=1.2 * result.cost_of_transport)
+
+
+def test_a_wheel_still_above_its_point_mass_is_solved_from_the_idle_wheel_gait_as_a_feasible_start(tmp_path, refined_store):
+    """When the re-solve from the point mass's hybrid optimum ends above it again, the same gait is solved
+    once more as a feasible start; that solve ends no dearer than the point mass (the bound it is)."""
+    store, _, _ = refined_store
+    hybrid = hybrid_study(_study(), N_H)
+    pm_config, wheel_config = (hybrid.config(c, SPEED) for c in hybrid.cases)
+    copy = _copy(store, tmp_path / "store")
+    pm, wheel = copy.get(pm_config), copy.get(wheel_config)
+    dear = dataclasses.replace(wheel, cost_of_transport=1.3 * pm.cost_of_transport)
+    attempts = copy.record(wheel_config)["attempts"]
+    copy.put(dear, attempts=[*attempts[:-1], attempt_record(dear, seed=attempts[-1]["seed"])])
+    solve = Trapped()
+    _run(copy, solve)
+    seeds = [a["seed"] for a in copy.record(wheel_config)["attempts"]]
+    assert seeds[-2:] == [f"idle-wheel:{pm_config.key()}", f"feasible:{pm_config.key()}"]
+    fixed = copy.get(wheel_config)
+    assert fixed.success and fixed.cost_of_transport <= pm.cost_of_transport * (1 + 1e-5)
+    assert ordering_violations(copy, [hybrid]) == []

@@ -137,16 +137,18 @@ def bound_label(bound: ProblemConfig) -> str:
     return seed_label(kind, bound.key())
 
 
-def hybrid_solve(config: ProblemConfig, seed: GaitResult | None = None) -> GaitResult:
-    """The pass's default optimiser: :func:`~ernie_rws.refine.solve_hybrid` waiting for the compiled library."""
-    return solve_hybrid(config, seed, wait=True)
+def hybrid_solve(config: ProblemConfig, seed: GaitResult | None = None, feasible: bool = False) -> GaitResult:
+    """The pass's default optimiser: :func:`~ernie_rws.refine.solve_hybrid` waiting for the compiled library
+    (``feasible``: the seed is a feasible point of the problem; a solve of the pass takes this keyword)."""
+    return solve_hybrid(config, seed, wait=True, feasible=feasible)
 
 
-def _attempt(config: ProblemConfig, label: str, seed: GaitResult, solve: Solve, attempts: list[dict]) -> GaitResult | None:
+def _attempt(config: ProblemConfig, label: str, seed: GaitResult, solve: Solve, attempts: list[dict],
+             **kw) -> GaitResult | None:
     """One solve of ``config`` from ``seed``, recorded in ``attempts``; a seed the transcription refuses
     (a double-support phase) is recorded as an attempt that did not converge."""
     try:
-        result = solve(config, seed=seed)
+        result = solve(config, seed=seed, **kw)
     except SolveError as exc:
         attempts.append({"seed": label, "success": False, "status": f"seed refused: {exc}", "cost_of_transport": None})
         return None
@@ -234,19 +236,20 @@ def _bounds(group: Sequence[ProblemConfig], target: ProblemConfig) -> list[tuple
 
 def _order(group: Sequence[ProblemConfig], points: dict[str, _Point], store: ResultStore, solve: Solve) -> list[dict]:
     """Each wheel (in the group's order: eta_neg rising) whose result costs more than a bound's, or did not
-    converge where the bound did, is solved again from that bound's hybrid optimum (once per pair)."""
+    converge where the bound did, is solved again from that bound's hybrid optimum (once per pair); if it
+    is still above the bound, once more from the same gait as a feasible start (``solve(..., feasible=True)``:
+    the bound's gait, the wheel idling for a point mass, is a feasible point of the wheel's problem at the
+    bound's cost, and a solve from the interior can end in another local optimum above it)."""
     outcomes = []
     for target in group:
         p = points[target.key()]
         for bound, rule in _bounds(group, target):
-            b = points[bound.key()].best
-            if b is None or cost_or_inf(p.best) <= b.cost_of_transport * (1 + ORDERING_RTOL):
-                continue
-            label = bound_label(bound)
-            if label in p.tried:
-                continue
-            if p.offer(_attempt(target, label, as_robot(b, target), solve, p.attempts)):
-                outcomes.append({"key": target.key(), "outcome": "improved", "seed": label, "rule": rule})
+            for kind, kw in ((bound_label(bound), {}), (seed_label(SeedKind.FEASIBLE, bound.key()), {"feasible": True})):
+                b = points[bound.key()].best
+                if b is None or cost_or_inf(p.best) <= b.cost_of_transport * (1 + ORDERING_RTOL) or kind in p.tried:
+                    continue
+                if p.offer(_attempt(target, kind, as_robot(b, target), solve, p.attempts, **kw)):
+                    outcomes.append({"key": target.key(), "outcome": "improved", "seed": kind, "rule": rule})
         p.save(store)
     return outcomes
 
