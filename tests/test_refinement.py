@@ -68,7 +68,8 @@ def refined_store(tmp_path_factory, point_mass_gait, wheel_gait):
 
 def test_refine_pass_stores_hybrid_optima_seeded_from_the_contact_implicit_ones(refined_store, point_mass_gait, wheel_gait):
     """Each point of the study gets a converged hybrid result under its own key, seeded from its stored
-    contact-implicit optimum (the label names the rate rule and the source's key); the column reads it."""
+    contact-implicit optimum (the label names the rate rule and the source's key), the point mass also from
+    the wheel's hybrid optimum; the column reads them."""
     store, solve, report = refined_store
     assert not report.errors, report.errors
     hybrid = hybrid_study(_study(), N_H)
@@ -79,7 +80,11 @@ def test_refine_pass_stores_hybrid_optima_seeded_from_the_contact_implicit_ones(
         assert config.key() != source.config.key()
         sha = store.record(source.config)["gait_sha256"][:12]
         assert store.record(config)["attempts"][0]["seed"] == f"refined:trapezoid:{source.config.key()}:{sha}"
-    assert len(solve.calls) >= 2
+    assert len(solve.calls) >= 3
+    # the point mass is also solved from the wheel's hybrid optimum, the wheel dropped
+    pm_config, wheel_config = (hybrid.config(c, SPEED) for c in hybrid.cases)
+    assert f"cross:{wheel_config.key()}" in [a["seed"] for a in store.record(pm_config)["attempts"]]
+    assert (pm_config.key(), wheel_config.key()) in solve.calls
     (row,) = [c for c in hybrid_claims(store, [hybrid]) if "eta_neg 1 (Fig. 5)" in c.claim]
     assert row.measured.startswith(f"{row.value:.1f} to {row.value:.1f} % over v* 0.18-0.18 (1 of 1 points)")
 

@@ -6,7 +6,8 @@ same cases on the hybrid transcription, N_h Hermite-Simpson intervals, its own s
 ``transcription`` field). The hybrid transcription has no rate rule, so one hybrid point has a
 source per rate rule its contact-implicit studies were optimised under: it is refined from each
 stored optimum (:func:`~ernie_rws.refine.solve_hybrid`, seed label ``refined:<rule>:<key>:<sha>``) and
-keeps the cheapest converged result; every attempt is recorded, and a point none of whose attempts
+keeps the cheapest converged result (a point mass is also solved from each wheel's hybrid optimum with the
+wheel dropped); every attempt is recorded, and a point none of whose attempts
 converged is stored as not converged (with its status), never as an optimum. A point with no
 converged source is left out (missing, not computed).
 
@@ -110,14 +111,15 @@ def as_robot(result: GaitResult, config: ProblemConfig) -> GaitResult:
             x = np.atleast_2d(x)
             return np.column_stack([x, -(x[:, ip] - start)])
 
-        impact = {"v_plus": add(result.impact["v_plus"])[0], "impulse": result.impact["impulse"],
-                  "a": add(result.impact["a"])}
+        impact = None if result.impact is None else {"v_plus": add(result.impact["v_plus"])[0],
+                                                     "impulse": result.impact["impulse"], "a": add(result.impact["a"])}
         return dataclasses.replace(result, q=add(result.q, result.q[0, ip]), v=add(result.v),
                                    u=np.column_stack([result.u, np.zeros(len(result.u))]), coordinate_names=tuple(names),
                                    actuator_names=(*result.actuator_names, WHEEL), impact=impact, duals=None)
     keep = [j for j, n in enumerate(result.coordinate_names) if n != WHEEL]
     ku = [j for j, n in enumerate(result.actuator_names) if n != WHEEL]
-    impact = {"v_plus": result.impact["v_plus"][keep], "impulse": result.impact["impulse"], "a": result.impact["a"][:, keep]}
+    impact = None if result.impact is None else {"v_plus": result.impact["v_plus"][keep], "impulse": result.impact["impulse"],
+                                                 "a": result.impact["a"][:, keep]}
     return dataclasses.replace(result, q=result.q[:, keep], v=result.v[:, keep], u=result.u[:, ku],
                                coordinate_names=tuple(result.coordinate_names[j] for j in keep),
                                actuator_names=tuple(result.actuator_names[j] for j in ku), impact=impact, duals=None)
@@ -200,8 +202,9 @@ def refine_group(group: Sequence[ProblemConfig], store: ResultStore, solve: Solv
                  sources: dict[str, list[ProblemConfig]]) -> list[dict]:
     """One task of the refine pass (:func:`refine_groups`), the ``solve_chain`` of
     :func:`~ernie_rws.studies.execution.run_chains`: refine each point from every stored converged
-    contact-implicit optimum of its ``sources`` not tried before, keep the cheapest; then make the
-    orderings hold within the group (:func:`_order`). Returns one ``{key, outcome, ...}`` per point.
+    contact-implicit optimum of its ``sources`` not tried before, keep the cheapest; the point mass also
+    from each wheel's hybrid optimum (:func:`_cross_seed_point_mass`); then make the orderings hold within
+    the group (:func:`_order`). Returns one ``{key, outcome, ...}`` per point.
     """
     points, outcomes = {}, []
     for config in group:
@@ -221,7 +224,28 @@ def refine_group(group: Sequence[ProblemConfig], store: ResultStore, solve: Solv
         if outcome is None and not found and not store.has(config):
             outcome = NO_SEED
         outcomes.append({"key": config.key(), "outcome": outcome or "skipped"})
+    outcomes += _cross_seed_point_mass(group, points, store, solve)
     outcomes += _order(group, points, store, solve)
+    return outcomes
+
+
+def _cross_seed_point_mass(group: Sequence[ProblemConfig], points: dict[str, _Point], store: ResultStore,
+                           solve: Solve) -> list[dict]:
+    """The group's point mass solved again from each wheel's hybrid optimum with the wheel dropped (once per
+    pair), the cheapest kept: a refinement can end in a poor local optimum that no ordering reveals (measured:
+    the point mass at d_s/l 1.0, R_a/k_t^2 = 100, refined from its contact-implicit optimum 0.3924, from the
+    wheel's hybrid gait 0.1654)."""
+    outcomes = []
+    for target in (c for c in group if not c.has_wheel):
+        p = points[target.key()]
+        for other in (c for c in group if c.has_wheel):
+            w = points[other.key()].best
+            label = seed_label(SeedKind.CROSS, other.key())
+            if w is None or p.best is None or label in p.tried:
+                continue
+            if p.offer(_attempt(target, label, as_robot(w, target), solve, p.attempts)):
+                outcomes.append({"key": target.key(), "outcome": "improved", "seed": label})
+        p.save(store)
     return outcomes
 
 
