@@ -9,7 +9,9 @@ stored optimum (:func:`~ernie_rws.refine.solve_hybrid`, seed label ``refined:<ru
 keeps the cheapest converged result (a point mass is also solved from each wheel's hybrid optimum with the
 wheel dropped); every attempt is recorded, and a point none of whose attempts
 converged is stored as not converged (with its status), never as an optimum. A point with no
-converged source is left out (missing, not computed).
+converged source is left out (missing, not computed), unless it is a wheel whose bound has a hybrid
+optimum: the ordering check then solves it from that optimum (the point mass's with the wheel idling),
+and the report counts it apart (no contact-implicit source).
 
 The task of the pass is one group (:func:`refine_groups`): the point mass and the wheels measured
 against it at one axis value, so that the orderings physics guarantees are checked on the hybrid
