@@ -507,8 +507,9 @@ def write_hybrid_report(store: ResultStore | str | Path, path: str | Path, studi
              "optimum the store does not hold is not computed (see the counts). Written from the store "
              f"`{os.path.relpath(store.root, path.parent)}` on {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}."]
     if run is not None:
-        lines += ["", (f"Run: {run.n_points} points, {run.n_done_before} done before, {run.n_solved} solved and "
-                       f"{run.n_infeasible} not converged in this run, {run.elapsed:.0f} s wall time.")]
+        lines += ["", (f"This run: {run.n_solved} new points converged and {run.n_infeasible} not, {run.elapsed:.0f} s wall "
+                       "time (points stored before are revisited - new sources, cross seeds, orderings - and not counted "
+                       "here; every attempt is in the points' records).")]
     if preface:
         lines += ["", preface]
     other = claims(store, rule_studies) if rule_studies else None
