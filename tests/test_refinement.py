@@ -253,3 +253,31 @@ def test_a_wheel_still_above_its_point_mass_is_solved_from_the_idle_wheel_gait_a
     fixed = copy.get(wheel_config)
     assert fixed.success and fixed.cost_of_transport <= pm.cost_of_transport * (1 + 1e-5)
     assert ordering_violations(copy, [hybrid]) == []
+
+
+def test_a_hybrid_solve_that_does_not_converge_is_recorded_as_such_and_never_counted(tmp_path):
+    """Fake solves that fail above v* 0.22: the hybrid points there are stored as not converged with the
+    solver's status, read back as infeasible, and the column counts only the converged speed."""
+    from functools import partial
+
+    from ernie_rws.studies.readback import INFEASIBLE, study_points
+
+    import _fake_solve as fake
+
+    pm, wheel = (ProblemConfig(N=fake.N, robot=r, added_mass=10.0, speed=0.2) for r in ("point-mass", "wheel"))
+    study = Study("fig5", "speed", (0.2, 0.25), (Case("10 kg point mass", pm), Case("10 kg RWS", wheel, "10 kg point mass")))
+    store = ResultStore(tmp_path / "store")
+    for c in study.cases:
+        for v in study.values:
+            store.put(fake.make_result(study.config(c, v)))
+    groups, task = refine_pass_tasks(rule_pairs([study]), 4)
+    with cf.ThreadPoolExecutor(1) as pool:
+        run_chains(groups, store, solve=partial(fake.fake_solve, fail_above=0.22), solve_chain=task, executor=pool,
+                   progress=False, skip_stored=False, raise_on_error=False)
+    hybrid = hybrid_study(study, 4)
+    for c in hybrid.cases:
+        record = store.record(hybrid.config(c, 0.25))
+        assert record["success"] is False and record["status"] == fake.INFEASIBLE_STATUS and store.get(hybrid.config(c, 0.25)) is None
+    assert [p.state for p in study_points(store, hybrid)["10 kg RWS"]] == ["solved", INFEASIBLE]
+    (row,) = [c for c in hybrid_claims(store, [hybrid]) if "eta_neg 1 (Fig. 5)" in c.claim]
+    assert row.measured.endswith("over v* 0.2-0.2 (1 of 2 points); infeasible at v* 0.25"), row.measured
