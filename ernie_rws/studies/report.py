@@ -471,7 +471,7 @@ def hybrid_seed_table(store: ResultStore, hybrid_studies: list[Study]) -> str:
         sources[n] = sources.get(n, 0) + 1
     rows = [[f"kept result seeded from {k}", n] for k, n in sorted(kept.items())]
     rows += [["points without a contact-implicit source (solved by the ordering check from their bound's hybrid optimum)"
-              if k == 0 else f"points refined from {k} rate rule{'s' if k != 1 else ''}'s optima", n]
+              if k == 0 else f"points refined from the optima of {k} rate rule{'s' if k != 1 else ''}", n]
              for k, n in sorted(sources.items())]
     return markdown_table(["", "hybrid points"], rows) if rows else f"*{NOT_COMPUTED}*"
 
