@@ -25,8 +25,8 @@ XDIST ?= -n auto --dist loadfile
 test: $(VENV)/.installed-test
 	$(PY) -m pytest -m "not slow" $(XDIST) --durations=25
 
-test-slow: $(VENV)/.installed-test
-	$(PY) -m pytest -m slow $(XDIST) --durations=25
+test-slow: $(VENV)/.installed-test  # its tests' default timeout is 1200 s (a hang guard: they share the cores)
+	$(PY) -m pytest -m slow $(XDIST) --timeout=1200 --durations=25
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .
