@@ -14,13 +14,14 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.refine import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
 from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
-from ernie_rws.studies.readback import reduction_percent
+from ernie_rws.studies.readback import reduction_percent, study_points
 from ernie_rws.studies.records import attempt_record
 from ernie_rws.studies.refinement import as_robot, hybrid_study, refine_pass_tasks, rule_pairs
 from ernie_rws.studies.report import (
     HYBRID_COLUMN,
     PAPER_FORMULATION_COLUMN,
     claims_table,
+    cost_ratio_note,
     hybrid_claims,
     write_hybrid_report,
 )
@@ -182,6 +183,19 @@ def test_hybrid_report_reads_converged_points_and_says_what_is_missing(tmp_path,
     assert rows["range of the c_et reduction over speed, 10 kg RWS, eta_neg 1 (Fig. 5)"][2].startswith(f"{expected} to {expected} %")
     assert rows["range of the c_et reduction over speed, 10 kg RWS, eta_neg 0 (Fig. 5)"][2] == "not computed"
     assert "at every axis value of every study." in text
+
+
+def test_the_cost_ratio_note_gives_each_hybrid_optimum_against_its_source(refined_store):
+    """The note's range is c_et hybrid / contact-implicit over the points where both converged; a ratio above
+    the flag names its axis value, one below does not."""
+    store, _, _ = refined_store
+    study, hybrid = _study(), hybrid_study(_study(), N_H)
+    ci, hyb = study_points(store, study), study_points(store, hybrid)
+    ratios = [hyb[label][0].cost / ci[label][0].cost for label in ci]
+    assert len(ratios) == 2 and all(r > 1.0 for r in ratios)  # a refined optimum pays for its consistency
+    text = cost_ratio_note(store, [study], [hybrid], flag=min(ratios) - 1e-9)
+    assert f"{min(ratios):.2f} to {max(ratios):.2f} over 2 points; above" in text and f"= {SPEED:g}" in text
+    assert "above" not in cost_ratio_note(store, [study], [hybrid], flag=max(ratios) + 1e-9).split("):", 1)[1]
 
 
 def test_one_solver_structure_solves_each_speed_as_its_own_configuration(point_mass_gait):
