@@ -68,3 +68,20 @@ def test_background_compilations_are_finished_before_a_one_off_command_exits(cap
     codegen.finish_background()
     assert done.exists() and proc.returncode == 0
     assert "finishing the compiled library" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_demo_saves_an_optimal_gait_and_its_playback_and_caches_its_library(tmp_path, capsys, monkeypatch):
+    """The README's main command (``make demo`` runs ``ernie-rws demo --out out``) from an empty cache: an
+    optimal 10 kg wheel gait at v* 0.18, its gait file and its self-contained playback page, and the
+    compiled library left in the cache for the next run."""
+    import ernie_rws.solve as solve
+
+    monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(solve, "_SOLVERS", {})
+    assert main(["demo", "--out", str(tmp_path / "out")]) == 0
+    gait = load_gait(tmp_path / "out" / "wheel_gait.npz")
+    assert gait.success and gait.speed == pytest.approx(0.18, abs=1e-9)
+    html = (tmp_path / "out" / "wheel_gait.html").read_text()
+    assert "<html" in html.lower()  # its self-containment: tests/test_playback.py
+    assert len(list((tmp_path / "cache").glob("nlp_*.so"))) == 1

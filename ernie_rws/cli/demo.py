@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from .. import codegen
 from ..config import ProblemConfig
 from ..result import save_gait
 from .variants import describe_variants
@@ -37,4 +38,5 @@ def run(args) -> int:
     if write_html is not None:
         html = write_html([result], out / "wheel_gait.html", steps=4)
         print(f"playback saved to {html} (open it in a browser: file://{os.path.abspath(html)})")
+    codegen.finish_background()  # the next run finds the library in the cache
     return 0 if result.is_optimal() else 1
