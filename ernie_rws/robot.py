@@ -317,7 +317,7 @@ def robot_urdf(kind: str = "base", mass: float = 10.0, radius: float = WHEEL_RAD
     if kind not in ROBOT_KINDS:
         raise RobotDescriptionError("robot kind", kind, f"one of {list(ROBOT_KINDS)}")
     if kind == "base":
-        return BASE_URDF.read_text()
+        return load_description(BASE_URDF).text  # validated, as every variant is when it is built
     mass = _check_nonnegative("added mass [kg]", mass, "a finite mass >= 0 kg")
     if kind == WHEEL:
         radius = _check_nonnegative("wheel radius [m]", radius, "a finite radius > 0 m")
