@@ -22,11 +22,17 @@ demo: $(VENV)/.installed
 # the fast tier (at most 5 minutes on a fresh clone with 2 cores); test-slow: the slow tier; CI runs both.
 # Both run on one pytest-xdist worker per core, a test file to a worker (its module fixtures solve once).
 XDIST ?= -n auto --dist loadfile
+# The fast tier solves on CasADi's virtual machine (ERNIE_RWS_COMPILE=0; set it to 1 to compile): its small
+# problems never pay a compile back (measured: 449 against 739 s of CPU for the tier); the tests of the
+# compiled path compile explicitly, and the slow tier compiles as the studies do.
 test: $(VENV)/.installed-test
-	$(PY) -m pytest -m "not slow" $(XDIST) --durations=25
+	ERNIE_RWS_COMPILE=$${ERNIE_RWS_COMPILE:-0} $(PY) -m pytest -m "not slow" $(XDIST) --durations=25
 
-test-slow: $(VENV)/.installed-test  # its tests' default timeout is 1200 s (a hang guard: they share the cores)
-	$(PY) -m pytest -m slow $(XDIST) --timeout=1200 --durations=25
+# test-slow: its tests' default timeout is 1200 s (a hang guard: they share the cores). --no-loadscope-reorder
+# keeps the order of tests/conftest.py (the longest declared timeouts first), so the two quick reproductions
+# start at once, one on each worker; xdist's default reorder puts the files with the most tests first.
+test-slow: $(VENV)/.installed-test
+	$(PY) -m pytest -m slow $(XDIST) --no-loadscope-reorder --timeout=1200 --durations=25
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .

@@ -21,7 +21,11 @@ CASES: dict[str, ProblemConfig] = {
     "point_mass_optimal": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None),
     "wheel_optimal": ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=None),
     "point_mass_straight_knee": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None, knee_flex=0.0),
-    "point_mass_straight_knee_no_clearance": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None, knee_flex=0.0, clearance=False),
+    # at v* 0.18, not speed-free: speed-free on N = 20 it has a near-passive shuffle at the step-length bound
+    # (d_s 0.100 m, v* 0.075, c_et 0.0003, a stop torque of at most 0.087 N m), which on this machine IPOPT
+    # reached from the built-in seed; at v* 0.18 it walks (d_s 0.237 m) with the stop loaded to 2.8 N m
+    "point_mass_straight_knee_no_clearance": ProblemConfig(robot="point-mass", added_mass=10.0, speed=SPEED, knee_flex=0.0,
+                                                           clearance=False),
 }
 
 
