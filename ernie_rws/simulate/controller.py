@@ -63,12 +63,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import minimize
 
 from ..errors import ConfigError
 from ..model import ErnieModel
 from .reference import Reference, wheel_axle_inertia
 
 WHEEL_MODES = ("plan", "phase", "balance")
+CONTACT_LAWS = ("pinned", "landing", "cone")
 
 
 @dataclass(frozen=True)
@@ -87,6 +89,7 @@ class ControllerGains:
     kp [1/s^2], kd [1/s]: ydd = -kp y - kd yd (critically damped at 20 rad/s by default).
     k_wheel [1/s]: wheel-rate return to the plan. k_theta [rad/s^2 per m/s]: wheel feedback on the
     phase rate (``"phase"`` mode). k_balance, washout, wheel_rate_use: the ``"balance"`` mode.
+    contact, cone_mu, normal_min: the contact law (``CONTACT_LAWS``, see :meth:`WalkingController.compute`).
     """
 
     kp: float = 400.0
@@ -101,6 +104,11 @@ class ControllerGains:
     k_balance: float = 20.0  # [1/s] wheel-rate tracking of the balance target ("balance" mode)
     washout: float = 0.3  # [-] share of the momentum error moved into the balance mode's bias at each section
     wheel_rate_use: float = 0.8  # [-] share of the wheel's rate limit the balance target may use
+    contact: str = "pinned"  # one of CONTACT_LAWS: how the stance foot's contact force enters the torques
+    foot_damping: float = 0.0  # [1/s] the "landing" and "cone" laws bring the stance foot to rest: J a + Jdot v = -k J v
+    landing_window: float = 0.05  # [s] after a touchdown in which the "landing" law keeps the foot force in the cone
+    cone_mu: float = 0.6  # [-] friction coefficient the "cone" law keeps the commanded foot force within (plant: 0.9)
+    normal_min: float = 30.0  # [N] least normal force the "cone" law commands (the foot stays loaded)
 
 
 class WalkingController:
@@ -116,6 +124,8 @@ class WalkingController:
             raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
         self.robot, self.ref, self.limits = robot, reference, np.asarray(limits, dtype=float)
         self.gains = gains or ControllerGains()
+        if self.gains.contact not in CONTACT_LAWS:
+            raise ConfigError("ControllerGains.contact", self.gains.contact, f"one of {CONTACT_LAWS}")
         self.wheel_mode = wheel_mode
         if wheel_mode == "balance" and robot.has_wheel and balance is None:
             raise ConfigError("balance", None, "the nominal orbit's BalanceReference for wheel_mode 'balance'")
@@ -147,6 +157,9 @@ class WalkingController:
         self.push_int = 0.0  # [rad] its integral part (a state of the closed loop)
         self.momentum_bias = 0.0  # [kg m^2/s] the balance mode's washout (a state of the closed loop)
         self.knee_row = list(reference.output_index).index(robot.index("left_knee"))
+        self.foot_force = np.zeros(2)  # [N] the stance foot's force (x, z) the last torques need on the pinned model
+        self.cone_solves = 0  # control updates at which the "cone" law's constraints were active
+        self.since_touchdown = np.inf  # [s] time since the stance began (the walker sets it before each update)
 
     def start_step(self, q: np.ndarray, v: np.ndarray) -> None:
         """Post-impact correction (Westervelt et al. 2007, sec. 6.6): the outputs' error and its theta-slope
@@ -248,7 +261,12 @@ class WalkingController:
         Lam = np.linalg.inv(J @ MJ)
         Nproj = Minv - MJ @ Lam @ MJ.T
         A = Nproj @ self.B  # a = a0 + A u
-        a0 = -Nproj @ b - MJ @ (Lam @ jdv)
+        g = self.gains
+        # the foot's acceleration: -Jdot v on the pinned model; the other laws also stop a foot that still moves
+        # (the soft impact leaves the landing foot rebounding and skidding at 0.1-0.3 m/s for ~10 ms, measured)
+        constrained = g.contact == "cone" or (g.contact == "landing" and self.since_touchdown < g.landing_window)
+        foot_acc = jdv + g.foot_damping * (J @ v) if constrained else jdv
+        a0 = -Nproj @ b - MJ @ (Lam @ foot_acc)
 
         J_theta = -J[0].copy()
         J_theta[self.ix] += 1.0
@@ -257,7 +275,6 @@ class WalkingController:
         y = self.H @ q - hd
         yd = self.H @ v - dhd * thetad
         S = self.H - np.outer(dhd, J_theta)
-        g = self.gains
         rhs = -g.kp * y - g.kd * yd - S @ a0 - dhd * jdv[0] + ddhd * thetad**2
         rows, targets = [S @ A], [rhs]
         if self.iw is not None:
@@ -276,10 +293,42 @@ class WalkingController:
                     wd -= g.k_theta * (float(self.ref.theta_rate.value(theta)) - thetad)
             rows.append(A[self.iw][None, :])
             targets.append(np.array([wd - a0[self.iw]]))
-        u = np.linalg.solve(np.vstack(rows), np.concatenate(targets))
+        R, r = np.vstack(rows), np.concatenate(targets)
+        u = np.linalg.solve(R, r)
+        # the stance foot's force the pinned model needs for u: lam = lam0 + Lu u [N] (x, z; on the foot)
+        JM = MJ.T
+        Lu = -Lam @ JM @ self.B
+        lam0 = Lam @ (JM @ b - foot_acc)
+        if constrained and not self._admissible(u, lam0 + Lu @ u):
+            u = self._solve_cone(R, r, lam0, Lu, u)
         u = np.clip(u, -self.limits, self.limits)
+        self.foot_force = lam0 + Lu @ u
         u_ff = self.ref.torque.value(theta)  # held, not extrapolated
         return u, np.asarray(u_ff), theta
+
+    def _admissible(self, u: np.ndarray, lam: np.ndarray) -> bool:
+        """u within the torque limits and the foot force it needs within the law's cone, above its least load."""
+        g = self.gains
+        return bool(np.all(np.abs(u) <= self.limits) and lam[1] >= g.normal_min and abs(lam[0]) <= g.cone_mu * lam[1])
+
+    def _solve_cone(self, R: np.ndarray, r: np.ndarray, lam0: np.ndarray, Lu: np.ndarray, u0: np.ndarray) -> np.ndarray:
+        """The ``"cone"`` law: the torques closest to the output accelerations in least squares,
+        min |R u - r|^2 subject to |u| <= limits, lam_z >= normal_min and |lam_x| <= cone_mu lam_z with
+        lam = lam0 + Lu u (a contact-consistent inverse dynamics: the pinned foot is then a consistent
+        hypothesis, a unilateral contact with friction gives that force). SLSQP on the 4-5 torques; where
+        the cone cannot be met within the limits, its last iterate (the least violation it reached)."""
+        g = self.gains
+        G = np.vstack([Lu[1], Lu[1] * g.cone_mu - Lu[0], Lu[1] * g.cone_mu + Lu[0]])
+        h = np.array([lam0[1] - g.normal_min, g.cone_mu * lam0[1] - lam0[0], g.cone_mu * lam0[1] + lam0[0]])
+        scale = 1.0 / max(np.linalg.norm(r), 1.0)
+        RtR, Rtr = scale * R.T @ R, scale * R.T @ r
+        start = np.clip(u0, -self.limits, self.limits)
+        res = minimize(lambda u: 0.5 * u @ RtR @ u - Rtr @ u, start, jac=lambda u: RtR @ u - Rtr, method="SLSQP",
+                       bounds=list(zip(-self.limits, self.limits)),
+                       constraints=[{"type": "ineq", "fun": lambda u: G @ u + h, "jac": lambda u: G}],
+                       options={"maxiter": 50, "ftol": 1e-10})
+        self.cone_solves += 1
+        return res.x if np.all(np.isfinite(res.x)) else start
 
     def _momentum_error(self, qp: np.ndarray, v: np.ndarray, theta: float, w_plan: float) -> float:
         """E = L - L_b(theta) - I_w (pitchd + w_plan) [kg m^2/s] (see the module docstring); needs compute()'s

@@ -421,6 +421,7 @@ class Walker:
                     v_read[self.joint_coords] += self.rng.normal(0.0, self.rate_noise, len(self.joint_coords))
                 if self.since_touchdown - TOUCHDOWN_HOLD < impact_steps:  # from the first update; counted in steps (a time comparison flips with rounding)
                     self.controller.start_step(self.canonical(q), self.canonical(v_read))
+                self.controller.since_touchdown = self.since_touchdown * dt
                 uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
                 command = self.Pu @ uc if self.stance else uc
                 if record:
