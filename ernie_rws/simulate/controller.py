@@ -63,7 +63,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import minimize
+from scipy.optimize import lsq_linear, minimize
 
 from ..errors import ConfigError
 from ..model import ErnieModel
@@ -106,6 +106,10 @@ class ControllerGains:
     wheel_rate_use: float = 0.8  # [-] share of the wheel's rate limit the balance target may use
     contact: str = "pinned"  # one of CONTACT_LAWS: how the stance foot's contact force enters the torques
     foot_damping: float = 0.0  # [1/s] the "landing" and "cone" laws bring the stance foot to rest: J a + Jdot v = -k J v
+    foot_kp: float = 40000.0  # [1/s^2] "landing": a landing foot that MuJoCo has in the air is driven back to its touchdown point
+    foot_kd: float = 400.0  # [1/s] its damping
+    foot_weight: float = 100.0  # [-] weight of that foot task against the outputs' accelerations (m/s^2 against rad/s^2)
+    foot_press: float = 0.001  # [m] the foot task's target lies this far below the touchdown point (the foot presses down)
     landing_window: float = 0.05  # [s] after a touchdown in which the "landing" law keeps the foot force in the cone
     cone_mu: float = 0.6  # [-] friction coefficient the "cone" law keeps the commanded foot force within (plant: 0.9)
     normal_min: float = 30.0  # [N] least normal force the "cone" law commands (the foot stays loaded)
@@ -160,6 +164,9 @@ class WalkingController:
         self.foot_force = np.zeros(2)  # [N] the stance foot's force (x, z) the last torques need on the pinned model
         self.cone_solves = 0  # control updates at which the "cone" law's constraints were active
         self.since_touchdown = np.inf  # [s] time since the stance began (the walker sets it before each update)
+        self.foot_contact = True  # the plant has the stance foot in contact (the walker sets it before each update)
+        self.foot_target = np.zeros(2)  # [m] (x, z) of the stance foot's touchdown point (set by the walker)
+        self.free_foot_updates = 0  # control updates of the "landing" law with the stance foot in the air
 
     def start_step(self, q: np.ndarray, v: np.ndarray) -> None:
         """Post-impact correction (Westervelt et al. 2007, sec. 6.6): the outputs' error and its theta-slope
@@ -277,6 +284,7 @@ class WalkingController:
         S = self.H - np.outer(dhd, J_theta)
         rhs = -g.kp * y - g.kd * yd - S @ a0 - dhd * jdv[0] + ddhd * thetad**2
         rows, targets = [S @ A], [rhs]
+        accel_rows, accel_targets = [S], [rhs + S @ a0]  # the same tasks on the accelerations a: C a = c
         if self.iw is not None:
             w_plan, dw_plan, _ = self.ref.wheel_rate(theta)
             w_plan, dw_plan = float(w_plan), float(dw_plan)
@@ -293,7 +301,13 @@ class WalkingController:
                     wd -= g.k_theta * (float(self.ref.theta_rate.value(theta)) - thetad)
             rows.append(A[self.iw][None, :])
             targets.append(np.array([wd - a0[self.iw]]))
+            accel_rows.append(np.eye(len(v))[self.iw][None, :])
+            accel_targets.append(np.array([wd]))
         R, r = np.vstack(rows), np.concatenate(targets)
+        if constrained and not self.foot_contact:
+            u = self._free_foot(M, b, J, jdv, v, np.vstack(accel_rows), np.concatenate(accel_targets))
+            self.foot_force = np.zeros(2)
+            return u, np.asarray(self.ref.torque.value(theta)), theta
         u = np.linalg.solve(R, r)
         # the stance foot's force the pinned model needs for u: lam = lam0 + Lu u [N] (x, z; on the foot)
         JM = MJ.T
@@ -305,6 +319,25 @@ class WalkingController:
         self.foot_force = lam0 + Lu @ u
         u_ff = self.ref.torque.value(theta)  # held, not extrapolated
         return u, np.asarray(u_ff), theta
+
+    def _free_foot(self, M: np.ndarray, b: np.ndarray, J: np.ndarray, jdv: np.ndarray, v: np.ndarray, C: np.ndarray,
+                   c: np.ndarray) -> np.ndarray:
+        """The ``"landing"`` law while the plant has the landing foot in the air (it rebounds off the soft
+        contact, or skids): no contact force, M a + b = B u, and the torques within their limits that best
+        give, in weighted least squares, the foot's return to its touchdown point
+        (J a + Jdot v = kp (p* - p) - kd J v, p* ``foot_press`` below it) and the outputs' (and wheel's) tasks
+        C a = c, with a = af0 + Af u."""
+        g = self.gains
+        Minv = np.linalg.inv(M)
+        Af, af0 = Minv @ self.B, -Minv @ b
+        rows_out, target_out = C @ Af, c - C @ af0
+        p = self.data.oMf[self.foot].translation[[0, 2]]
+        target = self.foot_target - np.array([0.0, g.foot_press])
+        acc = g.foot_kp * (target - p) - g.foot_kd * (J @ v)
+        rows_f, target_f = g.foot_weight * (J @ Af), g.foot_weight * (acc - jdv - J @ af0)
+        res = lsq_linear(np.vstack([rows_f, rows_out]), np.concatenate([target_f, target_out]), bounds=(-self.limits, self.limits))
+        self.free_foot_updates += 1
+        return res.x
 
     def _admissible(self, u: np.ndarray, lam: np.ndarray) -> bool:
         """u within the torque limits and the foot force it needs within the law's cone, above its least load."""

@@ -225,6 +225,35 @@ def run_trial(case: Case, trial: Trial) -> Outcome:
                    stop_reason=log.stop_reason, wall_time=time.time() - t0)
 
 
+LANDING_WINDOW = 0.05  # [s] after the touchdown onto a disturbance in which landing_excursion looks at the foot
+
+
+def landing_excursion(case: Case, trial: Trial, window: float = LANDING_WINDOW) -> tuple[Outcome, float, float]:
+    """``run_trial`` of a step or rough trial, and the largest slip (travel along the ground from its touchdown
+    point) and lift (height above the ground) [m] of the landing foot in the first ``window`` [s] after the
+    touchdown that ends the disturbed half step, read at every control update (the impact's skid included)."""
+    walker = case.settled()
+    ctrl, seen = walker.controller, {"x0": None, "slip": 0.0, "lift": 0.0}
+    compute = ctrl.compute
+
+    def watched(q, v):
+        if walker.step == case.section.step + 1 and ctrl.since_touchdown <= window:
+            d, sim = walker.data, walker.sim
+            foot = d.xpos[sim.foot_bodies[walker.stance]]
+            if seen["x0"] is None:
+                seen["x0"] = float(walker.foot_x0)
+            seen["slip"] = max(seen["slip"], abs(float(foot[0]) - seen["x0"]))
+            seen["lift"] = max(seen["lift"], float(foot[2]) - sim.ground_at(float(foot[0]), d))
+        return compute(q, v)
+
+    ctrl.compute = watched
+    try:
+        outcome = run_trial(case, trial)
+    finally:
+        ctrl.compute = compute
+    return outcome, seen["slip"], seen["lift"]
+
+
 def _torso_mass(gait: GaitResult) -> float:
     """The torso's mass [kg] in the gait's URDF."""
     from ..model import build_model

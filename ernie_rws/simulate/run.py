@@ -293,6 +293,12 @@ class Walker:
     def progress(self) -> float:
         return self._progress(self.data.qpos)
 
+    def stance_contact(self) -> bool:
+        """The plant has the stance foot's sphere touching the ground (MuJoCo's contact list)."""
+        geom = self.sim.foot_geoms[self.stance]
+        d = self.data
+        return any((d.contact[i].geom1 == geom or d.contact[i].geom2 == geom) and d.contact[i].dist < 0 for i in range(d.ncon))
+
     def swing_contact(self) -> bool:
         geom = self.sim.foot_geoms[1 - self.stance]
         d = self.data
@@ -403,6 +409,7 @@ class Walker:
                 self.stance, self.step = 1 - self.stance, self.step + 1
                 self.step_t0, self.step_x0, self.since_touchdown = float(d.time), x, 0
                 self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
+                self.controller.foot_target = np.array([self.foot_x0, sim.ground_at(self.foot_x0, d)])
                 self.swing_lifted = False
                 self.section_seen = False
                 # the new stance's first torques one simulation step after the located touchdown (TOUCHDOWN_HOLD),
@@ -422,6 +429,7 @@ class Walker:
                 if self.since_touchdown - TOUCHDOWN_HOLD < impact_steps:  # from the first update; counted in steps (a time comparison flips with rounding)
                     self.controller.start_step(self.canonical(q), self.canonical(v_read))
                 self.controller.since_touchdown = self.since_touchdown * dt
+                self.controller.foot_contact = self.stance_contact()
                 uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
                 command = self.Pu @ uc if self.stance else uc
                 if record:
