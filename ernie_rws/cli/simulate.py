@@ -32,6 +32,10 @@ def register(sub) -> None:
                    help="--robustness: submit no new trial after S seconds (a re-run continues)")
     p.add_argument("--no-foot-falls", action="store_true",
                    help="--robustness: stance-foot slip and lift-off are not falls (the diagnostic; use another --store)")
+    p.add_argument("--contact", choices=("pinned", "landing", "cone"), default="pinned",
+                   help="the controller's contact law (ControllerGains.contact): the pinned foot (default), the landing law "
+                        "(the foot force kept in a friction cone and a free landing foot driven back for 50 ms after each "
+                        "touchdown), or the cone everywhere; --robustness: use another --store per law")
     p.add_argument("--floquet-dir", default=None, metavar="DIR",
                    help="--robustness: also the Floquet multipliers of every case, written to DIR/floquet.json")
     p.set_defaults(run=run)
@@ -65,7 +69,9 @@ def run(args) -> int:
                "max_floquet_modulus": None}
     if not reasons:
         pushes = () if args.push is None else (Push(args.push, min(10, args.steps // 2)),)
-        options = {"wheel_mode": args.wheel_mode}
+        from ..simulate.controller import ControllerGains
+
+        options = {"wheel_mode": args.wheel_mode, "gains": ControllerGains(contact=args.contact)}
         m, walker, log = simulate_gait(gait, args.steps, pushes=pushes, **options)
         if args.floquet and not m.fell:
             from ..simulate.stability import floquet_multipliers
@@ -126,8 +132,13 @@ def _robustness(args) -> int:
 
         plan = replace(plan, kinds=kinds)
     trials = reduced_trials(plan) if args.reduced else None
+    from ..simulate.controller import ControllerGains
+
+    options = {"gains": ControllerGains(contact=args.contact)} if args.contact != "pinned" else {}
+    if args.no_foot_falls:
+        options["foot_falls"] = False
     store = run_sweep(gaits, plan, args.store, workers=args.workers, time_limit=args.time_limit, trials=trials,
-                      walker_options={"foot_falls": False} if args.no_foot_falls else None)
+                      walker_options=options or None)
     if args.floquet_dir:
         from ..simulate.robustness_report import floquet_cases
 
