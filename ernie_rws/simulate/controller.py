@@ -52,6 +52,18 @@ The wheel robot's fifth row (its fifth motor) is one of ``WHEEL_MODES``:
   (``update_push_off``) therefore acts on -E / L_b in this mode, so that the deficit the wheel holds is
   made up by the stance knee. The wheel torque saturates at its limit like every other.
 
+The stance foot's contact (``ControllerGains.contact``, one of ``CONTACT_LAWS``):
+
+- ``"pinned"``: as above; the foot force lam = lam0 + L u that the torques need is not looked at. After a
+  perturbed impact (a step) it needs the foot to pull on the ground (-100 to -840 N, measured), and the
+  landing foot hops and skids;
+- ``"landing"``: for ``landing_window`` after each touchdown, torques whose needed force lies in a cone
+  (|lam_x| <= cone_mu lam_z, lam_z >= normal_min) within the torque limits, the closest in least squares
+  to the outputs' accelerations (``_solve_cone``); and, while the plant has the landing foot in the air
+  (the soft impact's rebound), the free model's torques that drive it back to its touchdown point
+  (``_free_foot``). Outside the window, ``"pinned"``;
+- ``"cone"``: the same everywhere.
+
 Every torque saturates at its Table I limit (``limits``). The plan's torques at the current phase
 are the feedforward against which the feedback effort is measured: computed torque does not use them,
 so a physically consistent plan shows as a small difference between the two.
