@@ -52,6 +52,18 @@ The wheel robot's fifth row (its fifth motor) is one of ``WHEEL_MODES``:
   (``update_push_off``) therefore acts on -E / L_b in this mode, so that the deficit the wheel holds is
   made up by the stance knee. The wheel torque saturates at its limit like every other.
 
+The stance foot's contact (``ControllerGains.contact``, one of ``CONTACT_LAWS``):
+
+- ``"pinned"``: as above; the foot force lam = lam0 + L u that the torques need is not looked at. After a
+  perturbed impact (a step) it needs the foot to pull on the ground (-100 to -840 N, measured), and the
+  landing foot hops and skids;
+- ``"landing"``: for ``landing_window`` after each touchdown, torques whose needed force lies in a cone
+  (|lam_x| <= cone_mu lam_z, lam_z >= normal_min) within the torque limits, the closest in least squares
+  to the outputs' accelerations (``_solve_cone``); and, while the plant has the landing foot in the air
+  (the soft impact's rebound), the free model's torques that drive it back to its touchdown point
+  (``_free_foot``). Outside the window, ``"pinned"``;
+- ``"cone"``: the same everywhere.
+
 Every torque saturates at its Table I limit (``limits``). The plan's torques at the current phase
 are the feedforward against which the feedback effort is measured: computed torque does not use them,
 so a physically consistent plan shows as a small difference between the two.
@@ -63,12 +75,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import lsq_linear, minimize
 
 from ..errors import ConfigError
 from ..model import ErnieModel
 from .reference import Reference, wheel_axle_inertia
 
 WHEEL_MODES = ("plan", "phase", "balance")
+CONTACT_LAWS = ("pinned", "landing", "cone")
 
 
 @dataclass(frozen=True)
@@ -87,6 +101,7 @@ class ControllerGains:
     kp [1/s^2], kd [1/s]: ydd = -kp y - kd yd (critically damped at 20 rad/s by default).
     k_wheel [1/s]: wheel-rate return to the plan. k_theta [rad/s^2 per m/s]: wheel feedback on the
     phase rate (``"phase"`` mode). k_balance, washout, wheel_rate_use: the ``"balance"`` mode.
+    contact, cone_mu, normal_min: the contact law (``CONTACT_LAWS``, see :meth:`WalkingController.compute`).
     """
 
     kp: float = 400.0
@@ -101,6 +116,15 @@ class ControllerGains:
     k_balance: float = 20.0  # [1/s] wheel-rate tracking of the balance target ("balance" mode)
     washout: float = 0.3  # [-] share of the momentum error moved into the balance mode's bias at each section
     wheel_rate_use: float = 0.8  # [-] share of the wheel's rate limit the balance target may use
+    contact: str = "pinned"  # one of CONTACT_LAWS: how the stance foot's contact force enters the torques
+    foot_damping: float = 0.0  # [1/s] the "landing" and "cone" laws bring the stance foot to rest: J a + Jdot v = -k J v
+    foot_kp: float = 40000.0  # [1/s^2] "landing": a landing foot that MuJoCo has in the air is driven back to its touchdown point
+    foot_kd: float = 400.0  # [1/s] its damping
+    foot_weight: float = 100.0  # [-] weight of that foot task against the outputs' accelerations (m/s^2 against rad/s^2)
+    foot_press: float = 0.001  # [m] the foot task's target lies this far below the touchdown point (the foot presses down)
+    landing_window: float = 0.05  # [s] after a touchdown in which the "landing" law keeps the foot force in the cone
+    cone_mu: float = 0.6  # [-] friction coefficient the "cone" law keeps the commanded foot force within (plant: 0.9)
+    normal_min: float = 30.0  # [N] least normal force the "cone" law commands (the foot stays loaded)
 
 
 class WalkingController:
@@ -116,6 +140,8 @@ class WalkingController:
             raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
         self.robot, self.ref, self.limits = robot, reference, np.asarray(limits, dtype=float)
         self.gains = gains or ControllerGains()
+        if self.gains.contact not in CONTACT_LAWS:
+            raise ConfigError("ControllerGains.contact", self.gains.contact, f"one of {CONTACT_LAWS}")
         self.wheel_mode = wheel_mode
         if wheel_mode == "balance" and robot.has_wheel and balance is None:
             raise ConfigError("balance", None, "the nominal orbit's BalanceReference for wheel_mode 'balance'")
@@ -147,6 +173,12 @@ class WalkingController:
         self.push_int = 0.0  # [rad] its integral part (a state of the closed loop)
         self.momentum_bias = 0.0  # [kg m^2/s] the balance mode's washout (a state of the closed loop)
         self.knee_row = list(reference.output_index).index(robot.index("left_knee"))
+        self.foot_force = np.zeros(2)  # [N] the stance foot's force (x, z) the last torques need on the pinned model
+        self.cone_solves = 0  # control updates at which the "cone" law's constraints were active
+        self.since_touchdown = np.inf  # [s] time since the stance began (the walker sets it before each update)
+        self.foot_contact = True  # the plant has the stance foot in contact (the walker sets it before each update)
+        self.foot_target = np.zeros(2)  # [m] (x, z) of the stance foot's touchdown point (set by the walker)
+        self.free_foot_updates = 0  # control updates of the "landing" law with the stance foot in the air
 
     def start_step(self, q: np.ndarray, v: np.ndarray) -> None:
         """Post-impact correction (Westervelt et al. 2007, sec. 6.6): the outputs' error and its theta-slope
@@ -248,7 +280,12 @@ class WalkingController:
         Lam = np.linalg.inv(J @ MJ)
         Nproj = Minv - MJ @ Lam @ MJ.T
         A = Nproj @ self.B  # a = a0 + A u
-        a0 = -Nproj @ b - MJ @ (Lam @ jdv)
+        g = self.gains
+        # the foot's acceleration: -Jdot v on the pinned model; the other laws also stop a foot that still moves
+        # (the soft impact leaves the landing foot rebounding and skidding at 0.1-0.3 m/s for ~10 ms, measured)
+        constrained = g.contact == "cone" or (g.contact == "landing" and self.since_touchdown < g.landing_window)
+        foot_acc = jdv + g.foot_damping * (J @ v) if constrained else jdv
+        a0 = -Nproj @ b - MJ @ (Lam @ foot_acc)
 
         J_theta = -J[0].copy()
         J_theta[self.ix] += 1.0
@@ -257,9 +294,9 @@ class WalkingController:
         y = self.H @ q - hd
         yd = self.H @ v - dhd * thetad
         S = self.H - np.outer(dhd, J_theta)
-        g = self.gains
         rhs = -g.kp * y - g.kd * yd - S @ a0 - dhd * jdv[0] + ddhd * thetad**2
         rows, targets = [S @ A], [rhs]
+        accel_rows, accel_targets = [S], [rhs + S @ a0]  # the same tasks on the accelerations a: C a = c
         if self.iw is not None:
             w_plan, dw_plan, _ = self.ref.wheel_rate(theta)
             w_plan, dw_plan = float(w_plan), float(dw_plan)
@@ -276,10 +313,67 @@ class WalkingController:
                     wd -= g.k_theta * (float(self.ref.theta_rate.value(theta)) - thetad)
             rows.append(A[self.iw][None, :])
             targets.append(np.array([wd - a0[self.iw]]))
-        u = np.linalg.solve(np.vstack(rows), np.concatenate(targets))
+            accel_rows.append(np.eye(len(v))[self.iw][None, :])
+            accel_targets.append(np.array([wd]))
+        R, r = np.vstack(rows), np.concatenate(targets)
+        if constrained and not self.foot_contact:
+            u = self._free_foot(M, b, J, jdv, v, np.vstack(accel_rows), np.concatenate(accel_targets))
+            self.foot_force = np.zeros(2)
+            return u, np.asarray(self.ref.torque.value(theta)), theta
+        u = np.linalg.solve(R, r)
+        # the stance foot's force the pinned model needs for u: lam = lam0 + Lu u [N] (x, z; on the foot)
+        JM = MJ.T
+        Lu = -Lam @ JM @ self.B
+        lam0 = Lam @ (JM @ b - foot_acc)
+        if constrained and not self._admissible(u, lam0 + Lu @ u):
+            u = self._solve_cone(R, r, lam0, Lu, u)
         u = np.clip(u, -self.limits, self.limits)
+        self.foot_force = lam0 + Lu @ u
         u_ff = self.ref.torque.value(theta)  # held, not extrapolated
         return u, np.asarray(u_ff), theta
+
+    def _free_foot(self, M: np.ndarray, b: np.ndarray, J: np.ndarray, jdv: np.ndarray, v: np.ndarray, C: np.ndarray,
+                   c: np.ndarray) -> np.ndarray:
+        """The ``"landing"`` law while the plant has the landing foot in the air (it rebounds off the soft
+        contact, or skids): no contact force, M a + b = B u, and the torques within their limits that best
+        give, in weighted least squares, the foot's return to its touchdown point
+        (J a + Jdot v = kp (p* - p) - kd J v, p* ``foot_press`` below it) and the outputs' (and wheel's) tasks
+        C a = c, with a = af0 + Af u."""
+        g = self.gains
+        Minv = np.linalg.inv(M)
+        Af, af0 = Minv @ self.B, -Minv @ b
+        rows_out, target_out = C @ Af, c - C @ af0
+        p = self.data.oMf[self.foot].translation[[0, 2]]
+        target = self.foot_target - np.array([0.0, g.foot_press])
+        acc = g.foot_kp * (target - p) - g.foot_kd * (J @ v)
+        rows_f, target_f = g.foot_weight * (J @ Af), g.foot_weight * (acc - jdv - J @ af0)
+        res = lsq_linear(np.vstack([rows_f, rows_out]), np.concatenate([target_f, target_out]), bounds=(-self.limits, self.limits))
+        self.free_foot_updates += 1
+        return res.x
+
+    def _admissible(self, u: np.ndarray, lam: np.ndarray) -> bool:
+        """u within the torque limits and the foot force it needs within the law's cone, above its least load."""
+        g = self.gains
+        return bool(np.all(np.abs(u) <= self.limits) and lam[1] >= g.normal_min and abs(lam[0]) <= g.cone_mu * lam[1])
+
+    def _solve_cone(self, R: np.ndarray, r: np.ndarray, lam0: np.ndarray, Lu: np.ndarray, u0: np.ndarray) -> np.ndarray:
+        """The ``"cone"`` law: the torques closest to the output accelerations in least squares,
+        min |R u - r|^2 subject to |u| <= limits, lam_z >= normal_min and |lam_x| <= cone_mu lam_z with
+        lam = lam0 + Lu u (a contact-consistent inverse dynamics: the pinned foot is then a consistent
+        hypothesis, a unilateral contact with friction gives that force). SLSQP on the 4-5 torques; where
+        the cone cannot be met within the limits, its last iterate (the least violation it reached)."""
+        g = self.gains
+        G = np.vstack([Lu[1], Lu[1] * g.cone_mu - Lu[0], Lu[1] * g.cone_mu + Lu[0]])
+        h = np.array([lam0[1] - g.normal_min, g.cone_mu * lam0[1] - lam0[0], g.cone_mu * lam0[1] + lam0[0]])
+        scale = 1.0 / max(np.linalg.norm(r), 1.0)
+        RtR, Rtr = scale * R.T @ R, scale * R.T @ r
+        start = np.clip(u0, -self.limits, self.limits)
+        res = minimize(lambda u: 0.5 * u @ RtR @ u - Rtr @ u, start, jac=lambda u: RtR @ u - Rtr, method="SLSQP",
+                       bounds=list(zip(-self.limits, self.limits)),
+                       constraints=[{"type": "ineq", "fun": lambda u: G @ u + h, "jac": lambda u: G}],
+                       options={"maxiter": 50, "ftol": 1e-10})
+        self.cone_solves += 1
+        return res.x if np.all(np.isfinite(res.x)) else start
 
     def _momentum_error(self, qp: np.ndarray, v: np.ndarray, theta: float, w_plan: float) -> float:
         """E = L - L_b(theta) - I_w (pitchd + w_plan) [kg m^2/s] (see the module docstring); needs compute()'s
