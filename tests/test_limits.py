@@ -173,7 +173,7 @@ def test_limits_report_names_every_case_and_the_quick_plan_is_small(tmp_path):
     """The quick plan is the point mass and one wheel at N = 30; the section has a row per case and a figure."""
     plan = limits_plan(quick=True)
     assert [c.config.N for c in plan.cases] == [30, 30] and plan.cases[1].baseline == plan.cases[0].config
-    assert len(limits_plan().cases) == 4 and all(c.config.speed is None for c in limits_plan().cases)
+    assert len(limits_plan().cases) == 8 and all(c.config.speed is None for c in limits_plan().cases)
     solve = ThresholdSolve(1.4)
     limits = [feasibility_limit(_template(), 1.0, 2.0, tol=0.2, store=tmp_path, solve=solve, label="pm")]
     text = limits_section(tmp_path, limits, figure="limits.png")
@@ -200,3 +200,117 @@ def test_binding_constraints_of_a_real_long_step_name_known_groups_and_some_are_
     assert any(b.limit and b.active > 0 for b in bindings)
     assert all(math.isfinite(b.weight) and b.weight >= 0 for b in bindings)
     assert binding_summary(bindings) != "none active"
+
+
+# -- the elastic verdict in the bisection ---------------------------------------------------------
+
+
+class ThresholdElastic:
+    """An elastic verdict: the constraints can be met iff d_s/l <= threshold; a seed labelled in ``bad``
+    ends in an elastic local optimum above tolerance wherever it starts (the wrong verdict of one seed);
+    ``unconverged``: labels whose elastic solve stops unconverged. Counts the calls per step."""
+
+    def __init__(self, threshold: float, bad: tuple[str, ...] = (), unconverged: tuple[str, ...] = ()):
+        self.threshold, self.bad, self.unconverged = threshold, bad, unconverged
+        self.calls: dict[float, list[str]] = {}
+
+    def __call__(self, config, seed=None, label="built-in"):
+        from ernie_rws.studies.elastic import ElasticVerdict
+
+        self.calls.setdefault(config.step_length, []).append(label)
+        base = label.split(":")[0]
+        ok = config.step_length <= self.threshold and base not in self.bad
+        status = "Maximum_Iterations_Exceeded" if base in self.unconverged else "Solve_Succeeded"
+        violation = 1e-7 if ok else 0.3
+        return ElasticVerdict(config, label, violation, status, 50, 0.1, () if ok else (("fixed step length", 0.3),),
+                              cpu_seconds=0.1)
+
+
+class CountingSolve:
+    """The energy problem: converges iff d_s/l <= threshold (from any seed); counts the calls per step."""
+
+    def __init__(self, threshold: float):
+        self.threshold = threshold
+        self.calls: dict[float, int] = {}
+
+    def __call__(self, config, seed=None):
+        self.calls[config.step_length] = self.calls.get(config.step_length, 0) + 1
+        return make_result(config, success=config.step_length <= self.threshold)
+
+
+def test_the_elastic_verdict_decides_an_infeasible_trial_without_solving_the_energy_problem(tmp_path):
+    """With the elastic verdict a trial above the threshold is infeasible after one elastic solve per seed and
+    no energy solve; a feasible trial runs the energy problem from the first seed the elastic problem accepts;
+    the stored replay gives the same verdicts."""
+    from ernie_rws.studies.limits import ELASTIC_INFEASIBLE, INFEASIBLE, SOLVED
+
+    solve, elastic, store = CountingSolve(1.63), ThresholdElastic(1.63), ResultStore(tmp_path)
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=solve, elastic=elastic)
+    assert lim.last_feasible <= 1.63 < lim.first_infeasible and lim.first_infeasible - lim.last_feasible <= 0.05
+    assert lim.settled
+    for t in lim.trials:
+        if t.step <= 1.63:
+            assert t.verdict == SOLVED and solve.calls[t.step] == 1 and len(elastic.calls[t.step]) == 1
+        else:
+            assert t.verdict == INFEASIBLE and t.step not in solve.calls
+            assert elastic.calls[t.step] == [s.split("|", 1)[1] for s in t.seeds] == ["nearest:" + s.split(":")[1]
+                                                                               for s in t.seeds[:1]] + ["built-in"]
+            assert len(elastic.calls[t.step]) == 2 and all(v > 1e-4 and conv for _, v, conv, _ in t.elastic)
+            assert store.record(lim.trial_config(t.step))["status"] == ELASTIC_INFEASIBLE
+    again = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=None)
+    assert [(t.step, t.verdict, t.elastic) for t in again.trials] == [(t.step, t.verdict, t.elastic) for t in lim.trials]
+
+
+def test_one_seed_in_a_bad_elastic_basin_does_not_make_a_feasible_step_infeasible(tmp_path):
+    """The built-in seed's elastic optimum stays above tolerance everywhere (the wrong verdict at d_s/l 1.3 of
+    issue 20); the nearest optimum's does not, so every step up to the threshold is still found feasible."""
+    from ernie_rws.studies.limits import SOLVED
+
+    elastic = ThresholdElastic(1.63, bad=("built-in",))
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=tmp_path, solve=CountingSolve(1.63), elastic=elastic)
+    # d_s/l 1.0 has only the built-in seed: its bad verdict alone refuses it, the bisection reports no feasible step
+    assert lim.last_feasible is None and lim.first_infeasible == 1.0
+    store = ResultStore(tmp_path / "two")
+    store.put(make_result(_template().replace(step_length=1.0)), attempts=[{"seed": "fig7", "success": True}])
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=CountingSolve(1.63), elastic=elastic,
+                            neighbours=(1.0,))
+    assert lim.last_feasible <= 1.63 < lim.first_infeasible
+    assert all(t.verdict == SOLVED for t in lim.trials if t.step <= 1.63)
+
+
+def test_an_unconverged_elastic_solve_or_a_failing_energy_problem_leaves_a_trial_undecided(tmp_path):
+    """An elastic solve that stops unconverged proves nothing, and a feasible elastic point from which the energy
+    problem does not converge decides nothing: the trial is undecided, counted as not feasible, and the report
+    says so."""
+    from ernie_rws.studies.limits import UNDECIDED, UNDECIDED_STATUS
+
+    store = ResultStore(tmp_path)
+    # the energy problem fails above 1.3, the elastic problem is feasible up to 1.63 and unconverged from the built-in seed
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=CountingSolve(1.3),
+                            elastic=ThresholdElastic(1.63, unconverged=("built-in",)))
+    assert not lim.settled
+    undecided = [t for t in lim.trials if t.verdict == UNDECIDED]
+    assert undecided and all(t.step > 1.3 for t in undecided)
+    assert all(store.record(lim.trial_config(t.step))["status"] == UNDECIDED_STATUS for t in undecided)
+    assert lim.last_feasible <= 1.3 < lim.first_infeasible
+    assert not lim.trial_at(lim.first_infeasible).decided and "(undecided)" in limits_section(store, [lim])
+
+
+def test_the_limit_study_and_the_reproduction_use_the_elastic_verdict(tmp_path):
+    """run_limits judges trials by the elastic verdict unless told otherwise, and the full plan covers the point
+    mass and the three wheels under both rate rules."""
+    import inspect
+
+    from ernie_rws.config import RATE_RULES
+    from ernie_rws.studies import reproduce
+    from ernie_rws.studies.limits import LimitCase, LimitPlan, default_elastic, run_limits
+
+    assert inspect.signature(run_limits).parameters["elastic"].default is default_elastic
+    assert "elastic=default_elastic if solve is None" in inspect.getsource(reproduce.run_passes)
+    full = limits_plan()
+    assert len(full.cases) == 8 and {c.config.rate_rule for c in full.cases} == set(RATE_RULES)
+    assert all(c.baseline.rate_rule == c.config.rate_rule for c in full.cases if c.baseline is not None)
+    elastic = ThresholdElastic(1.4)
+    plan = LimitPlan((LimitCase(_template()),), 1.0, 2.0, 0.25)
+    (lim,) = run_limits(plan, tmp_path, solve=CountingSolve(1.4), elastic=elastic)
+    assert elastic.calls and all(t.elastic for t in lim.trials)

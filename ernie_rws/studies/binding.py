@@ -8,6 +8,7 @@ feasible gait of each bisection of :mod:`~ernie_rws.studies.limits`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,7 +19,9 @@ from ..robot import WHEEL
 from ..solve import build_solver, solve_gait
 from ..transcription import CONTACT_NAMES
 from .continuation import Solve
-from .limits import FeasibilityLimit
+
+if TYPE_CHECKING:  # limits imports the elastic verdict, which names its groups from here
+    from .limits import FeasibilityLimit
 
 # readable names of the constraint groups of g (Transcription.groups), equalities marked
 GROUP_NAMES = {

@@ -12,14 +12,15 @@ name the constraints that make it so.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from .. import codegen
 from ..config import FINAL_EPS_MARGIN, ProblemConfig
 from ..result import GaitResult
-from ..seed import Seed, pendulum_seed, seed_from_result
+from ..seed import FEASIBLE, Seed, pendulum_seed, seed_from_result
 from ..solve import GaitSolver, build_solver
 from ..transcription import Transcription
 from .binding import GROUP_NAMES
@@ -33,7 +34,8 @@ VIOLATION_TOL = 1e-4
 ELASTIC_IPOPT = {"mu_strategy": "adaptive", "mu_init": 1e-6, "warm_start_init_point": "yes", "bound_push": 1e-9,
                  "bound_frac": 1e-9, "slack_bound_push": 1e-9, "slack_bound_frac": 1e-9, "nlp_scaling_method": "none",
                  "max_iter": 1000, "max_cpu_time": 300.0}  # [s] CPU time per verdict
-_ELASTIC: dict[int, ca.Function] = {}  # the elastic IPOPT instance of each transcription (by id)
+_ELASTIC: dict[tuple[int, bool], ca.Function] = {}  # the elastic IPOPT instance of each transcription (by id), compiled or not
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
@@ -41,7 +43,9 @@ class ElasticVerdict:
     """The elastic problem of one configuration from one seed.
 
     violation: the optimal l1 violation; worst: ``(constraint group, its l1 violation)`` of the groups
-    still violated, largest first; status and iterations: IPOPT's; seconds: wall time of the solve [s].
+    still violated, largest first; status and iterations: IPOPT's; seconds: wall time of the solve [s];
+    cpu_seconds: its CPU time (this process) [s], the solver's build and compile left out.
+    point: the elastic optimum as a seed (``start="feasible"``: it meets the constraints to ``tol``).
     """
 
     config: ProblemConfig
@@ -52,34 +56,64 @@ class ElasticVerdict:
     seconds: float
     worst: tuple[tuple[str, float], ...]
     tol: float = VIOLATION_TOL
+    cpu_seconds: float = 0.0
+    point: Seed | None = field(default=None, repr=False, compare=False)
 
     @property
     def feasible(self) -> bool:
-        """Whether the constraints can be met (to ``tol``) from this seed's basin."""
-        return self.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and self.violation <= self.tol
+        """Whether the constraints can be met (to ``tol``) from this seed's basin: a violation within ``tol``
+        proves it whatever IPOPT's status (the point is there)."""
+        return self.violation <= self.tol
 
     @property
     def converged(self) -> bool:
         """Whether IPOPT found the elastic optimum (only then does a violation above ``tol`` prove anything)."""
-        return self.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        return self.status in CONVERGED
+
+    @property
+    def infeasible(self) -> bool:
+        """Whether this seed's elastic optimum proves the constraints unmet: converged, violation above ``tol``."""
+        return self.converged and not self.feasible
+
+    def record(self) -> dict:
+        """The verdict as a stored attempt (:func:`~ernie_rws.studies.records.attempt_record`'s fields and the elastic ones)."""
+        return {"seed": f"elastic|{self.seed}", "success": self.feasible, "status": self.status,
+                "cost_of_transport": None, "iterations": self.iterations, "solve_time_s": self.seconds,
+                "cpu_time_s": self.cpu_seconds, "elastic": True, "violation": self.violation,
+                "worst": [list(w) for w in self.worst]}
 
 
-def elastic_solver(solver: GaitSolver) -> ca.Function:
-    """The elastic problem's IPOPT instance for ``solver``'s transcription (built on first use)."""
+def elastic_nlp(solver: GaitSolver) -> dict:
+    """The elastic problem of ``solver``'s transcription: x, then s+ and s- (one each per row of g)."""
     tr = solver.transcription
-    if id(tr) not in _ELASTIC:
-        x, p, g = tr.nlp["x"], tr.nlp["p"], tr.nlp["g"]
-        n = g.shape[0]
-        sp, sm = ca.MX.sym("s_plus", n), ca.MX.sym("s_minus", n)
-        nlp = {"x": ca.vertcat(x, sp, sm), "p": p, "f": ca.sum1(sp + sm), "g": g - sp + sm}
+    x, p, g = tr.nlp["x"], tr.nlp["p"], tr.nlp["g"]
+    n = g.shape[0]
+    sp, sm = ca.MX.sym("s_plus", n), ca.MX.sym("s_minus", n)
+    return {"x": ca.vertcat(x, sp, sm), "p": p, "f": ca.sum1(sp + sm), "g": g - sp + sm}
+
+
+def elastic_solver(solver: GaitSolver, compiled: bool | None = None) -> ca.Function:
+    """The elastic problem's IPOPT instance for ``solver``'s transcription (built on first use).
+
+    ``compiled``: its functions from a compiled library (:mod:`ernie_rws.codegen`, cached on disk like the
+    gait NLP's; compiled here on first use) or CasADi's virtual machine; None: compiled where a C compiler is.
+    """
+    compiled = codegen.enabled() if compiled is None else compiled
+    tr = solver.transcription
+    if (id(tr), compiled) not in _ELASTIC:
+        nlp = elastic_nlp(solver)
         opts = {"ipopt": {**solver.config.ipopt_options(), **ELASTIC_IPOPT}, "print_time": False}
-        _ELASTIC[id(tr)] = ca.nlpsol("ernie_elastic", "ipopt", nlp, opts)
-    return _ELASTIC[id(tr)]
+        source = codegen.compiled_library(nlp) if compiled else nlp
+        _ELASTIC[id(tr), compiled] = ca.nlpsol("ernie_elastic", "ipopt", source, opts)
+    return _ELASTIC[id(tr), compiled]
 
 
 def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None, label: str = "built-in",
-                    tol: float = VIOLATION_TOL) -> ElasticVerdict:
-    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed)."""
+                    tol: float = VIOLATION_TOL, compiled: bool | None = None) -> ElasticVerdict:
+    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed).
+
+    ``compiled``: see :func:`elastic_solver` (the same iterates either way, the library about 5x faster).
+    """
     solver = build_solver(config, compiled=False)
     tr = solver.transcription
     guess = pendulum_seed(config, solver.robot) if seed is None else (
@@ -89,15 +123,20 @@ def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None
     g0 = np.asarray(tr.functions["g"](x0, p)).ravel()
     sp0, sm0 = np.maximum(g0 - tr.ubg, 0.0), np.maximum(tr.lbg - g0, 0.0)
     n = len(g0)
-    ipopt = elastic_solver(solver)
-    t0 = time.perf_counter()
+    ipopt = elastic_solver(solver, compiled)
+    t0, c0 = time.perf_counter(), time.process_time()
     sol = ipopt(x0=np.concatenate([x0, sp0, sm0]), p=p, lbg=tr.lbg, ubg=tr.ubg,
                 lbx=np.concatenate([tr.lbx, np.zeros(2 * n)]), ubx=np.concatenate([tr.ubx, np.full(2 * n, np.inf)]))
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     stats = ipopt.stats()
     x = np.asarray(sol["x"]).ravel()[: len(x0)]
-    return ElasticVerdict(config, label, _violation(tr, x, p), stats.get("return_status", "unknown"),
-                          int(stats.get("iter_count", 0)), seconds, _worst_groups(tr, x, p), tol)
+    violation = _violation(tr, x, p)
+    point = None
+    if np.all(np.isfinite(x)):
+        d = tr.unpack(x)
+        point = Seed(d["q"], d["v"], d["u"], d["lam"], float(d["h"]), f"elastic|{label}", FEASIBLE)
+    return ElasticVerdict(config, label, violation, stats.get("return_status", "unknown"),
+                          int(stats.get("iter_count", 0)), seconds, _worst_groups(tr, x, p), tol, cpu, point)
 
 
 def _row_violations(tr: Transcription, x: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -6,6 +6,15 @@ found so far (a warm start), the built-in seed, for a wheel the point-mass optim
 an idling wheel and the wheel-kick seeds - and is declared infeasible only when every seed fails.
 Every attempt goes into the results store (a re-run reads the stored verdicts and solves nothing).
 
+With an elastic verdict (:mod:`~ernie_rws.studies.elastic`, the default of :func:`run_limits`) a seed
+is first judged by the l1 elastic problem: a trial is *infeasible* when the elastic optimum from every
+seed converges with a violation above its tolerance (then no energy problem is solved at all, instead
+of 3000-5000 iterations of IPOPT wandering per seed); it is *feasible* when the energy problem
+converges from some seed whose elastic optimum met the constraints (from that seed, else from the
+elastic optimum itself as a feasible start). A trial that is neither - an elastic solve that did not
+converge, or a feasible elastic point from which the energy problem did not converge - is *undecided*:
+the bisection treats it as not feasible (its limit is then a lower bound) and the report says so.
+
 :func:`~ernie_rws.studies.binding.binding_constraints` names the constraint groups that hold the last
 feasible gait back; the section and the figure are in :mod:`~ernie_rws.studies.report` and
 :mod:`~ernie_rws.studies.figures`.
@@ -17,12 +26,13 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ..config import ProblemConfig
+from ..config import RATE_RULES, ProblemConfig
 from ..errors import ConfigError
 from ..model import LEG_LENGTH
 from ..result import GaitResult
 from ..solve import solve_gait
 from .continuation import Solve, solve_best
+from .elastic import ElasticVerdict, elastic_verdict
 from .paper import QUICK_N, REGENS, case_label, fig7, point_mass, wheel
 from .seeds import SeedKind, idle_wheel_seed, seed_label, wheel_seeds
 from .store import ResultStore
@@ -33,6 +43,12 @@ LO, HI = 1.0, math.inf
 QUICK_HI = 1.5  # [-] quick mode (CI): one trial above the quick Fig. 7's 1.25
 TOL, QUICK_TOL = 0.05, 0.25  # [-] width of the final bracket in d_s / l
 FIG7_END = 1.3  # [-] the last step of Fig. 7
+# how a trial was decided: a converged energy problem; every seed's elastic optimum above tolerance (or,
+# without an elastic verdict, every seed's energy problem failed); neither
+SOLVED, INFEASIBLE, UNDECIDED = "solved", "infeasible", "undecided"
+ELASTIC_INFEASIBLE = "Elastic_Infeasible"  # the record status of a trial the elastic verdict refused
+UNDECIDED_STATUS = "Undecided"  # the record status of an undecided trial
+Elastic = Callable[..., ElasticVerdict]  # elastic(config, seed, label) -> ElasticVerdict
 
 
 @dataclass(frozen=True)
@@ -40,7 +56,10 @@ class Trial:
     """One trial step of the bisection.
 
     step: d_s / l [-]; feasible: some seed converged; seeds and statuses: every attempt's seed label
-    and IPOPT status, in the order tried; cost_of_transport: c_et of the best converged attempt [-].
+    and IPOPT status, in the order tried (an elastic verdict's label starts ``elastic|``);
+    cost_of_transport: c_et of the best converged attempt [-]; verdict: :data:`SOLVED`,
+    :data:`INFEASIBLE` or :data:`UNDECIDED`; elastic: ``(seed, violation, converged, CPU s)`` of each
+    elastic verdict.
     """
 
     step: float
@@ -48,6 +67,12 @@ class Trial:
     seeds: tuple[str, ...]
     statuses: tuple[str, ...]
     cost_of_transport: float | None = None
+    verdict: str = ""
+    elastic: tuple[tuple[str, float, bool, float], ...] = ()
+
+    @property
+    def decided(self) -> bool:
+        return self.verdict != UNDECIDED
 
 
 @dataclass(frozen=True)
@@ -76,6 +101,14 @@ class FeasibilityLimit:
     @property
     def bound_reached(self) -> bool:
         return self.last_feasible is not None and self.first_infeasible is None
+
+    @property
+    def settled(self) -> bool:
+        """Whether every trial was decided (an undecided trial makes ``last_feasible`` a lower bound only)."""
+        return self.complete and all(t.decided for t in self.trials)
+
+    def trial_at(self, step: float) -> Trial | None:
+        return next((t for t in self.trials if t.step == step), None)
 
 
 def step_config(config: ProblemConfig, step: float) -> ProblemConfig:
@@ -125,15 +158,24 @@ def _stored_trial(store: ResultStore, config: ProblemConfig, step: float) -> tup
         return None
     attempts = record.get("attempts", [])
     result = store.get(config) if record["success"] else None
-    return Trial(step, bool(record["success"]), tuple(str(a.get("seed")) for a in attempts),
+    verdict = SOLVED if record["success"] else (UNDECIDED if record["status"] == UNDECIDED_STATUS else INFEASIBLE)
+    return _trial(step, attempts, result, verdict), result
+
+
+def _trial(step: float, attempts: list[dict], best: GaitResult | None, verdict: str) -> Trial:
+    elastic = tuple((str(a["seed"]).split("|", 1)[-1], float(a.get("violation", math.nan)),
+                     str(a.get("status")) in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
+                     float(a.get("cpu_time_s", math.nan))) for a in attempts if a.get("elastic"))
+    return Trial(step, best is not None, tuple(str(a.get("seed")) for a in attempts),
                  tuple(str(a.get("status")) for a in attempts),
-                 None if result is None else float(result.cost_of_transport)), result
+                 None if best is None else float(best.cost_of_transport), verdict, elastic)
 
 
 def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, tol: float = TOL,
                       store: ResultStore | str, solve: Solve | None = None, label: str = "",
                       baseline: ProblemConfig | None = None, neighbours: tuple[float, ...] = (),
-                      seeds: Callable[..., list] | None = None, all_seeds: bool = False) -> FeasibilityLimit:
+                      seeds: Callable[..., list] | None = None, all_seeds: bool = False,
+                      elastic: Elastic | None = None) -> FeasibilityLimit:
     """Bisect on d_s / l in [lo, hi] for the longest feasible step of ``config`` (speed free).
 
     ``hi`` is capped at ``config.step_max / l`` (Table I's 2.0 m bound). ``lo`` is tried first, then
@@ -146,6 +188,9 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
     keys) join the trials' optima as candidates for the nearest-optimum seed.
     ``solve(config, seed=...)``: the optimiser (default :func:`~ernie_rws.solve.solve_gait`); None
     reads the stored trials only, and stops (``complete=False``) at the first that is missing.
+    ``elastic(config, seed, label)``: an elastic verdict (e.g. :func:`~ernie_rws.studies.elastic.elastic_verdict`)
+    that judges each seed before its energy problem is solved (see the module's docstring); None: the
+    energy problem from every seed decides alone.
     """
     if not (isinstance(tol, (int, float)) and tol > 0):
         raise ConfigError("tol", tol, "a bracket width in d_s / l > 0")
@@ -154,7 +199,7 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
     if not (0.0 < lo < hi):
         raise ConfigError("lo/hi", (lo, hi), f"0 < lo < hi (hi capped at step_max / l = {cap:.4g})")
     store = store if isinstance(store, ResultStore) else ResultStore(store)
-    bisection = _Bisection(config, store, solve, baseline, neighbours, seeds or trial_seeds, all_seeds)
+    bisection = _Bisection(config, store, solve, baseline, neighbours, seeds or trial_seeds, all_seeds, elastic)
     return bisection.run(lo, hi, float(tol), label or config.robot, cap)
 
 
@@ -162,9 +207,10 @@ class _Bisection:
     """The state of one :func:`feasibility_limit`: the trials so far and the feasible optima by step."""
 
     def __init__(self, config: ProblemConfig, store: ResultStore, solve: Solve | None, baseline: ProblemConfig | None,
-                 neighbours: tuple[float, ...], seeds: Callable[..., list], all_seeds: bool):
+                 neighbours: tuple[float, ...], seeds: Callable[..., list], all_seeds: bool,
+                 elastic: Elastic | None = None):
         self.config, self.store, self.solve, self.baseline = config, store, solve, baseline
-        self.neighbours, self.seeds, self.all_seeds = neighbours, seeds, all_seeds
+        self.neighbours, self.seeds, self.all_seeds, self.elastic = neighbours, seeds, all_seeds, elastic
         self.trials: list[Trial] = []
         self.feasible: dict[float, GaitResult] = {}
         for step in neighbours:
@@ -216,17 +262,52 @@ class _Bisection:
     def _solve_trial(self, cfg: ProblemConfig, step: float) -> tuple[Trial, GaitResult | None]:
         """Every seed until one converges (``all_seeds``: every seed, keeping the cheapest), stored."""
         base = _baseline_optimum(self.store, self.baseline, step, (*self.neighbours, *(t.step for t in self.trials)))
+        seeds = self.seeds(cfg, _nearest(self.feasible, step), base)
+        if self.elastic is not None:
+            return self._elastic_trial(cfg, step, seeds)
         attempts: list[dict] = []
-        found = solve_best(cfg, self.seeds(cfg, _nearest(self.feasible, step), base), self.solve, attempts,
-                           first_success=not self.all_seeds)
+        found = solve_best(cfg, seeds, self.solve, attempts, first_success=not self.all_seeds)
         best, last = found.best, found.last
         if best is not None:
             self.store.put(best, attempts=attempts)
         else:
             self.store.put_infeasible(cfg, last.status if last is not None else "no attempt", last_iterate=last,
                                       attempts=attempts)
-        return Trial(step, best is not None, tuple(a["seed"] for a in attempts), tuple(a["status"] for a in attempts),
-                     None if best is None else float(best.cost_of_transport)), best
+        return _trial(step, attempts, best, SOLVED if best is not None else INFEASIBLE), best
+
+    def _elastic_trial(self, cfg: ProblemConfig, step: float, seeds: list[tuple[str, object]]
+                       ) -> tuple[Trial, GaitResult | None]:
+        """Each seed's elastic verdict, in order; from a seed whose elastic optimum meets the constraints,
+        the energy problem (from the seed, then from the elastic optimum as a feasible start) until one
+        converges (``all_seeds``: every seed, keeping the cheapest); stored with every attempt."""
+        attempts: list[dict] = []
+        best = last = None
+        proved = 0  # seeds whose elastic optimum converged above tolerance
+        for label, seed in seeds:
+            verdict = self.elastic(cfg, seed, label)
+            attempts.append(verdict.record())
+            if verdict.infeasible:
+                proved += 1
+            if not verdict.feasible:
+                continue
+            starts = [(label, seed)] + ([(f"elastic|{label}", verdict.point)] if verdict.point is not None else [])
+            found = solve_best(cfg, starts, self.solve, attempts, current=best, first_success=True)
+            last = found.last if found.last is not None else last
+            if found.best is not None and (best is None or found.best.cost_of_transport < best.cost_of_transport):
+                best = found.best
+            if best is not None and not self.all_seeds:
+                break
+        if best is not None:
+            self.store.put(best, attempts=attempts)
+            return _trial(step, attempts, best, SOLVED), best
+        verdict = INFEASIBLE if proved == len(seeds) else UNDECIDED
+        self.store.put_infeasible(cfg, ELASTIC_INFEASIBLE if verdict == INFEASIBLE else UNDECIDED_STATUS,
+                                  last_iterate=last, attempts=attempts)
+        return _trial(step, attempts, None, verdict), None
+
+
+# the label of a rate rule beside a case's (the trapezoid rule is the paper's and goes unnamed)
+RULE_SUFFIX = {"trapezoid": "", "backward-euler": ", w_i = v_i"}
 
 
 @dataclass(frozen=True)
@@ -238,7 +319,7 @@ class LimitCase:
 
     @property
     def label(self) -> str:
-        return case_label(self.config)
+        return case_label(self.config) + RULE_SUFFIX[self.config.rate_rule]
 
 
 @dataclass(frozen=True)
@@ -252,23 +333,39 @@ class LimitPlan:
     neighbours: tuple[float, ...] = ()  # steps of Fig. 7 whose stored optima may seed a trial
 
 
-def limits_plan(quick: bool = False) -> LimitPlan:
-    """The 10 kg point mass and the 10 kg wheel at eta_neg 0, 0.5 and 1 (speed free), N = 60;
-    quick (CI): N = 30, the point mass and the eta_neg 1 wheel only, the bracket [1, 1.5] to 0.25."""
-    kw = {"N": QUICK_N} if quick else {}
-    pm = point_mass(10.0, speed=None, **kw)
-    wheels = [wheel(10.0, r, speed=None, **kw) for r in ((1.0,) if quick else REGENS)]
-    cases = (LimitCase(pm),) + tuple(LimitCase(w, pm) for w in wheels)
-    return LimitPlan(cases, LO, QUICK_HI if quick else HI, QUICK_TOL if quick else TOL, fig7(quick).values)
+def limits_plan(quick: bool = False, *, N: int | None = None, rules: tuple[str, ...] | None = None,
+                regens: tuple[float, ...] | None = None, hi: float | None = None, tol: float | None = None) -> LimitPlan:
+    """The 10 kg point mass and the 10 kg wheel at eta_neg 0, 0.5 and 1 (speed free), N = 60, under each
+    rate rule of :data:`~ernie_rws.config.RATE_RULES`; quick (CI): N = 30, the trapezoid rule, the point
+    mass and the eta_neg 1 wheel only, the bracket [1, 1.5] to 0.25. ``N``, ``rules``, ``regens``, ``hi``
+    and ``tol`` override the mode's (e.g. the quick grid with every case: ``limits_plan(True,
+    rules=RATE_RULES, regens=REGENS, hi=math.inf, tol=TOL)``)."""
+    N = (QUICK_N if quick else None) if N is None else N
+    kw = {"N": N} if N is not None else {}
+    rules = (("trapezoid",) if quick else RATE_RULES) if rules is None else rules
+    regens = ((1.0,) if quick else REGENS) if regens is None else regens
+    cases: list[LimitCase] = []
+    for rule in rules:
+        pm = point_mass(10.0, speed=None, rate_rule=rule, **kw)
+        cases += [LimitCase(pm)] + [LimitCase(wheel(10.0, r, speed=None, rate_rule=rule, **kw), pm) for r in regens]
+    return LimitPlan(tuple(cases), LO, (QUICK_HI if quick else HI) if hi is None else hi,
+                     (QUICK_TOL if quick else TOL) if tol is None else tol, fig7(quick).values)
 
 
-def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = None) -> list[FeasibilityLimit]:
+def default_elastic(config: ProblemConfig, seed=None, label: str = "built-in") -> ElasticVerdict:
+    """The limit study's elastic verdict: :func:`~ernie_rws.studies.elastic.elastic_verdict` at its tolerance."""
+    return elastic_verdict(config, seed, label)
+
+
+def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = None,
+               elastic: Elastic | None = default_elastic) -> list[FeasibilityLimit]:
     """Every case's bisection, the point mass first (its optima seed the wheels' trials).
 
-    ``solve``: default :func:`~ernie_rws.solve.solve_gait`; pass None to read the store only."""
+    ``solve``: default :func:`~ernie_rws.solve.solve_gait`; pass None to read the store only.
+    ``elastic``: the elastic verdict that decides the trials the energy problem cannot (None: none)."""
     solve = solve_gait if solve is None else solve
     return [feasibility_limit(c.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=c.label,
-                              baseline=c.baseline, neighbours=plan.neighbours) for c in plan.cases]
+                              baseline=c.baseline, neighbours=plan.neighbours, elastic=elastic) for c in plan.cases]
 
 
 def stored_limits(plan: LimitPlan, store: ResultStore | str) -> list[FeasibilityLimit]:

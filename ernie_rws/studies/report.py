@@ -30,6 +30,7 @@ from .claims import (
 )
 from .convergence import CASES as CONVERGENCE_CASES
 from .convergence import GRIDS, converged_from, convergence_rows
+from .elastic import VIOLATION_TOL
 from .figures import figure_paths
 from .headline import by_case
 from .limits import FeasibilityLimit
@@ -280,28 +281,49 @@ def wheel_strategy_table(store: ResultStore | str | Path, quick: bool = False) -
 
 def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bindings: dict[str, list[Binding]] | None = None,
                    figure: str | None = None) -> str:
-    """Markdown: per case the last feasible and first infeasible d_s / l, the seeds per trial and the
+    """Markdown: per case the last feasible and first infeasible d_s / l, how the trials were decided
+    (a converged energy problem, the elastic verdict, undecided), the elastic verdicts' CPU time and the
     binding constraint groups of the last feasible gait (``bindings`` by case label; see
     :func:`binding_constraints`, whose multipliers only a solve of this session carries)."""
     bindings = bindings or {}
+    elastic = any(t.elastic for lim in limits for t in lim.trials)
     lines = ["## The feasibility limit", "",
              "Bisection on d_s / l (speed free), the bracket's top capped at Table I's 2.0 m step bound "
-             f"(d_s / l {limits[0].bound:.3g}), to a bracket of {limits[0].tol:g}; a trial step is infeasible only "
-             "when every seed fails (the nearest feasible optimum, the built-in seed, and for a wheel the "
-             "point-mass optimum with an idling wheel and the wheel-kick seeds). Binding: the active limits "
-             "(not the contact model's complementarity) whose multipliers weigh most, as |multiplier| x "
-             "|constraint gradient| / |objective gradient| (1: that one row alone balances the objective's "
-             "gradient).", ""]
+             f"(d_s / l {limits[0].bound:.3g}), to a bracket of {limits[0].tol:g}"
+             + (f", N = {limits[0].config.N}" if limits else "") + ". Seeds of a trial: the nearest feasible "
+             "optimum, the built-in seed, and for a wheel the point-mass optimum with an idling wheel and the "
+             "wheel-kick seeds. "
+             + ("A trial is infeasible when the l1 elastic problem (the constraints' violation minimised, the "
+                "objective off; `studies/elastic.py`) converges with a violation above "
+                f"{VIOLATION_TOL:g} from every seed, feasible when the energy problem converges from a seed whose "
+                "elastic optimum meets the constraints (or from that elastic optimum), undecided otherwise "
+                "(counted as not feasible: the last feasible step is then a lower bound). The elastic problem is "
+                "non-convex: an infeasible verdict is the same local answer from every seed, not a proof. "
+                if elastic else "A trial step is infeasible only when every seed's energy problem fails. ")
+             + "Binding: the active limits (not the contact model's complementarity) whose multipliers weigh most, "
+             "as |multiplier| x |constraint gradient| / |objective gradient| (1: that one row alone balances the "
+             "objective's gradient).", ""]
     rows = []
     for lim in limits:
         seeds = "/".join(str(len(t.seeds)) for t in lim.trials)
+        first_trial = lim.trial_at(lim.first_infeasible) if lim.first_infeasible is not None else None
         first = number(lim.first_infeasible, ".3g") if lim.first_infeasible is not None else (
             "none (bound reached)" if lim.bound_reached and lim.complete else "-")
+        if first_trial is not None and not first_trial.decided:
+            first += " (undecided)"
         bind = binding_summary(bindings[lim.label]) if lim.label in bindings else "-"
         note = "" if lim.complete else " (incomplete)"
-        rows.append([f"{lim.label}{note}", number(lim.last_feasible, ".3g"), first, str(len(lim.trials)), seeds, bind])
-    lines.append(markdown_table(["case", "last feasible d_s/l", "first infeasible d_s/l", "trials", "seeds per trial",
-                                 "binding constraints"], rows))
+        decided = [t.verdict or "-" for t in lim.trials]
+        counts = ", ".join(f"{decided.count(v)} {v}" for v in ("solved", "infeasible", "undecided") if v in decided)
+        cpu = [c for t in lim.trials for _, _, _, c in t.elastic if c == c]
+        verdict_cpu = f"{min(cpu):.1f}-{max(cpu):.1f} ({len(cpu)})" if cpu else "-"
+        violations = [v for t in lim.trials if t.verdict == "infeasible" for _, v, _, _ in t.elastic]
+        viol = f"{min(violations):.2g}-{max(violations):.2g}" if violations else "-"
+        rows.append([f"{lim.label}{note}", number(lim.last_feasible, ".3g"), first, str(len(lim.trials)), counts, seeds,
+                     verdict_cpu, viol, bind])
+    lines.append(markdown_table(["case", "last feasible d_s/l", "first infeasible d_s/l", "trials", "decided",
+                                 "seeds per trial", "elastic verdict CPU s, min-max (verdicts)",
+                                 "elastic violation at infeasible trials", "binding constraints"], rows))
     if figure:
         lines += ["", f"![c_et of the trial optima over d_s/l]({figure})"]
     return "\n".join(lines) + "\n"

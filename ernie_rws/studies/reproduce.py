@@ -19,7 +19,7 @@ from .execution import ChainError, RunReport, default_solve, run_chains
 from .figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
 from .findings import why_section
 from .headline import run_headline_search
-from .limits import LimitPlan, limits_plan, run_limits, stored_limits
+from .limits import LimitPlan, default_elastic, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
 from .readback import SOLVED
@@ -285,9 +285,11 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
     # relaxations cost no more: each relaxed point (lambda_min 0, clearance k 1) from its default's ordered optimum
     later.append(run_chains(relaxation_groups(plan.runs()), store, solve_chain=relaxation_pass, skip_stored=False, **target))
     # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
-    # seed the wheels' trials with the wheel idling), one case after the other
+    # seed the wheels' trials with the wheel idling), one case after the other; the elastic verdict decides the
+    # trials the energy problem cannot (it judges the real NLP, so a substituted optimiser - a fake - runs without)
     if plan.limits is not None:
-        run_limits(plan.limits, store, solve=solve if solve is not None else default_solve())
+        run_limits(plan.limits, store, solve=solve if solve is not None else default_solve(),
+                   elastic=default_elastic if solve is None else None)
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
     later.append(run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target))
     later.append(run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target))
