@@ -266,10 +266,10 @@ def test_one_seed_in_a_bad_elastic_basin_does_not_make_a_feasible_step_infeasibl
     issue 20); the nearest optimum's does not, so every step up to the threshold is still found feasible."""
     from ernie_rws.studies.limits import SOLVED
 
-    elastic = ThresholdElastic(1.63, bad=("built-in",))
-    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=tmp_path, solve=CountingSolve(1.63), elastic=elastic)
-    # d_s/l 1.0 has only the built-in seed: its bad verdict alone refuses it, the bisection reports no feasible step
-    assert lim.last_feasible is None and lim.first_infeasible == 1.0
+    elastic, solve = ThresholdElastic(1.63, bad=("built-in",)), CountingSolve(1.63)
+    # d_s/l 1.0 has no nearby optimum: the built-in seed's refusal is not trusted, the energy problem decides it
+    lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=tmp_path, solve=solve, elastic=elastic)
+    assert lim.trials[0].verdict == SOLVED and solve.calls[1.0] == 1 and lim.last_feasible <= 1.63 < lim.first_infeasible
     store = ResultStore(tmp_path / "two")
     store.put(make_result(_template().replace(step_length=1.0)), attempts=[{"seed": "fig7", "success": True}])
     lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=CountingSolve(1.63), elastic=elastic,

@@ -9,7 +9,10 @@ Every attempt goes into the results store (a re-run reads the stored verdicts an
 With an elastic verdict (:mod:`~ernie_rws.studies.elastic`, the default of :func:`run_limits`) a seed
 is first judged by the l1 elastic problem: a trial is *infeasible* when the elastic optimum from every
 seed converges with a violation above its tolerance (then no energy problem is solved at all, instead
-of 3000-5000 iterations of IPOPT wandering per seed); it is *feasible* when the energy problem
+of 3000-5000 iterations of IPOPT wandering per seed), provided a feasible optimum of a nearby step is
+among the seeds (without one, the first trial, the energy problem from every seed decides a refusal,
+since the built-in seed alone can end in an elastic local optimum above tolerance at a step that has a
+gait); it is *feasible* when the energy problem
 converges from some seed whose elastic optimum met the constraints (from that seed, else from the
 elastic optimum itself as a feasible start). A trial that is neither - an elastic solve that did not
 converge, or a feasible elastic point from which the energy problem did not converge - is *undecided*:
@@ -262,9 +265,10 @@ class _Bisection:
     def _solve_trial(self, cfg: ProblemConfig, step: float) -> tuple[Trial, GaitResult | None]:
         """Every seed until one converges (``all_seeds``: every seed, keeping the cheapest), stored."""
         base = _baseline_optimum(self.store, self.baseline, step, (*self.neighbours, *(t.step for t in self.trials)))
-        seeds = self.seeds(cfg, _nearest(self.feasible, step), base)
+        nearest = _nearest(self.feasible, step)
+        seeds = self.seeds(cfg, nearest, base)
         if self.elastic is not None:
-            return self._elastic_trial(cfg, step, seeds)
+            return self._elastic_trial(cfg, step, seeds, warm=nearest is not None)
         attempts: list[dict] = []
         found = solve_best(cfg, seeds, self.solve, attempts, first_success=not self.all_seeds)
         best, last = found.best, found.last
@@ -275,11 +279,16 @@ class _Bisection:
                                       attempts=attempts)
         return _trial(step, attempts, best, SOLVED if best is not None else INFEASIBLE), best
 
-    def _elastic_trial(self, cfg: ProblemConfig, step: float, seeds: list[tuple[str, object]]
+    def _elastic_trial(self, cfg: ProblemConfig, step: float, seeds: list[tuple[str, object]], warm: bool
                        ) -> tuple[Trial, GaitResult | None]:
         """Each seed's elastic verdict, in order; from a seed whose elastic optimum meets the constraints,
         the energy problem (from the seed, then from the elastic optimum as a feasible start) until one
-        converges (``all_seeds``: every seed, keeping the cheapest); stored with every attempt."""
+        converges (``all_seeds``: every seed, keeping the cheapest); stored with every attempt.
+
+        ``warm``: the seeds include a feasible optimum of a nearby step. Without one (the first trial) an
+        elastic refusal from every seed is not trusted: the energy problem from every seed decides instead.
+        Measured: at d_s/l 1.0, N = 20, the built-in seed's elastic optimum ends above tolerance (an elastic
+        local optimum) where the energy problem converges from the same seed."""
         attempts: list[dict] = []
         best = last = None
         proved = 0  # seeds whose elastic optimum converged above tolerance
@@ -297,6 +306,13 @@ class _Bisection:
                 best = found.best
             if best is not None and not self.all_seeds:
                 break
+        if best is None and proved == len(seeds) and not warm:
+            found = solve_best(cfg, seeds, self.solve, attempts, first_success=not self.all_seeds)
+            best, last = found.best, found.last
+            if best is None:
+                self.store.put_infeasible(cfg, last.status if last is not None else "no attempt", last_iterate=last,
+                                          attempts=attempts)
+                return _trial(step, attempts, None, INFEASIBLE), None
         if best is not None:
             self.store.put(best, attempts=attempts)
             return _trial(step, attempts, best, SOLVED), best
