@@ -288,7 +288,7 @@ def test_an_unconverged_elastic_solve_or_a_failing_energy_problem_leaves_a_trial
     # the energy problem fails above 1.3, the elastic problem is feasible up to 1.63 and unconverged from the built-in seed
     lim = feasibility_limit(_template(), 1.0, 2.0, tol=0.05, store=store, solve=CountingSolve(1.3),
                             elastic=ThresholdElastic(1.63, unconverged=("built-in",)))
-    assert not lim.settled
+    assert not lim.settled and lim.undecided
     undecided = [t for t in lim.trials if t.verdict == UNDECIDED]
     assert undecided and all(t.step > 1.3 for t in undecided)
     assert all(store.record(lim.trial_config(t.step))["status"] == UNDECIDED_STATUS for t in undecided)

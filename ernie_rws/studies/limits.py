@@ -107,8 +107,18 @@ class FeasibilityLimit:
 
     @property
     def settled(self) -> bool:
-        """Whether every trial was decided (an undecided trial makes ``last_feasible`` a lower bound only)."""
-        return self.complete and all(t.decided for t in self.trials)
+        """Whether the bracket's ends are decided: the last feasible step solved, and the first infeasible step
+        refused (not undecided) or the bound reached; undecided trials elsewhere (above a refused step, say)
+        leave it settled under the bisection's premise that a step beyond a refused one is refused too."""
+        if not self.complete or self.last_feasible is None:
+            return False
+        first = self.trial_at(self.first_infeasible) if self.first_infeasible is not None else None
+        return self.bound_reached or (first is not None and first.decided)
+
+    @property
+    def undecided(self) -> tuple[float, ...]:
+        """The steps [-] of the undecided trials."""
+        return tuple(t.step for t in self.trials if not t.decided)
 
     def trial_at(self, step: float) -> Trial | None:
         return next((t for t in self.trials if t.step == step), None)

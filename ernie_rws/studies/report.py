@@ -315,6 +315,8 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
         note = "" if lim.complete else " (incomplete)"
         decided = [t.verdict or "-" for t in lim.trials]
         counts = ", ".join(f"{decided.count(v)} {v}" for v in ("solved", "infeasible", "undecided") if v in decided)
+        if lim.undecided:
+            counts += " (at " + ", ".join(f"{s:.3g}" for s in lim.undecided) + ")"
         cpu = [c for t in lim.trials for _, _, _, c in t.elastic if c == c]
         verdict_cpu = f"{min(cpu):.1f}-{max(cpu):.1f} ({len(cpu)})" if cpu else "-"
         violations = [v for t in lim.trials if t.verdict == "infeasible" for _, v, _, _ in t.elastic]
