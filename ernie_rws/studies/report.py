@@ -288,14 +288,16 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
     bindings = bindings or {}
     elastic = any(t.elastic for lim in limits for t in lim.trials)
     lines = ["## The feasibility limit", "",
-             "Bisection on d_s / l (speed free), the bracket's top capped at Table I's 2.0 m step bound "
-             f"(d_s / l {limits[0].bound:.3g}), to a bracket of {limits[0].tol:g}"
-             + (f", N = {limits[0].config.N}" if limits else "") + ". Seeds of a trial: the nearest feasible "
+             "Bisection on d_s / l (speed free)" + (f" from {limits[0].trials[0].step:.3g} to {limits[0].trials[1].step:.3g}"
+                                                     if len(limits[0].trials) > 1 else "")
+             + f" (the top at most Table I's 2.0 m step bound, d_s / l {limits[0].bound:.3g}), to a bracket of "
+             f"{limits[0].tol:g}, N = {limits[0].config.N}. Seeds of a trial: the nearest feasible "
              "optimum, the built-in seed, and for a wheel the point-mass optimum with an idling wheel and the "
              "wheel-kick seeds. "
              + ("A trial is infeasible when the l1 elastic problem (the constraints' violation minimised, the "
                 "objective off; `studies/elastic.py`) converges with a violation above "
-                f"{VIOLATION_TOL:g} from every seed, feasible when the energy problem converges from a seed whose "
+                f"{VIOLATION_TOL:g} from every seed (at a trial with no nearby feasible optimum among its seeds, the "
+                "first, a refusal is not trusted and the energy problem from every seed decides), feasible when the energy problem converges from a seed whose "
                 "elastic optimum meets the constraints (or from that elastic optimum), undecided otherwise "
                 "(counted as not feasible: the last feasible step is then a lower bound). The elastic problem is "
                 "non-convex: an infeasible verdict is the same local answer from every seed, not a proof. "
@@ -324,7 +326,7 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
         rows.append([f"{lim.label}{note}", number(lim.last_feasible, ".3g"), first, str(len(lim.trials)), counts, seeds,
                      verdict_cpu, viol, bind])
     lines.append(markdown_table(["case", "last feasible d_s/l", "first infeasible d_s/l", "trials", "decided",
-                                 "seeds per trial", "elastic verdict CPU s, min-max (verdicts)",
+                                 "attempts per trial (elastic and energy)", "elastic verdict CPU s, min-max (verdicts)",
                                  "elastic violation at infeasible trials", "binding constraints"], rows))
     if figure:
         lines += ["", f"![c_et of the trial optima over d_s/l]({figure})"]
