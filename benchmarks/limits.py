@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -24,6 +25,7 @@ from pathlib import Path
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.binding import limit_bindings
 from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, run_limits, stored_limits
+from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.paper import REGENS
 from ernie_rws.studies.report import limits_section
 from ernie_rws.studies.store import ResultStore
@@ -58,13 +60,43 @@ def run(args) -> None:
             fh.write(json.dumps(row) + "\n")
 
 
+def verdict_times(store: ResultStore) -> str:
+    """Markdown: the CPU time of the store's elastic verdicts by grid and kind of seed."""
+    rows: dict[tuple[int, str], list[dict]] = {}
+    for record in store.records():
+        for a in record.get("attempts", []):
+            if a.get("elastic"):
+                kind = str(a["seed"]).split("|", 1)[1].split(":")[0]
+                rows.setdefault((record["config"].N, kind), []).append(a)
+    out = []
+    for (N, kind), attempts in sorted(rows.items()):
+        cpu = sorted(float(a["cpu_time_s"]) for a in attempts)
+        unconverged = sum(a["status"] not in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for a in attempts)
+        out.append([str(N), kind, str(len(cpu)), f"{cpu[0]:.1f} / {statistics.median(cpu):.1f} / {cpu[-1]:.1f}",
+                    str(sum(c > 30.0 for c in cpu)), str(max(int(a["iterations"]) for a in attempts)), str(unconverged)])
+    return markdown_table(["N", "seed", "verdicts", "CPU s min / median / max", "over 30 s", "max iterations",
+                           "stopped unconverged (1000 iterations)"], out)
+
+
+def trial_list(limits) -> str:
+    """Markdown: each case's trials in the order run, as ``step verdict`` (c_et where solved)."""
+    lines = []
+    for lim in limits:
+        trials = ", ".join(f"{t.step:.4g} {t.verdict}" + (f" ({t.cost_of_transport:.4f})" if t.cost_of_transport else "")
+                           for t in lim.trials)
+        lines.append(f"- {lim.label}: {trials}")
+    return "Trials in the order run (d_s/l, verdict, c_et):\n\n" + "\n".join(lines) + "\n"
+
+
 def write(args) -> None:
     store = ResultStore(args.store)
-    parts = []
+    parts = ["## The elastic verdicts' CPU time, by seed\n\n" + verdict_times(store)]
     for N in args.N:
-        found = [lim for lim in stored_limits(plan_of(N, RATE_RULES, list(CASES)), store) if lim.trials]
+        cases = list(CASES) if args.cases == "all" else args.cases.split(",")
+        found = [lim for lim in stored_limits(plan_of(N, tuple(args.rules.split(",")), cases), store) if lim.trials]
         if found:
-            parts.append(limits_section(store, found, limit_bindings(found, resolve=True)).split("\n", 2)[2])
+            parts.append(f"## The limits, N = {N}\n\n" + limits_section(store, found, limit_bindings(found, resolve=True)).split("\n", 2)[2]
+                         + "\n" + trial_list(found))
     Path(args.out).write_text("\n\n".join(parts), encoding="utf-8")
     print(args.out)
 
@@ -81,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--store", required=True)
     w.add_argument("-N", type=int, action="append", required=True)
     w.add_argument("--out", required=True)
+    w.add_argument("--rules", default=",".join(RATE_RULES))
+    w.add_argument("--cases", default="all", help="all, or a comma list of " + ", ".join(CASES))
     args = ap.parse_args(argv)
     (run if args.cmd == "run" else write)(args)
     return 0
