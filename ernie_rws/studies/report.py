@@ -309,7 +309,7 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
     for lim in limits:
         seeds = "/".join(str(len(t.seeds)) for t in lim.trials)
         first_trial = lim.trial_at(lim.first_infeasible) if lim.first_infeasible is not None else None
-        first = number(lim.first_infeasible, ".3g") if lim.first_infeasible is not None else (
+        first = number(lim.first_infeasible, ".4g") if lim.first_infeasible is not None else (
             "none (bound reached)" if lim.bound_reached and lim.complete else "-")
         if first_trial is not None and not first_trial.decided:
             first += " (undecided)"
@@ -323,7 +323,7 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
         verdict_cpu = f"{min(cpu):.1f}-{max(cpu):.1f} ({len(cpu)})" if cpu else "-"
         violations = [v for t in lim.trials if t.verdict == "infeasible" for _, v, _, _ in t.elastic]
         viol = f"{min(violations):.2g}-{max(violations):.2g}" if violations else "-"
-        rows.append([f"{lim.label}{note}", number(lim.last_feasible, ".3g"), first, str(len(lim.trials)), counts, seeds,
+        rows.append([f"{lim.label}{note}", number(lim.last_feasible, ".4g"), first, str(len(lim.trials)), counts, seeds,
                      verdict_cpu, viol, bind])
     lines.append(markdown_table(["case", "last feasible d_s/l", "first infeasible d_s/l", "trials", "decided",
                                  "attempts per trial (elastic and energy)", "elastic verdict CPU s, min-max (verdicts)",
