@@ -298,19 +298,7 @@ class WalkingController:
         rows, targets = [S @ A], [rhs]
         accel_rows, accel_targets = [S], [rhs + S @ a0]  # the same tasks on the accelerations a: C a = c
         if self.iw is not None:
-            w_plan, dw_plan, _ = self.ref.wheel_rate(theta)
-            w_plan, dw_plan = float(w_plan), float(dw_plan)
-            if self.wheel_mode == "balance":
-                w_n, dw_n, _ = self.balance.wheel_rate(theta)
-                w_n, dw_n = float(w_n), float(dw_n)
-                error = self._momentum_error(qp, v, theta, w_n) - self.momentum_bias
-                bound = g.wheel_rate_use * self.wheel_rate_max
-                w_des = float(np.clip(w_n + error / self.inertia, -bound, bound))
-                wd = dw_n * thetad + g.k_balance * (w_des - v[self.iw])
-            else:
-                wd = dw_plan * thetad - g.k_wheel * (v[self.iw] - w_plan)
-                if self.wheel_mode == "phase":
-                    wd -= g.k_theta * (float(self.ref.theta_rate.value(theta)) - thetad)
+            wd = self._wheel_acceleration(qp, v, theta, thetad)
             rows.append(A[self.iw][None, :])
             targets.append(np.array([wd - a0[self.iw]]))
             accel_rows.append(np.eye(len(v))[self.iw][None, :])
@@ -331,6 +319,23 @@ class WalkingController:
         self.foot_force = lam0 + Lu @ u
         u_ff = self.ref.torque.value(theta)  # held, not extrapolated
         return u, np.asarray(u_ff), theta
+
+    def _wheel_acceleration(self, qp: np.ndarray, v: np.ndarray, theta: float, thetad: float) -> float:
+        """The wheel's desired acceleration [rad/s^2]: the plan's, with rate (and phase-rate) feedback, or,
+        balancing, the rate that takes up the body's angular-momentum error, within the rate bound."""
+        g = self.gains
+        if self.wheel_mode == "balance":
+            w_n, dw_n, _ = self.balance.wheel_rate(theta)
+            w_n, dw_n = float(w_n), float(dw_n)
+            error = self._momentum_error(qp, v, theta, w_n) - self.momentum_bias
+            bound = g.wheel_rate_use * self.wheel_rate_max
+            w_des = float(np.clip(w_n + error / self.inertia, -bound, bound))
+            return dw_n * thetad + g.k_balance * (w_des - v[self.iw])
+        w_plan, dw_plan, _ = self.ref.wheel_rate(theta)
+        wd = float(dw_plan) * thetad - g.k_wheel * (v[self.iw] - float(w_plan))
+        if self.wheel_mode == "phase":
+            wd -= g.k_theta * (float(self.ref.theta_rate.value(theta)) - thetad)
+        return wd
 
     def _free_foot(self, M: np.ndarray, b: np.ndarray, J: np.ndarray, jdv: np.ndarray, v: np.ndarray, C: np.ndarray,
                    c: np.ndarray) -> np.ndarray:
