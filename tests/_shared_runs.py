@@ -3,9 +3,9 @@
 The two quick reproductions (2 workers and 1 worker) are separate tests in separate files, so that on
 pytest-xdist (``--dist loadfile``) they run at the same time on the two workers instead of one after
 the other on one. Each test writes ``<name>.started`` when it begins and ``<name>.json`` (or
-``<name>.failed``) when it ends. The test that finishes second compares: a test that finishes first
-waits for the other only if the other has started (it runs on another worker, now); if the other has
-not started, it runs later in this process and compares then.
+``<name>.failed``) when it ends. Each publishes its result before it looks for the other's, so the test
+that finishes second always finds the first's and compares; the first never waits (a waiting test would
+hold its xdist worker idle while the other runs: measured, the 2-worker run waited so for the 1-worker one).
 
 The folder is this run's: beside the xdist workers' own temporary folders, or pytest's base temporary
 folder outside xdist.
@@ -15,11 +15,8 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from contextlib import contextmanager
 from pathlib import Path
-
-POLL = 5.0  # [s]
 
 
 def run_folder(tmp_path_factory, name: str) -> Path:
@@ -46,17 +43,12 @@ def publish(folder: Path, name: str, sections: dict[str, str]) -> None:
     tmp.replace(folder / f"{name}.json")  # atomic: the other test never reads half a file
 
 
-def other_run(folder: Path, name: str, timeout: float) -> dict[str, str] | None:
-    """The other run's sections: at once if it has finished, after waiting if it is running now (up to
-    ``timeout`` seconds), None if it has not started (it will compare when it ends)."""
-    done, failed, started = (folder / f"{name}{ext}" for ext in (".json", ".failed", ".started"))
-    if not started.exists():
-        return None
-    end = time.monotonic() + timeout
-    while not done.exists():
-        if failed.exists():
-            raise AssertionError(f"the other run ({name}) failed, so the two runs cannot be compared")
-        if time.monotonic() > end:
-            raise AssertionError(f"the other run ({name}) did not finish within {timeout:.0f} s")
-        time.sleep(POLL)
-    return json.loads(done.read_text())
+def other_run(folder: Path, name: str) -> dict[str, str] | None:
+    """The other run's sections if it has finished, else None (it will compare when it finishes); an
+    AssertionError if it failed (there is nothing to compare with)."""
+    done, failed = folder / f"{name}.json", folder / f"{name}.failed"
+    if done.exists():
+        return json.loads(done.read_text())
+    if failed.exists():
+        raise AssertionError(f"the other run ({name}) failed, so the two runs cannot be compared")
+    return None

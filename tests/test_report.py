@@ -204,7 +204,7 @@ def _ordering_section(report: str) -> str:
     return section[:section.index("\n## ", 1)]
 
 
-QUICK_TIMEOUT = 5400  # [s] each of the two quick reproductions, and the wait for the other
+QUICK_TIMEOUT = 5400  # [s] each of the two quick reproductions
 TWO_WORKERS, ONE_WORKER = "two-workers", "one-worker"
 
 
@@ -214,9 +214,10 @@ def quick_sections(report: str) -> dict[str, str]:
 
 
 def agree_with_the_other_run(folder, name: str, other: str, sections: dict[str, str]) -> None:
-    """Publish this run's sections; compare them with the other run's if it has finished or is running."""
+    """Publish this run's sections, then compare them with the other run's if it has finished (if it has
+    not, it compares when it does)."""
     publish(folder, name, sections)
-    theirs = other_run(folder, other, QUICK_TIMEOUT)
+    theirs = other_run(folder, other)
     if theirs is not None:
         assert theirs == sections, f"the quick reproductions with {name} and {other} disagree"
 
