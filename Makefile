@@ -22,8 +22,8 @@ demo: $(VENV)/.installed
 # the fast tier (at most 5 minutes on a fresh clone with 2 cores); test-slow: the slow tier; CI runs both.
 # Both run on one pytest-xdist worker per core, a test file to a worker (its module fixtures solve once).
 XDIST ?= -n auto --dist loadfile
-# The fast tier solves on CasADi's virtual machine (ERNIE_RWS_COMPILE=0; set it to 1 to compile): its small
-# problems never pay a compile back (measured: 449 against 739 s of CPU for the tier); the tests of the
+# The fast tier solves on CasADi's virtual machine (ERNIE_RWS_COMPILE=0; set it to 1 to compile): measured on a
+# fresh clone, 449 s of CPU for the tier so, against 739 s compiling (load 5-8); the tests of the
 # compiled path compile explicitly, and the slow tier compiles as the studies do.
 test: $(VENV)/.installed-test
 	ERNIE_RWS_COMPILE=$${ERNIE_RWS_COMPILE:-0} $(PY) -m pytest -m "not slow" $(XDIST) --durations=25
