@@ -3,16 +3,20 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PYTHON ?= python3
 
+# The packages install with uv (from PyPI, into the venv): on a fresh clone here the test install took
+# 15 s against pip's 82 s (both from empty caches, wall).
+UV := $(VENV)/bin/uv pip install -q --python $(PY)
+
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q uv
 
 $(VENV)/.installed: pyproject.toml | $(PY)
-	$(PY) -m pip install -q -e .
+	$(UV) -e .
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(PY)
-	$(PY) -m pip install -q -e '.[test]'
+	$(UV) -e '.[test]'
 	touch $@
 
 .PHONY: demo test test-slow lint bench
