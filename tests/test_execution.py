@@ -374,3 +374,15 @@ def test_points_from_a_superseded_chain_attempt_are_not_written(tmp_path, monkey
     assert [name for name, _ in answers] == ["ernie-rws-run-a", "ernie-rws-run-b", "ernie-rws-run-a"]
     assert [p["gait"] is not None for p in answers[0][1]["points"]] == [False, False]
     assert [p["gait"] is not None for p in answers[1][1]["points"]] == [True, False]  # b resumes after `first`
+
+
+def test_a_report_of_several_passes_counts_the_chains_of_every_pass():
+    """Two passes of 18 chains, each with failures: the error says how many of all 36 chain runs failed,
+    never more failures than chains (a quick reproduction on a broken pool said "27 of 18")."""
+    from ernie_rws.studies.execution import RunReport
+
+    first = RunReport(n_chains=18, n_points=72, n_done_before=0, errors=[(i, "boom") for i in range(18)])
+    later = RunReport(n_chains=18, n_points=40, n_done_before=40, errors=[(i, "boom") for i in range(9)])
+    first.absorb(later)
+    message = str(ChainError(first))
+    assert message.startswith("27 of 36 chains failed")

@@ -104,7 +104,8 @@ class RunReport:
 
     def absorb(self, later: RunReport) -> None:
         """Add a later pass over the same store: its new points (those not stored before it), what it
-        solved, its errors and its time; a pass that revisits stored points adds only its work."""
+        solved, its chains, its errors and its time; a pass that revisits stored points adds only its work."""
+        self.n_chains += later.n_chains  # so that "k of n chains failed" counts the chains of every pass
         self.n_points += later.n_points - later.n_done_before
         self.n_stored += later.n_stored - later.n_done_before
         self.n_solved += later.n_solved
