@@ -180,6 +180,6 @@ def run_study_on_local_cluster(root: str, log: str, n_chains: int, n_points: int
 
     from ernie_rws.studies import run_chains
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         run_chains(study_chains(n_chains, n_points), root, solve=partial(fake_solve, log=log, delay=delay),
                    scheduler=cluster.scheduler_address, progress=False)

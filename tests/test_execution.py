@@ -187,7 +187,7 @@ def test_dask_cluster_stores_the_same_points_as_the_process_pool(tmp_path):
     chains = fake.study_chains(3, 3)
     solve = partial(fake.fake_solve, fail_above=0.12)
     pool = run_chains(chains, tmp_path / "pool", solve=solve, workers=2, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         dask = run_chains(chains, tmp_path / "dask", solve=solve, scheduler=cluster.scheduler_address, progress=True)
     assert dask.complete and dask.errors == [] and dask.n_stored == pool.n_stored == 9
     pool_store, dask_store = ResultStore(tmp_path / "pool"), ResultStore(tmp_path / "dask")
@@ -303,7 +303,7 @@ def test_a_chain_on_dask_reads_points_of_other_chains_from_the_client_store(tmp_
     store.put(fake.make_result(other))
     chains = fake.study_chains(2, 2)
     solve_chain = partial(fake.reading_chain, other=other.key())
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=":0") as cluster:
         report = run_chains(chains, store, solve=fake.fake_solve, solve_chain=solve_chain,
                             scheduler=cluster.scheduler_address, progress=False)
     assert report.complete and report.errors == [] and report.n_solved == 4

@@ -191,7 +191,7 @@ def test_search_on_a_process_pool_and_on_dask_stores_the_same_seeds(tmp_path):
     import _fake_solve as fake
     config = dataclasses.replace(CONFIG, N=fake.N)
     pool = run_search(config, 3, tmp_path / "pool", workers=1, solve=fake.fake_solve, progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         dask = run_search(config, 3, tmp_path / "dask", scheduler=cluster.scheduler_address, solve=fake.fake_solve,
                           progress=False)
         again = run_search(config, 3, tmp_path / "dask", scheduler=cluster.scheduler_address, solve=fake.fake_solve,

@@ -32,10 +32,10 @@ def run(args) -> int:
         return 0
     vis, _ = play_gaits(results, steps=args.steps, speed_factor=args.speed_factor, labels=args.label, open=args.open,
                         repetitions=args.repeat)
-    print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM):  # before the prompt, so that a Ctrl-C right after it stops cleanly
         signal.signal(sig, lambda *_: stop.set())
+    print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
     stop.wait()
     vis.close()
     print("stopped")
