@@ -24,8 +24,9 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/ernie-rws demo --out out
 
 # the fast tier (at most 5 minutes on a fresh clone with 2 cores); test-slow: the slow tier; CI runs both.
-# Both run on one pytest-xdist worker per core, a test file to a worker (its module fixtures solve once).
-XDIST ?= -n auto --dist loadfile
+# Both run on one pytest-xdist worker per core, a test file to a worker (its module fixtures solve once), but
+# for the files of tests/conftest.py's SPREAD, whose tests go to either worker one by one.
+XDIST ?= -n auto --dist loadgroup
 # The fast tier solves on CasADi's virtual machine (ERNIE_RWS_COMPILE=0; set it to 1 to compile): measured on a
 # fresh clone, 449 s of CPU for the tier so, against 739 s compiling (load 5-8); the tests of the
 # compiled path compile explicitly, and the slow tier compiles as the studies do.

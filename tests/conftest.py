@@ -73,9 +73,20 @@ def wheel_gait_file(tmp_path_factory, wheel_gait):
     return save_gait(wheel_gait, tmp_path_factory.mktemp("gaits") / "wheel.npz")
 
 
+# Files whose tests share no module fixture and run long (worker pools, Dask clusters, compiles): on xdist
+# (``--dist loadgroup``) each of their tests may go to either worker; every other file is one group, so that
+# its module fixtures solve once. Measured on a fresh clone (quiet, loadfile): test_execution.py alone was
+# about 170 s of the fast tier's 333 s, on one worker.
+SPREAD = frozenset({"test_execution.py", "test_store.py", "test_cluster.py", "test_solver.py"})
+
+
 def pytest_collection_modifyitems(config, items):
     """Tests that state a timeout above the default start first (the longest first), so that on xdist the
-    quick reproduction runs from the start on one worker while the other tests fill the other."""
+    quick reproduction runs from the start on one worker while the other tests fill the other. Each test
+    of a file not in :data:`SPREAD` is marked with its file as its xdist group."""
+    for item in items:
+        if item.path.name not in SPREAD:
+            item.add_marker(pytest.mark.xdist_group(item.path.name))
     default = float(config.getini("timeout") or 0)
 
     def declared(item) -> float:
