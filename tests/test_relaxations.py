@@ -1,5 +1,5 @@
-"""Relaxations cost no more (issue 20, item 4): lambda_min = 0 and clearance k = 1 against the default,
-the relaxed problem re-solved from the default's optimum (N = 20), and the pass over a store (fake solves)."""
+"""Relaxations cost no more (issue 20, item 4): lambda_min = 0, clearance k = 1 and h_max raised (item 2) against
+the default, the relaxed problem re-solved from the default's optimum (N = 20), and the pass over a store (fake solves)."""
 
 from __future__ import annotations
 
@@ -7,20 +7,26 @@ import dataclasses
 
 import pytest
 
+from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
 from ernie_rws.seed import FEASIBLE
 from ernie_rws.solve import solve_gait
 from ernie_rws.studies import ResultStore
+from ernie_rws.studies.convergence import time_step_bounds
 from ernie_rws.studies.ordering import ORDERING_RTOL
 from ernie_rws.studies.relaxations import (
+    DIRECTIONS,
     RELAXATIONS,
+    is_relaxation,
     relaxation_checks,
     relaxation_pairs,
     relaxation_pass,
     relaxation_seed,
     relaxation_violations,
     relaxed,
+    relaxed_value,
 )
+from ernie_rws.studies.time_step import hmax_pairs, hmax_rows, on_bound
 
 from _fake_solve import make_config, make_result
 
@@ -44,6 +50,37 @@ def test_only_a_lower_minimum_force_or_clearance_is_a_relaxation():
     assert relaxed(config, "clearance_scale").clearance_scale == 1.0
 
 
+def test_h_max_relaxes_upwards_and_scales_with_the_grid():
+    assert DIRECTIONS == {"lambda_min": -1, "clearance_scale": -1, "h_max": 1}
+    assert is_relaxation("h_max", 0.1) and not is_relaxation("h_max", 0.04) and not is_relaxation("h_max", 0.05)
+    assert relaxed(ProblemConfig(), "h_max").h_max == 0.1  # Table I's grid
+    coarse = ProblemConfig(N=30, **time_step_bounds(30))
+    assert relaxed_value("h_max", 30) == pytest.approx(2 * coarse.h_max) == pytest.approx(0.1 * 59 / 29)
+    with pytest.raises(ConfigError, match=r"h_max=0\.04 .*relaxation.*above its default"):
+        relaxed(ProblemConfig(), "h_max", 0.04)
+    with pytest.raises(ConfigError, match=r"h_max=0\.08 .*above the configuration's value 0\.1"):
+        relaxed(ProblemConfig(h_max=0.1), "h_max", 0.08)  # a relaxation of the default, a tightening of this config
+
+
+def test_a_long_step_on_h_max_re_solved_at_a_raised_h_max_leaves_the_bound_and_costs_less(tmp_path):
+    """N = 20, d_s/l 1.0 with Table I's unscaled h_max (a 0.95 s half step at most): the optimum sits on h_max;
+    the relaxation pass re-solves it from itself at h_max 0.1 s, lower, off the old bound; the rows read both back."""
+    store = ResultStore(tmp_path)
+    default = ProblemConfig(robot="point-mass", added_mass=10.0, speed=None, step_length=1.0, N=20)
+    result = solve_gait(default)
+    assert result.is_optimal(), result.status
+    assert on_bound(result)
+    store.put(result)
+    pair = [default, relaxed(default, "h_max", 0.1)]
+    relaxation_pass(pair, store, solve_gait)
+    (row,) = hmax_rows(store, [pair])
+    assert row.relaxed_result.is_optimal(), row.relaxed_result.status
+    assert row.relaxed_result.seed == f"feasible:{default.key()}"
+    assert row.excess <= ORDERING_RTOL and row.excess < 0  # the bound was active: a longer step time pays
+    assert default.h_max < row.relaxed_result.h <= 0.1 * (1 + 1e-9)
+    assert [[a.key(), b.key()] for a, b in hmax_pairs([])] == []
+
+
 class SourceSolve:
     """A fake optimiser landing at ``factor`` times the c_et of the stored result its seed came from."""
 
@@ -65,14 +102,15 @@ def test_the_pass_repairs_a_dearer_relaxed_optimum_and_never_repeats_its_attempt
     store.put(dataclasses.replace(make_result(default), cost_of_transport=0.100))
     store.put(dataclasses.replace(make_result(pairs[0][1]), cost_of_transport=0.103))  # the issue's kind of break
     store.put(dataclasses.replace(make_result(pairs[1][1]), cost_of_transport=0.098))
+    store.put(dataclasses.replace(make_result(pairs[2][1]), cost_of_transport=0.097))
     (broken,) = relaxation_violations(store, pairs)
     assert broken.relaxed.key() == pairs[0][1].key() and broken.excess == pytest.approx(0.03)
     solve = SourceSolve(store, 0.999)
     for pair in pairs:
         relaxation_pass(pair, store, solve)
     assert relaxation_violations(store, pairs) == []
-    assert [c.relaxed_cost for c in relaxation_checks(store, pairs)] == pytest.approx([0.0999, 0.098])  # the cheaper kept
+    assert [c.relaxed_cost for c in relaxation_checks(store, pairs)] == pytest.approx([0.0999, 0.098, 0.097])  # the cheaper kept
     n = len(solve.calls)
     for pair in pairs:
         relaxation_pass(pair, store, solve)
-    assert len(solve.calls) == n == 2
+    assert len(solve.calls) == n == 3

@@ -37,16 +37,21 @@ MASS = 10.0  # [kg] the headline configurations' added mass
 REFERENCE_N = 60  # waypoints at which Table I's time-step bounds h_min, h_max apply
 
 
+def scale_time_step(h: float, N: int) -> float:
+    """A time step ``h`` [s] of Table I's grid (N = 60) on a grid of ``N`` waypoints: h 59 / (N - 1), so that
+    the half step's duration (N - 1) h is the same (``h`` itself at N = 60; 12 significant digits, for stable keys)."""
+    if N == REFERENCE_N:
+        return h
+    return float(f"{h * (REFERENCE_N - 1) / (N - 1):.12g}")
+
+
 def time_step_bounds(N: int) -> dict[str, float]:
     """h_min and h_max [s] at N waypoints: Table I's values at N = 60, scaled by 59 / (N - 1), so that the
     half step's duration T = (N - 1) h keeps the same bounds on every grid. Unscaled, h_min = 5 ms
     forces T >= 1.195 s at N = 240 (measured: every N = 240 optimum of the headline configurations sat
     on that bound, at c_et 25 % above N = 120), which is a different problem, not a finer grid."""
     default = ProblemConfig()
-    if N == REFERENCE_N:
-        return {"h_min": default.h_min, "h_max": default.h_max}
-    scale = (REFERENCE_N - 1) / (N - 1)
-    return {"h_min": float(f"{default.h_min * scale:.12g}"), "h_max": float(f"{default.h_max * scale:.12g}")}
+    return {"h_min": scale_time_step(default.h_min, N), "h_max": scale_time_step(default.h_max, N)}
 
 
 def point_config(case: str, robot: str, rule: str, N: int) -> ProblemConfig:

@@ -7,6 +7,12 @@ A relaxed optimum dearer than its default is therefore a local optimum. The pass
 relaxed point from the default's optimum, started at the final relaxation (``"feasible"``: the point
 satisfies the problem as it is), keeps the cheaper, and any excess left above ``ORDERING_RTOL`` is
 reported (:func:`relaxation_violations`).
+
+A relaxation has a direction (:data:`DIRECTIONS`): the minimum force and the clearance scale relax
+downwards, the time step's upper bound ``h_max`` upwards (issue 20, item 2: a longer half step
+(N - 1) h is admitted, every shorter one still is). ``h_max``'s relaxed value is 0.1 s on Table I's grid
+N = 60, scaled with the grid as :func:`~ernie_rws.studies.convergence.time_step_bounds` scales Table I's
+bounds (the half step's longest duration, 5.9 s, the same on every grid).
 """
 
 from __future__ import annotations
@@ -21,30 +27,48 @@ from ..model import model_of
 from ..result import GaitResult
 from ..seed import FEASIBLE, Seed, seed_from_result
 from .continuation import Solve, cost_or_inf, solve_best
+from .convergence import scale_time_step
 from .ordering import ORDERING_RTOL
 from .seeds import SeedKind, seed_label
 from .store import ResultStore
 from .study import Study
 
-RELAXATIONS: dict[str, float] = {"lambda_min": 0.0, "clearance_scale": 1.0}  # field -> its relaxed value
-NAMES = {"lambda_min": "lambda_min = 0", "clearance_scale": "clearance k = 1"}
+RELAXATIONS: dict[str, float] = {"lambda_min": 0.0, "clearance_scale": 1.0, "h_max": 0.1}  # field -> its relaxed value
+DIRECTIONS: dict[str, int] = {"lambda_min": -1, "clearance_scale": -1, "h_max": +1}  # -1: relaxes downwards, +1: upwards
+GRID_SCALED = frozenset({"h_max"})  # fields whose value in RELAXATIONS holds at N = 60 and scales with the grid
+NAMES = {"lambda_min": "lambda_min = 0", "clearance_scale": "clearance k = 1", "h_max": "h_max = 0.1 s (N = 60)"}
+
+
+def _beyond(parameter: str, value: float, reference: float) -> bool:
+    """Whether ``value`` lies strictly beyond ``reference`` in ``parameter``'s direction of relaxation."""
+    return value < reference if DIRECTIONS[parameter] < 0 else value > reference
 
 
 def is_relaxation(parameter: str, value: object) -> bool:
     """Whether setting ``parameter`` to ``value`` only widens the default problem's feasible set.
 
-    The minimum normal force and the clearance scale relax downwards (from their defaults, 10 N and 2).
+    The minimum normal force and the clearance scale relax downwards (from their defaults, 10 N and 2),
+    the time step's upper bound upwards (from 0.05 s).
     """
     default = getattr(ProblemConfig(), parameter, None)
-    return parameter in RELAXATIONS and isinstance(value, (int, float)) and isinstance(default, (int, float)) and value < default
+    return (parameter in RELAXATIONS and isinstance(value, (int, float)) and not isinstance(value, bool)
+            and isinstance(default, (int, float)) and _beyond(parameter, value, default))
+
+
+def relaxed_value(parameter: str, N: int) -> float:
+    """:data:`RELAXATIONS`'s value of ``parameter`` on a grid of ``N`` waypoints (h_max: scaled by 59 / (N - 1))."""
+    value = RELAXATIONS[parameter]
+    return scale_time_step(value, N) if parameter in GRID_SCALED else value
 
 
 def relaxed(config: ProblemConfig, parameter: str, value: float | None = None) -> ProblemConfig:
-    """``config`` with ``parameter`` relaxed (to ``value``, default :data:`RELAXATIONS`'s)."""
-    value = RELAXATIONS.get(parameter) if value is None else value
-    if not is_relaxation(parameter, value) or not value < getattr(config, parameter):
-        raise ConfigError(parameter, value, f"a relaxation: a field of {sorted(RELAXATIONS)} below its default and "
-                          f"below the configuration's value {getattr(config, parameter, None)!r}")
+    """``config`` with ``parameter`` relaxed (to ``value``, default :func:`relaxed_value` at the config's N)."""
+    if value is None and parameter in RELAXATIONS:
+        value = relaxed_value(parameter, config.N)
+    if not is_relaxation(parameter, value) or not _beyond(parameter, value, getattr(config, parameter)):
+        side = {-1: "below", 1: "above"}.get(DIRECTIONS.get(parameter, 0), "beyond")
+        raise ConfigError(parameter, value, f"a relaxation: a field of {sorted(RELAXATIONS)} {side} its default and "
+                          f"{side} the configuration's value {getattr(config, parameter, None)!r}")
     return config.replace(**{parameter: value})
 
 
@@ -57,7 +81,7 @@ def relaxation_seed(default: GaitResult, target: ProblemConfig) -> tuple[Seed, s
 
 def relaxation_pairs(configs: Sequence[ProblemConfig]) -> list[list[ProblemConfig]]:
     """``[default, relaxed]`` of each relaxed point among ``configs`` (a field of :data:`RELAXATIONS`
-    below its default): the default is the same configuration with that field at its default."""
+    beyond its default in its direction): the default is the same configuration with that field at its default."""
     defaults = ProblemConfig()
     pairs = []
     for config in configs:

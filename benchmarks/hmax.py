@@ -1,0 +1,97 @@
+"""Issue 20, item 2: Fig. 7's long steps with the time-step bound raised from h_max 0.05 s to 0.1 s (Table I's
+grid N = 60; on another grid both scaled by 59 / (N - 1)); writes docs/reproduction/hmax.md.
+
+    nice -n 19 python benchmarks/hmax.py chains OUT [-N 60]   # Fig. 7's chains (0.2 upwards) under both rules, into OUT/store
+    nice -n 19 python benchmarks/hmax.py relax OUT [-N 60]    # each optimum from d_s/l 1.0 re-solved at h_max 0.1 s
+    python benchmarks/hmax.py write OUT [-N 60]               # docs/reproduction/hmax.md from OUT/store
+
+``chains`` runs the studies' continuation chains (``continuation_chain``, no ordering pass, no search);
+``relax`` the relaxation pass (``relaxation_pass``: the relaxed point re-solved from its default's
+optimum at the final relaxation). One worker each, resumable (the store skips what it holds). Each
+stage appends its wall and CPU time (the pool's, ``RUSAGE_CHILDREN``) to OUT/stages.jsonl.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import sys
+import time
+from pathlib import Path
+
+from ernie_rws.studies.continuation import continuation_chain
+from ernie_rws.studies.execution import run_chains
+from ernie_rws.studies.relaxations import relaxation_pass
+from ernie_rws.studies.reproduce import unique_chains
+from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.time_step import LONG_FROM, fig7_studies, hmax_pairs, hmax_rows, hmax_table, on_bound
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "reproduction" / "hmax.md"
+
+
+def _summary(rows) -> str:
+    on0 = sum(bool(on_bound(r.default_result)) for r in rows)
+    on1 = sum(bool(on_bound(r.relaxed_result)) for r in rows)
+    solved = [r for r in rows if r.default_result is not None and r.default_result.success]
+    relaxed = [r for r in rows if r.relaxed_result is not None and r.relaxed_result.success]
+    dearer = [r for r in rows if r.excess > 1e-5]
+    worst = max((r.excess for r in rows if r.excess == r.excess), default=float("nan"))
+    return (f"{len(rows)} points; {len(solved)} default optima stored, {on0} of them on h_max; {len(relaxed)} relaxed optima, "
+            f"{on1} of them on the raised h_max. Relaxed dearer than default beyond 1e-5: {len(dearer)} "
+            f"(largest relaxed - default: {100 * worst:+.4f} %).")
+
+
+def write(out: Path, N: int, command: str) -> Path:
+    rows = hmax_rows(ResultStore(out / "store"), hmax_pairs(fig7_studies(N)))
+    grid = "Table I's grid, N = 60" if N == 60 else f"N = {N}, not the paper's N = 60 (h bounds scaled by 59 / (N - 1))"
+    text = "\n".join([
+        "# Fig. 7's long steps with the time-step bound raised (issue 20, item 2)", "",
+        f"Grid: {grid}. Fig. 7's 10 kg cases (point mass; wheels eta_neg 0, 0.5, 1) at d_s/l >= {LONG_FROM:g}, "
+        "optimised under each rate rule. 'h_max 0.05 s' is each point's optimum of the studies' continuation chain "
+        "(from d_s/l 0.2, `continuation_chain`; no ordering pass, no search); the relaxed column re-solves it from "
+        "itself with h_max doubled (`ernie_rws.studies.relaxations.relaxed(config, \"h_max\")`, "
+        "`relaxation_pass`). h [ms] marked * sits on its h_max. Reduction: 100 (1 - c_wheel / c_point mass) at "
+        "the same bound. 'relaxed - default' above 1e-5 would be a local optimum (the relaxed problem admits the "
+        "default's optimum).", "",
+        "Made by:", "", "```", command, "```", "",
+        _summary(rows), "", hmax_table(rows), ""])
+    DOC.write_text(text)
+    return DOC
+
+
+def _stage(name: str, out: Path, fn) -> None:
+    t0, c0 = time.time(), resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+    report = fn()
+    row = {"stage": name, "wall_s": time.time() - t0, "cpu_children_s": resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - c0,
+           "points": report.n_points, "solved": report.n_solved, "infeasible": report.n_infeasible,
+           "errors": [e[1][-300:] for e in report.errors[:2]], "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    with (out / "stages.jsonl").open("a") as f:
+        f.write(json.dumps(row) + "\n")
+    print(json.dumps(row), flush=True)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("part", choices=("chains", "relax", "write"))
+    ap.add_argument("out")
+    ap.add_argument("-N", type=int, default=60)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    store = out / "store"
+    kw = dict(workers=1, progress=False, raise_on_error=False)
+    if args.part == "chains":
+        _stage("chains", out, lambda: run_chains(unique_chains(fig7_studies(args.N)), store, solve_chain=continuation_chain, **kw))
+    elif args.part == "relax":
+        pairs = hmax_pairs(fig7_studies(args.N))
+        _stage("relax", out, lambda: run_chains(pairs, store, solve_chain=relaxation_pass, skip_stored=False, **kw))
+    else:
+        cmds = [f"nice -n 19 python benchmarks/hmax.py {p} OUT -N {args.N}" for p in ("chains", "relax")]
+        print(f"wrote {write(out, args.N, chr(10).join(cmds + [f'python benchmarks/hmax.py write OUT -N {args.N}']))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
