@@ -1,8 +1,9 @@
 """Issue 20, item 2: Fig. 7's long steps with the time-step bound raised from h_max 0.05 s to 0.1 s (Table I's
 grid N = 60; on another grid both scaled by 59 / (N - 1)); writes docs/reproduction/hmax.md.
 
-    nice -n 19 python benchmarks/hmax.py chains OUT [-N 60]   # Fig. 7's chains (0.2 upwards) under both rules, into OUT/store
-    nice -n 19 python benchmarks/hmax.py relax OUT [-N 60]    # each optimum from d_s/l 1.0 re-solved at h_max 0.1 s
+    nice -n 19 python benchmarks/hmax.py chains OUT [-N 60] [--rules trapezoid]  # Fig. 7's chains (0.2 upwards), into OUT/store
+    nice -n 19 python benchmarks/hmax.py relax OUT [-N 60] [--rules trapezoid]   # each optimum from d_s/l 1.0 re-solved at h_max 0.1 s
+    nice -n 19 python benchmarks/hmax.py both OUT [-N 60] [--rules trapezoid]    # the two, chain by chain
     python benchmarks/hmax.py write OUT [-N 60]               # docs/reproduction/hmax.md from OUT/store
 
 ``chains`` runs the studies' continuation chains (``continuation_chain``, no ordering pass, no search);
@@ -20,12 +21,13 @@ import sys
 import time
 from pathlib import Path
 
+from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.continuation import continuation_chain
 from ernie_rws.studies.execution import run_chains
 from ernie_rws.studies.relaxations import relaxation_pass
 from ernie_rws.studies.reproduce import unique_chains
 from ernie_rws.studies.store import ResultStore
-from ernie_rws.studies.time_step import LONG_FROM, fig7_studies, hmax_pairs, hmax_rows, hmax_table, on_bound
+from ernie_rws.studies.time_step import LONG_FROM, chain_then_relax, fig7_studies, hmax_pairs, hmax_rows, hmax_table, on_bound
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "reproduction" / "hmax.md"
@@ -43,7 +45,15 @@ def _summary(rows) -> str:
             f"(largest relaxed - default: {100 * worst:+.4f} %).")
 
 
-def write(out: Path, N: int, command: str) -> Path:
+def _commands(out: Path, N: int) -> str:
+    """The stages run into ``out``, in order, with their wall and CPU time (OUT/stages.jsonl)."""
+    path = out / "stages.jsonl"
+    rows = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+    lines = [f"{r['command']}    # {r['wall_s']:.0f} s wall, {r['cpu_children_s']:.0f} s CPU, {r['points']} points" for r in rows]
+    return "\n".join(lines + [f"python benchmarks/hmax.py write OUT -N {N}"])
+
+
+def write(out: Path, N: int) -> Path:
     rows = hmax_rows(ResultStore(out / "store"), hmax_pairs(fig7_studies(N)))
     grid = "Table I's grid, N = 60" if N == 60 else f"N = {N}, not the paper's N = 60 (h bounds scaled by 59 / (N - 1))"
     text = "\n".join([
@@ -55,7 +65,8 @@ def write(out: Path, N: int, command: str) -> Path:
         "`relaxation_pass`). h [ms] marked * sits on its h_max. Reduction: 100 (1 - c_wheel / c_point mass) at "
         "the same bound. 'relaxed - default' above 1e-5 would be a local optimum (the relaxed problem admits the "
         "default's optimum).", "",
-        "Made by:", "", "```", command, "```", "",
+        f"Made by (OUT: `{out}`, not committed; ERNIE_RWS_CACHE set to a cache of its own):", "", "```",
+        _commands(out, N), "```", "",
         _summary(rows), "", hmax_table(rows), ""])
     DOC.write_text(text)
     return DOC
@@ -64,7 +75,7 @@ def write(out: Path, N: int, command: str) -> Path:
 def _stage(name: str, out: Path, fn) -> None:
     t0, c0 = time.time(), resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
     report = fn()
-    row = {"stage": name, "wall_s": time.time() - t0, "cpu_children_s": resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - c0,
+    row = {"stage": name, "command": "nice -n 19 python benchmarks/hmax.py " + " ".join(sys.argv[1:]), "wall_s": time.time() - t0, "cpu_children_s": resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime - c0,
            "points": report.n_points, "solved": report.n_solved, "infeasible": report.n_infeasible,
            "errors": [e[1][-300:] for e in report.errors[:2]], "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}
     with (out / "stages.jsonl").open("a") as f:
@@ -74,22 +85,26 @@ def _stage(name: str, out: Path, fn) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("part", choices=("chains", "relax", "write"))
+    ap.add_argument("part", choices=("chains", "relax", "both", "write"))
     ap.add_argument("out")
     ap.add_argument("-N", type=int, default=60)
+    ap.add_argument("--rules", default=",".join(RATE_RULES), help="rate rules to run, comma-separated (write: always both)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     store = out / "store"
     kw = dict(workers=1, progress=False, raise_on_error=False)
+    studies = fig7_studies(args.N, tuple(args.rules.split(",")))
     if args.part == "chains":
-        _stage("chains", out, lambda: run_chains(unique_chains(fig7_studies(args.N)), store, solve_chain=continuation_chain, **kw))
+        _stage(f"chains {args.rules}", out, lambda: run_chains(unique_chains(studies), store, solve_chain=continuation_chain, **kw))
+    elif args.part == "both":  # chain by chain: the chain, then its long steps relaxed
+        _stage(f"both {args.rules}", out, lambda: run_chains(unique_chains(studies), store, solve_chain=chain_then_relax,
+                                                             skip_stored=False, **kw))
     elif args.part == "relax":
-        pairs = hmax_pairs(fig7_studies(args.N))
-        _stage("relax", out, lambda: run_chains(pairs, store, solve_chain=relaxation_pass, skip_stored=False, **kw))
+        pairs = hmax_pairs(studies)
+        _stage(f"relax {args.rules}", out, lambda: run_chains(pairs, store, solve_chain=relaxation_pass, skip_stored=False, **kw))
     else:
-        cmds = [f"nice -n 19 python benchmarks/hmax.py {p} OUT -N {args.N}" for p in ("chains", "relax")]
-        print(f"wrote {write(out, args.N, chr(10).join(cmds + [f'python benchmarks/hmax.py write OUT -N {args.N}']))}")
+        print(f"wrote {write(out, args.N)}")
     return 0
 
 

@@ -33,7 +33,7 @@ from ernie_rws.seed import FEASIBLE
 from ernie_rws.solve import build_solver, solve_gait
 from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import NAMES as RELAXATION_NAMES
-from ernie_rws.studies.relaxations import RELAXATIONS, relaxation_seed, relaxed
+from ernie_rws.studies.relaxations import relaxation_seed, relaxed
 from ernie_rws.studies.seeds import idle_wheel_seed
 from ernie_rws.studies.wheel_energy import energy_breakdown, wheel_rate_peak, wheel_rule_gap
 
@@ -44,6 +44,8 @@ POINTS = {"optimal gait": {"speed": None}, "d_s/l 1.0": {"speed": None, "step_le
 FIG8_MASSES = (1.0, 10.0)
 FIG8_SPEEDS = (0.14, 0.18, 0.22)
 RULES = ("trapezoid", "backward-euler")
+# the relaxations of science.md's section (issue 20, item 4); h_max raised (item 2) has its own page, benchmarks/hmax.py
+SCIENCE_RELAXATIONS = ("lambda_min", "clearance_scale")
 
 
 def _cpu_solve(config: ProblemConfig, seed=None) -> tuple[GaitResult, float]:
@@ -161,7 +163,7 @@ def part_relaxations(gaits: Gaits, out: Path) -> None:
         for label, default in headline_set(gaits, **kw).items():
             if default is None:
                 continue
-            for parameter in RELAXATIONS:
+            for parameter in SCIENCE_RELAXATIONS:
                 target = relaxed(default.config, parameter)
                 independent = gaits.best(target, [("built-in", None)])  # as a chain would find it on its own
                 seed, _ = relaxation_seed(default, target)

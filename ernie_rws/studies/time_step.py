@@ -17,13 +17,13 @@ from dataclasses import dataclass
 from ..config import RATE_RULES, ProblemConfig
 from ..result import GaitResult
 from .claims import H_MAX_RTOL
-from .continuation import cost_or_inf
+from .continuation import continuation_chain, cost_or_inf
 from .convergence import REFERENCE_N, time_step_bounds
 from .markdown import markdown_table, number
 from .ordering import ORDERING_RTOL
 from .paper import case_label, fig7
 from .readback import reduction_percent
-from .relaxations import relaxed
+from .relaxations import relaxation_pass, relaxed
 from .store import ResultStore
 from .study import Study
 
@@ -114,3 +114,13 @@ def hmax_table(rows: Sequence[HmaxRow], rtol: float = ORDERING_RTOL) -> str:
     header = ["rate rule", "d_s/l", "case", f"c_et (h_max {h0:g} s)", "h [ms]", f"c_et (h_max {h1:g} s)", "h [ms]",
               f"reduction [%] (h_max {h0:g} s)", f"reduction [%] (h_max {h1:g} s)", "relaxed - default"]
     return markdown_table(header, body)
+
+
+def chain_then_relax(chain: Sequence[ProblemConfig], store: ResultStore, solve, start: float = LONG_FROM) -> list[dict]:
+    """A ``solve_chain`` of :func:`~ernie_rws.studies.execution.run_chains`: the studies' continuation along
+    ``chain``, then each of its points at d_s / l >= ``start`` re-solved at the raised h_max from its optimum."""
+    outcomes = list(continuation_chain(chain, store, solve))
+    for config in chain:
+        if config.step_length is not None and config.step_length >= start:
+            outcomes += relaxation_pass([config, relaxed(config, "h_max")], store, solve)
+    return outcomes
