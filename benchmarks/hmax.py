@@ -4,11 +4,13 @@ grid N = 60; on another grid both scaled by 59 / (N - 1)); writes docs/reproduct
     nice -n 19 python benchmarks/hmax.py chains OUT [-N 60] [--rules trapezoid]  # Fig. 7's chains (0.2 upwards), into OUT/store
     nice -n 19 python benchmarks/hmax.py relax OUT [-N 60] [--rules trapezoid]   # each optimum from d_s/l 1.0 re-solved at h_max 0.1 s
     nice -n 19 python benchmarks/hmax.py both OUT [-N 60] [--rules trapezoid]    # the two, chain by chain
+    nice -n 19 python benchmarks/hmax.py neighbours OUT [-N 60] [--rules ...]    # relaxed points from the next-longer one's
     python benchmarks/hmax.py write OUT [-N 60]               # docs/reproduction/hmax.md from OUT/store
 
 ``chains`` runs the studies' continuation chains (``continuation_chain``, no ordering pass, no search);
 ``relax`` the relaxation pass (``relaxation_pass``: the relaxed point re-solved from its default's
-optimum at the final relaxation). One worker each, resumable (the store skips what it holds). Each
+optimum at the final relaxation); ``neighbours`` re-solves each relaxed point also from the relaxed
+optimum of the next-longer step of its case (``relaxed_neighbour_pass``). One worker each, resumable (the store skips what it holds). Each
 stage appends its wall and CPU time (the pool's, ``RUSAGE_CHILDREN``) to OUT/stages.jsonl.
 """
 
@@ -27,7 +29,17 @@ from ernie_rws.studies.execution import run_chains
 from ernie_rws.studies.relaxations import relaxation_pass
 from ernie_rws.studies.reproduce import unique_chains
 from ernie_rws.studies.store import ResultStore
-from ernie_rws.studies.time_step import LONG_FROM, chain_then_relax, fig7_studies, hmax_pairs, hmax_rows, hmax_table, on_bound
+from ernie_rws.studies.time_step import (
+    LONG_FROM,
+    chain_then_relax,
+    fig7_studies,
+    hmax_pairs,
+    hmax_rows,
+    hmax_table,
+    on_bound,
+    relaxed_chains,
+    relaxed_neighbour_pass,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "reproduction" / "hmax.md"
@@ -85,7 +97,7 @@ def _stage(name: str, out: Path, fn) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("part", choices=("chains", "relax", "both", "write"))
+    ap.add_argument("part", choices=("chains", "relax", "both", "neighbours", "write"))
     ap.add_argument("out")
     ap.add_argument("-N", type=int, default=60)
     ap.add_argument("--rules", default=",".join(RATE_RULES), help="rate rules to run, comma-separated (write: always both)")
@@ -100,6 +112,10 @@ def main(argv=None) -> int:
     elif args.part == "both":  # chain by chain: the chain, then its long steps relaxed
         _stage(f"both {args.rules}", out, lambda: run_chains(unique_chains(studies), store, solve_chain=chain_then_relax,
                                                              skip_stored=False, **kw))
+    elif args.part == "neighbours":  # each relaxed point also from its next-longer step's relaxed optimum
+        chains = relaxed_chains(hmax_pairs(studies))
+        _stage(f"neighbours {args.rules}", out, lambda: run_chains(chains, store, solve_chain=relaxed_neighbour_pass,
+                                                                   skip_stored=False, **kw))
     elif args.part == "relax":
         pairs = hmax_pairs(studies)
         _stage(f"relax {args.rules}", out, lambda: run_chains(pairs, store, solve_chain=relaxation_pass, skip_stored=False, **kw))

@@ -26,7 +26,7 @@ from ernie_rws.studies.relaxations import (
     relaxed,
     relaxed_value,
 )
-from ernie_rws.studies.time_step import hmax_pairs, hmax_rows, on_bound
+from ernie_rws.studies.time_step import hmax_pairs, hmax_rows, on_bound, relaxed_chains, relaxed_neighbour_pass
 
 from _fake_solve import make_config, make_result
 
@@ -75,7 +75,7 @@ def test_a_long_step_on_h_max_re_solved_at_a_raised_h_max_leaves_the_bound_and_c
     relaxation_pass(pair, store, solve_gait)
     (row,) = hmax_rows(store, [pair])
     assert row.relaxed_result.is_optimal(), row.relaxed_result.status
-    assert row.relaxed_result.seed == f"feasible:{default.key()}"
+    assert [a["seed"] for a in store.record(pair[1])["attempts"]] == [f"feasible:{default.key()}"]
     assert row.excess <= ORDERING_RTOL and row.excess < 0  # the bound was active: a longer step time pays
     assert default.h_max < row.relaxed_result.h <= 0.1 * (1 + 1e-9)
     assert [[a.key(), b.key()] for a, b in hmax_pairs([])] == []
@@ -114,3 +114,25 @@ def test_the_pass_repairs_a_dearer_relaxed_optimum_and_never_repeats_its_attempt
     for pair in pairs:
         relaxation_pass(pair, store, solve)
     assert len(solve.calls) == n == 3
+
+
+def test_the_neighbour_pass_keeps_a_cheaper_basin_from_the_longer_step_and_never_repeats(tmp_path):
+    """Relaxed points along d_s/l: the shorter one stuck in its default's basin (0.30) is re-solved from the
+    longer one's optimum (fake: 0.9 of the seed's c_et) and keeps the cheaper; a re-run solves nothing."""
+    store = ResultStore(tmp_path)
+    defaults = [make_config(speed=None, step_length=x) for x in (1.25, 1.2)]  # out of order: the chain sorts them
+    pairs = [[d, relaxed(d, "h_max")] for d in defaults]
+    (chain,) = relaxed_chains(pairs)
+    assert [c.step_length for c in chain] == [1.2, 1.25] and all(c.h_max > d.h_max for c, d in zip(chain, defaults[::-1]))
+    store.put(dataclasses.replace(make_result(chain[0]), cost_of_transport=0.30))
+    store.put(dataclasses.replace(make_result(chain[1]), cost_of_transport=0.20))
+    calls = []
+
+    def solve(config, seed=None):
+        calls.append(config.key())
+        return dataclasses.replace(make_result(config), cost_of_transport=0.9 * seed.cost_of_transport)
+
+    (improved,) = relaxed_neighbour_pass(chain, store, solve)
+    assert improved["key"] == chain[0].key() and improved["seed"] == "neighbour-after"
+    assert store.get(chain[0]).cost_of_transport == pytest.approx(0.18)
+    assert relaxed_neighbour_pass(chain, store, solve) == [] and calls == [chain[0].key()]

@@ -17,13 +17,14 @@ from dataclasses import dataclass
 from ..config import RATE_RULES, ProblemConfig
 from ..result import GaitResult
 from .claims import H_MAX_RTOL
-from .continuation import continuation_chain, cost_or_inf
+from .continuation import continuation_chain, cost_or_inf, solve_best
 from .convergence import REFERENCE_N, time_step_bounds
 from .markdown import markdown_table, number
 from .ordering import ORDERING_RTOL
 from .paper import case_label, fig7
-from .readback import reduction_percent
+from .readback import kept_seed, reduction_percent
 from .relaxations import relaxation_pass, relaxed
+from .seeds import SeedKind, label_kind, seed_label
 from .store import ResultStore
 from .study import Study
 
@@ -60,6 +61,7 @@ class HmaxRow:
     default_result: GaitResult | None
     relaxed_result: GaitResult | None
     baseline: tuple[GaitResult | None, GaitResult | None] | None = None
+    relaxed_seed: str | None = None  # the kind of seed whose relaxed result is kept (feasible: the default's optimum)
 
     @property
     def costs(self) -> tuple[float, float]:
@@ -87,9 +89,11 @@ def hmax_rows(store: ResultStore, pairs: Sequence[Sequence[ProblemConfig]]) -> l
     got = {d.key(): (store.get(d), store.get(r)) for d, r in pairs}
     point_masses = {(d.rate_rule, d.step_length, d.added_mass): d.key() for d, _ in pairs if not d.has_wheel}
     rows = []
-    for default, _ in pairs:
+    for default, target in pairs:
         base = point_masses.get((default.rate_rule, default.step_length, default.added_mass)) if default.has_wheel else None
-        rows.append(HmaxRow(default, *got[default.key()], got[base] if base is not None else None))
+        record = store.record(target)
+        seed = label_kind(kept_seed(record)) if record is not None and record.get("success") else None
+        rows.append(HmaxRow(default, *got[default.key()], got[base] if base is not None else None, seed))
     return rows
 
 
@@ -108,10 +112,10 @@ def hmax_table(rows: Sequence[HmaxRow], rtol: float = ORDERING_RTOL) -> str:
         excess = r.excess
         flag = " (dearer: a local optimum)" if math.isfinite(excess) and excess > rtol else ""
         body.append([r.default.rate_rule, f"{r.default.step_length:g}", case_label(r.default), number(c0), _step(r.default_result),
-                     number(c1), _step(r.relaxed_result), number(r0, ".1f"), number(r1, ".1f"),
+                     number(c1), _step(r.relaxed_result), r.relaxed_seed or "-", number(r0, ".1f"), number(r1, ".1f"),
                      (f"{100 * excess:+.4f} %" if math.isfinite(excess) else "-") + flag])
     h0, h1 = rows[0].default.h_max, relaxed(rows[0].default, "h_max").h_max
-    header = ["rate rule", "d_s/l", "case", f"c_et (h_max {h0:g} s)", "h [ms]", f"c_et (h_max {h1:g} s)", "h [ms]",
+    header = ["rate rule", "d_s/l", "case", f"c_et (h_max {h0:g} s)", "h [ms]", f"c_et (h_max {h1:g} s)", "h [ms]", "kept from",
               f"reduction [%] (h_max {h0:g} s)", f"reduction [%] (h_max {h1:g} s)", "relaxed - default"]
     return markdown_table(header, body)
 
@@ -124,3 +128,31 @@ def chain_then_relax(chain: Sequence[ProblemConfig], store: ResultStore, solve, 
         if config.step_length is not None and config.step_length >= start:
             outcomes += relaxation_pass([config, relaxed(config, "h_max")], store, solve)
     return outcomes
+
+
+def relaxed_neighbour_pass(chain: Sequence[ProblemConfig], store: ResultStore, solve) -> list[dict]:
+    """From the longest step down, each point of ``chain`` (relaxed points of one case, along d_s / l) also
+    re-solved from the next-longer step's stored optimum (``neighbour-after``); the cheaper kept, every
+    attempt recorded, never the same attempt twice. A re-solve from a point's own default stays in that
+    default's basin; this one reaches the basin its longer neighbour found at the raised bound."""
+    label, outcomes = seed_label(SeedKind.NEIGHBOUR_AFTER), []
+    for n in range(len(chain) - 2, -1, -1):
+        after, record = store.get(chain[n + 1]), store.record(chain[n]) or {}
+        attempts = list(record.get("attempts", []))
+        if after is None or label in {str(a.get("seed", "")) for a in attempts}:
+            continue
+        found = solve_best(chain[n], [(label, after)], solve, attempts, current=store.get(chain[n]))
+        if found.best is not None:
+            store.put(found.best, attempts=attempts)
+        else:
+            store.put_infeasible(chain[n], record.get("status", "not converged"), last_iterate=found.last, attempts=attempts)
+        outcomes += [{"key": chain[n].key(), "outcome": "improved", "status": st, "seed": lb} for lb, st in found.improved]
+    return outcomes
+
+
+def relaxed_chains(pairs: Sequence[Sequence[ProblemConfig]]) -> list[list[ProblemConfig]]:
+    """The relaxed points of ``pairs`` as one chain per (case, rule), along d_s / l (for :func:`relaxed_neighbour_pass`)."""
+    chains: dict[tuple, list[ProblemConfig]] = {}
+    for _, target in pairs:
+        chains.setdefault(target.replace(step_length=None).key(), []).append(target)
+    return [sorted(c, key=lambda x: x.step_length) for c in chains.values()]
