@@ -17,6 +17,7 @@ stage appends its wall and CPU time (the pool's, ``RUSAGE_CHILDREN``) to OUT/sta
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import resource
 import sys
@@ -26,6 +27,7 @@ from pathlib import Path
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.continuation import continuation_chain
 from ernie_rws.studies.execution import run_chains
+from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import relaxation_pass
 from ernie_rws.studies.reproduce import unique_chains
 from ernie_rws.studies.store import ResultStore
@@ -45,16 +47,53 @@ ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "reproduction" / "hmax.md"
 
 
+def _range(xs: list[float], fmt: str) -> str:
+    xs = [x for x in xs if x == x]
+    return "-" if not xs else (format(min(xs), fmt) if len(xs) == 1 else f"{format(min(xs), fmt)} to {format(max(xs), fmt)}")
+
+
+def _published(rows) -> str:
+    """How the defaults compare with the report's store (docs/reproduction/index.csv: chains, ordering pass, search)."""
+    index = ROOT / "docs" / "reproduction" / "index.csv"
+    if not index.exists():
+        return ""
+    with index.open() as f:
+        stored = {r["key"]: r for r in csv.DictReader(f)}
+    diffs = [(r, float(stored[r.default.key()]["cost_of_transport"])) for r in rows
+             if r.default.key() in stored and stored[r.default.key()]["success"] == "True" and r.costs[0] < float("inf")]
+    if not diffs:
+        return ""
+    rel = [100 * (r.costs[0] / c - 1) for r, c in diffs]
+    worst = max(diffs, key=lambda d: abs(d[0].costs[0] / d[1] - 1))[0].default
+    return (f"- The defaults against the report's store (docs/reproduction/index.csv, the same configuration keys; its optima "
+            f"also went through the ordering pass, and at d_s/l 1.0 and 1.25 the trapezoid ones through the multi-start "
+            f"search): {len(diffs)} found, c_et here - there {_range(rel, '+.2f')} % (largest at {worst.rate_rule}, "
+            f"d_s/l {worst.step_length:g}, {case_label(worst)}).")
+
+
 def _summary(rows) -> str:
-    on0 = sum(bool(on_bound(r.default_result)) for r in rows)
-    on1 = sum(bool(on_bound(r.relaxed_result)) for r in rows)
-    solved = [r for r in rows if r.default_result is not None and r.default_result.success]
-    relaxed = [r for r in rows if r.relaxed_result is not None and r.relaxed_result.success]
-    dearer = [r for r in rows if r.excess > 1e-5]
-    worst = max((r.excess for r in rows if r.excess == r.excess), default=float("nan"))
-    return (f"{len(rows)} points; {len(solved)} default optima stored, {on0} of them on h_max; {len(relaxed)} relaxed optima, "
-            f"{on1} of them on the raised h_max. Relaxed dearer than default beyond 1e-5: {len(dearer)} "
-            f"(largest relaxed - default: {100 * worst:+.4f} %).")
+    """Data-derived sentences: per rate rule, which optima sat on h_max, what raising it did, the reductions."""
+    lines = []
+    for rule in dict.fromkeys(r.default.rate_rule for r in rows):
+        mine = [r for r in rows if r.default.rate_rule == rule]
+        solved = [r for r in mine if on_bound(r.default_result) is not None]
+        on0 = [r for r in solved if on_bound(r.default_result)]
+        relaxed = [r for r in mine if on_bound(r.relaxed_result) is not None]
+        on1 = [r for r in relaxed if on_bound(r.relaxed_result)]
+        dearer = [r for r in mine if r.excess > 1e-5]
+        where = ", ".join(f"{r.default.step_length:g} ({r.default.robot}{'' if not r.default.has_wheel else f' {r.default.eta_neg_wheel:g}'})" for r in on0)
+        lines.append(f"- {rule}: {len(solved)} of {len(mine)} default optima stored, {len(on0)} on h_max"
+                     + (f" (d_s/l: {where})" if on0 else "") + f"; {len(relaxed)} relaxed optima, {len(on1)} on the raised h_max; "
+                     f"relaxed - default over the {len(on0)} on the bound: {_range([100 * r.excess for r in on0], '+.1f')} %; "
+                     f"over the others: {_range([100 * r.excess for r in solved if r not in on0], '+.4f')} %; "
+                     f"relaxed dearer than default beyond 1e-5: {len(dearer)}.")
+        for step in sorted({r.default.step_length for r in mine}):
+            wheels = [r for r in mine if r.default.step_length == step and r.default.has_wheel]
+            r0 = _range([r.reductions()[0] for r in wheels], ".1f")
+            r1 = _range([r.reductions()[1] for r in wheels], ".1f")
+            h0, h1 = mine[0].default.h_max, mine[0].relaxed_h_max
+            lines.append(f"  - d_s/l {step:g}: the wheels' reductions {r0} % at h_max {h0:g} s, {r1} % at {h1:g} s.")
+    return "\n".join(lines + [_published(rows)])
 
 
 def _commands(out: Path, N: int) -> str:

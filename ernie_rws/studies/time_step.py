@@ -64,6 +64,11 @@ class HmaxRow:
     relaxed_seed: str | None = None  # the kind of seed whose relaxed result is kept (feasible: the default's optimum)
 
     @property
+    def relaxed_h_max(self) -> float:
+        """The raised bound [s]."""
+        return relaxed(self.default, "h_max").h_max
+
+    @property
     def costs(self) -> tuple[float, float]:
         """c_et at h_max and at the relaxed h_max [-] (inf where not converged)."""
         return cost_or_inf(self.default_result), cost_or_inf(self.relaxed_result)
@@ -114,7 +119,7 @@ def hmax_table(rows: Sequence[HmaxRow], rtol: float = ORDERING_RTOL) -> str:
         body.append([r.default.rate_rule, f"{r.default.step_length:g}", case_label(r.default), number(c0), _step(r.default_result),
                      number(c1), _step(r.relaxed_result), r.relaxed_seed or "-", number(r0, ".1f"), number(r1, ".1f"),
                      (f"{100 * excess:+.4f} %" if math.isfinite(excess) else "-") + flag])
-    h0, h1 = rows[0].default.h_max, relaxed(rows[0].default, "h_max").h_max
+    h0, h1 = rows[0].default.h_max, rows[0].relaxed_h_max
     header = ["rate rule", "d_s/l", "case", f"c_et (h_max {h0:g} s)", "h [ms]", f"c_et (h_max {h1:g} s)", "h [ms]", "kept from",
               f"reduction [%] (h_max {h0:g} s)", f"reduction [%] (h_max {h1:g} s)", "relaxed - default"]
     return markdown_table(header, body)
