@@ -5,6 +5,7 @@ grid N = 60; on another grid both scaled by 59 / (N - 1)); writes docs/reproduct
     nice -n 19 python benchmarks/hmax.py relax OUT [-N 60] [--rules trapezoid]   # each optimum from d_s/l 1.0 re-solved at h_max 0.1 s
     nice -n 19 python benchmarks/hmax.py both OUT [-N 60] [--rules trapezoid]    # the two, chain by chain
     nice -n 19 python benchmarks/hmax.py neighbours OUT [-N 60] [--rules ...]    # relaxed points from the next-longer one's
+    nice -n 19 python benchmarks/hmax.py ordering OUT [-N 60] [--rules ...]      # the ordering pass over the relaxed points
     python benchmarks/hmax.py write OUT [-N 60]               # docs/reproduction/hmax.md from OUT/store
 
 ``chains`` runs the studies' continuation chains (``continuation_chain``, no ordering pass, no search);
@@ -27,6 +28,7 @@ from pathlib import Path
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.continuation import continuation_chain
 from ernie_rws.studies.execution import run_chains
+from ernie_rws.studies.ordering import ordering_groups, ordering_pass
 from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import relaxation_pass
 from ernie_rws.studies.reproduce import unique_chains
@@ -41,6 +43,7 @@ from ernie_rws.studies.time_step import (
     on_bound,
     relaxed_chains,
     relaxed_neighbour_pass,
+    relaxed_studies,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -111,9 +114,11 @@ def write(out: Path, N: int) -> Path:
         "# Fig. 7's long steps with the time-step bound raised (issue 20, item 2)", "",
         f"Grid: {grid}. Fig. 7's 10 kg cases (point mass; wheels eta_neg 0, 0.5, 1) at d_s/l >= {LONG_FROM:g}, "
         "optimised under each rate rule. 'h_max 0.05 s' is each point's optimum of the studies' continuation chain "
-        "(from d_s/l 0.2, `continuation_chain`; no ordering pass, no search); the relaxed column re-solves it from "
-        "itself with h_max doubled (`ernie_rws.studies.relaxations.relaxed(config, \"h_max\")`, "
-        "`relaxation_pass`). h [ms] marked * sits on its h_max. Reduction: 100 (1 - c_wheel / c_point mass) at "
+        "(from d_s/l 0.2, `continuation_chain`; no ordering pass, no search); the relaxed column re-solves it with "
+        "h_max doubled (`ernie_rws.studies.relaxations.relaxed(config, \"h_max\")`) from itself at the final "
+        "relaxation (`relaxation_pass`; 'kept from' feasible) and from the next-longer step's relaxed optimum of the "
+        "same case (`ernie_rws.studies.time_step.relaxed_neighbour_pass`; 'kept from' neighbour-after), the cheaper "
+        "kept. h [ms] marked * sits on its h_max (within a relative 1e-6). Reduction: 100 (1 - c_wheel / c_point mass) at "
         "the same bound. 'relaxed - default' above 1e-5 would be a local optimum (the relaxed problem admits the "
         "default's optimum).", "",
         f"Made by (OUT: `{out}`, not committed; ERNIE_RWS_CACHE set to a cache of its own):", "", "```",
@@ -136,7 +141,7 @@ def _stage(name: str, out: Path, fn) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("part", choices=("chains", "relax", "both", "neighbours", "write"))
+    ap.add_argument("part", choices=("chains", "relax", "both", "neighbours", "ordering", "write"))
     ap.add_argument("out")
     ap.add_argument("-N", type=int, default=60)
     ap.add_argument("--rules", default=",".join(RATE_RULES), help="rate rules to run, comma-separated (write: always both)")
@@ -155,6 +160,9 @@ def main(argv=None) -> int:
         chains = relaxed_chains(hmax_pairs(studies))
         _stage(f"neighbours {args.rules}", out, lambda: run_chains(chains, store, solve_chain=relaxed_neighbour_pass,
                                                                    skip_stored=False, **kw))
+    elif args.part == "ordering":  # the ordering pass over the relaxed points (each case from the others' optima)
+        groups = ordering_groups(relaxed_studies(studies))
+        _stage(f"ordering {args.rules}", out, lambda: run_chains(groups, store, solve_chain=ordering_pass, skip_stored=False, **kw))
     elif args.part == "relax":
         pairs = hmax_pairs(studies)
         _stage(f"relax {args.rules}", out, lambda: run_chains(pairs, store, solve_chain=relaxation_pass, skip_stored=False, **kw))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..config import RATE_RULES, ProblemConfig
 from ..result import GaitResult
@@ -36,6 +36,13 @@ def fig7_studies(N: int = REFERENCE_N, rules: Sequence[str] = RATE_RULES) -> lis
     time-step bounds scaled to it (:func:`~ernie_rws.studies.convergence.time_step_bounds`)."""
     kw = {} if N == REFERENCE_N else {"N": N, **time_step_bounds(N)}
     return [fig7(rate_rule=rule, **kw) for rule in rules]
+
+
+def relaxed_studies(studies: Sequence[Study], start: float = LONG_FROM) -> list[Study]:
+    """``studies`` with h_max raised (0.1 s at N = 60, scaled with the grid) and only their values >= ``start``
+    (their points are :func:`hmax_pairs`' relaxed ones; for the ordering pass's groups)."""
+    return [replace(s, values=tuple(v for v in s.values if v >= start),
+                    cases=tuple(replace(c, config=relaxed(c.config, "h_max")) for c in s.cases)) for s in studies]
 
 
 def hmax_pairs(studies: Sequence[Study], start: float = LONG_FROM) -> list[list[ProblemConfig]]:
