@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import resource
 import sys
@@ -28,7 +29,7 @@ from pathlib import Path
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.continuation import continuation_chain
 from ernie_rws.studies.execution import run_chains
-from ernie_rws.studies.ordering import ordering_groups, ordering_pass
+from ernie_rws.studies.ordering import ordering_groups, ordering_pass, ordering_violations
 from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import relaxation_pass
 from ernie_rws.studies.reproduce import unique_chains
@@ -74,6 +75,19 @@ def _published(rows) -> str:
             f"d_s/l {worst.step_length:g}, {case_label(worst)}).")
 
 
+def _orderings(store: ResultStore, N: int) -> str:
+    """The orderings physics guarantees (a wheel no dearer than its point mass, nor than less regeneration) at each bound."""
+    studies = fig7_studies(N)
+    defaults = [dataclasses.replace(s, values=tuple(v for v in s.values if v >= LONG_FROM)) for s in studies]
+    lines = []
+    for name, ss in (("h_max 0.05 s", defaults), ("the raised h_max", relaxed_studies(studies))):
+        found = ordering_violations(store, ss)
+        where = "; ".join(f"{v.point.rate_rule} d_s/l {v.value:g}: {case_label(v.point)} {v.cost:.5f} above "
+                          f"{case_label(v.bound)} {v.bound_cost:.5f}" for v in found)
+        lines.append(f"- Orderings physics guarantees, at {name}: {len(found)} broken" + (f" ({where})." if found else "."))
+    return "\n".join(lines)
+
+
 def _summary(rows) -> str:
     """Data-derived sentences: per rate rule, which optima sat on h_max, what raising it did, the reductions."""
     lines = []
@@ -116,14 +130,15 @@ def write(out: Path, N: int) -> Path:
         "optimised under each rate rule. 'h_max 0.05 s' is each point's optimum of the studies' continuation chain "
         "(from d_s/l 0.2, `continuation_chain`; no ordering pass, no search); the relaxed column re-solves it with "
         "h_max doubled (`ernie_rws.studies.relaxations.relaxed(config, \"h_max\")`) from itself at the final "
-        "relaxation (`relaxation_pass`; 'kept from' feasible) and from the next-longer step's relaxed optimum of the "
-        "same case (`ernie_rws.studies.time_step.relaxed_neighbour_pass`; 'kept from' neighbour-after), the cheaper "
-        "kept. h [ms] marked * sits on its h_max (within a relative 1e-6). Reduction: 100 (1 - c_wheel / c_point mass) at "
+        "relaxation (`relaxation_pass`; 'kept from' own default), from the next-longer step's relaxed optimum of the "
+        "same case (`ernie_rws.studies.time_step.relaxed_neighbour_pass`; neighbour-after) and, where the ordering "
+        "pass ran over the relaxed points (`ordering_pass`), from the other cases' relaxed optima at the same point "
+        "(cross, idle-wheel, feasible), the cheapest kept. h [ms] marked * sits on its h_max (within a relative 1e-6). Reduction: 100 (1 - c_wheel / c_point mass) at "
         "the same bound. 'relaxed - default' above 1e-5 would be a local optimum (the relaxed problem admits the "
         "default's optimum).", "",
         f"Made by (OUT: `{out}`, not committed; ERNIE_RWS_CACHE set to a cache of its own):", "", "```",
         _commands(out, N), "```", "",
-        _summary(rows), "", hmax_table(rows), ""])
+        _summary(rows), _orderings(ResultStore(out / "store"), N), "", hmax_table(rows), ""])
     DOC.write_text(text)
     return DOC
 

@@ -75,7 +75,7 @@ def test_a_long_step_on_h_max_re_solved_at_a_raised_h_max_leaves_the_bound_and_c
     relaxation_pass(pair, store, solve_gait)
     (row,) = hmax_rows(store, [pair])
     assert row.relaxed_result.is_optimal(), row.relaxed_result.status
-    assert [a["seed"] for a in store.record(pair[1])["attempts"]] == [f"feasible:{default.key()}"]
+    assert [a["seed"] for a in store.record(pair[1])["attempts"]] == [f"feasible:{default.key()}"] and row.relaxed_seed == "own default"
     assert row.excess <= ORDERING_RTOL and row.excess < 0  # the bound was active: a longer step time pays
     assert default.h_max < row.relaxed_result.h <= 0.1 * (1 + 1e-9)
     assert [[a.key(), b.key()] for a, b in hmax_pairs([])] == []

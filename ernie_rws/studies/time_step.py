@@ -68,7 +68,7 @@ class HmaxRow:
     default_result: GaitResult | None
     relaxed_result: GaitResult | None
     baseline: tuple[GaitResult | None, GaitResult | None] | None = None
-    relaxed_seed: str | None = None  # the kind of seed whose relaxed result is kept (feasible: the default's optimum)
+    relaxed_seed: str | None = None  # the kind of seed whose relaxed result is kept ("own default": its default's optimum)
 
     @property
     def relaxed_h_max(self) -> float:
@@ -104,7 +104,8 @@ def hmax_rows(store: ResultStore, pairs: Sequence[Sequence[ProblemConfig]]) -> l
     for default, target in pairs:
         base = point_masses.get((default.rate_rule, default.step_length, default.added_mass)) if default.has_wheel else None
         record = store.record(target)
-        seed = label_kind(kept_seed(record)) if record is not None and record.get("success") else None
+        label = kept_seed(record) if record is not None and record.get("success") else None
+        seed = None if label is None else "own default" if label == f"feasible:{default.key()}" else label_kind(label)
         rows.append(HmaxRow(default, *got[default.key()], got[base] if base is not None else None, seed))
     return rows
 
