@@ -80,7 +80,7 @@ def test_energy_model_and_rate_rule_enter_the_store_key():
 @pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
 def test_compiled_and_virtual_machine_give_the_same_iterates(monkeypatch):
     """The compiled library and CasADi's virtual machine evaluate the same functions: same iterations, same c_et."""
-    cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=15)  # the smallest grid of these tests: the compile is most of it
+    cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=20)  # not N = 15: the next test needs a structure no earlier test in its process has compiled
     compiled = build_solver(cfg, compiled=True, wait=True)
     vm = build_solver(cfg, compiled=False)
     assert compiled.library is not None and vm.library is None
