@@ -26,7 +26,7 @@ from ernie_rws.studies.relaxations import (
     relaxed,
     relaxed_value,
 )
-from ernie_rws.studies.time_step import hmax_pairs, hmax_rows, on_bound, relaxed_chains, relaxed_neighbour_pass
+from ernie_rws.studies.time_step import fig7_studies, hmax_pairs, hmax_rows, on_bound, relaxed_chains, relaxed_neighbour_pass
 
 from _fake_solve import make_config, make_result
 
@@ -78,7 +78,9 @@ def test_a_long_step_on_h_max_re_solved_at_a_raised_h_max_leaves_the_bound_and_c
     assert [a["seed"] for a in store.record(pair[1])["attempts"]] == [f"feasible:{default.key()}"] and row.relaxed_seed == "own default"
     assert row.excess <= ORDERING_RTOL and row.excess < 0  # the bound was active: a longer step time pays
     assert default.h_max < row.relaxed_result.h <= 0.1 * (1 + 1e-9)
-    assert [[a.key(), b.key()] for a, b in hmax_pairs([])] == []
+    pairs = hmax_pairs(fig7_studies())  # Fig. 7 from d_s/l 1.0: 5 steps x 4 cases x 2 rate rules, each h_max doubled
+    assert len(pairs) == 40 and {d.step_length for d, _ in pairs} == {1.0, 1.1, 1.2, 1.25, 1.3}
+    assert all(r == relaxed(d, "h_max") and r.h_max == 0.1 and d.h_max == 0.05 for d, r in pairs)
 
 
 class SourceSolve:

@@ -244,9 +244,14 @@ def seed_wins(store: ResultStore, studies: list[Study]) -> Counter:
     return Counter(label_kind(p.seed) for p in unique.values())  # the kind, not the source
 
 
+def h_on_bound(h: float, h_max: float, rtol: float = H_MAX_RTOL) -> bool:
+    """Whether a time step ``h`` sits on its bound ``h_max`` (within the relative ``rtol``)."""
+    return h >= h_max * (1 - rtol)
+
+
 def on_time_step_bound(point: Point, rtol: float = H_MAX_RTOL) -> bool:
     """Whether a solved point's time step sits on its configuration's h_max (Table I's bound on h)."""
-    return point.solved and point.h is not None and point.h >= point.config.h_max * (1 - rtol)
+    return point.solved and point.h is not None and h_on_bound(point.h, point.config.h_max, rtol)
 
 
 @dataclass(frozen=True)

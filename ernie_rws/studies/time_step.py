@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 from ..config import RATE_RULES, ProblemConfig
 from ..result import GaitResult
-from .claims import H_MAX_RTOL
+from .claims import H_MAX_RTOL, h_on_bound
 from .continuation import continuation_chain, cost_or_inf, solve_best
 from .convergence import REFERENCE_N, time_step_bounds
 from .markdown import markdown_table, number
@@ -56,7 +56,7 @@ def on_bound(result: GaitResult | None, rtol: float = H_MAX_RTOL) -> bool | None
     """Whether a converged result's time step sits on its configuration's h_max (None: no converged result)."""
     if result is None or not result.success:
         return None
-    return result.h >= result.config.h_max * (1 - rtol)
+    return h_on_bound(result.h, result.config.h_max, rtol)
 
 
 @dataclass(frozen=True)
