@@ -78,23 +78,13 @@ def test_energy_model_and_rate_rule_enter_the_store_key():
 
 
 @pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
-def test_compiled_and_virtual_machine_give_the_same_iterates(monkeypatch):
-    """The compiled library and CasADi's virtual machine evaluate the same functions: same iterations, same c_et."""
-    cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=20)  # not N = 15: the next test needs a structure no earlier test in its process has compiled
-    compiled = build_solver(cfg, compiled=True, wait=True)
-    vm = build_solver(cfg, compiled=False)
-    assert compiled.library is not None and vm.library is None
-    a, b = compiled.solve(cfg), vm.solve(cfg)
-    assert a.is_optimal() and b.is_optimal()
-    assert [s["iterations"] for s in a.stages] == [s["iterations"] for s in b.stages]
-    assert a.cost_of_transport == pytest.approx(b.cost_of_transport, rel=1e-9, abs=0)
-    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
-
-
-@pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
-def test_a_new_structure_solves_while_its_library_compiles(monkeypatch, tmp_path):
+def test_a_new_structure_solves_while_its_library_compiles_and_both_paths_give_the_same_iterates(monkeypatch, tmp_path):
     """With an empty cache the first solve runs on the virtual machine while a background process compiles;
-    the next solve uses the library, with the same iterates."""
+    the next solve uses the library: the same iterations, c_et and path. A solver built later, waiting for
+    its library (``wait=True``), loads the cached one instead of compiling again. One compile serves the
+    three (each costs about 20 s of one core)."""
+    from ernie_rws import solve as solve_module
+
     monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path))
     cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=15)
     solver = build_solver(cfg, compiled=True, wait=False)
@@ -103,5 +93,13 @@ def test_a_new_structure_solves_while_its_library_compiles(monkeypatch, tmp_path
     assert solver.compiling is None or solver.compiling.wait(timeout=600) == 0
     second = solver.solve(cfg)
     assert solver.library is not None and solver.library.startswith(str(tmp_path))
+    assert first.is_optimal() and second.is_optimal()
     assert [s["iterations"] for s in first.stages] == [s["iterations"] for s in second.stages]
-    assert first.cost_of_transport == second.cost_of_transport
+    assert second.cost_of_transport == pytest.approx(first.cost_of_transport, rel=1e-9, abs=0)
+    np.testing.assert_allclose(second.q, first.q, rtol=0, atol=1e-9)
+    # a new process's solver (the in-process cache cleared) that waits for its library finds it on disk
+    monkeypatch.setattr(solve_module, "_SOLVERS", {})
+    libraries = sorted(tmp_path.glob("*.so"))
+    waited = build_solver(cfg, compiled=True, wait=True)
+    assert waited.library == solver.library and waited.compiling is None
+    assert sorted(tmp_path.glob("*.so")) == libraries
