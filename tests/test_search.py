@@ -222,6 +222,31 @@ def test_headline_quick_plan_runs_and_its_section_and_figures_render(tmp_path):
     assert len(plot_wheel_strategies(store, quick=True).axes) == 1  # quick mode: v* 0.18 only (no d_s/l 1.0)
 
 
+def test_the_census_under_w_i_v_i_is_its_own_plan_and_runs_one_case_alone(tmp_path):
+    """The headline plan optimised under w_i = v_i has the trapezoid plan's cases and variants with its own keys;
+    a run of one case searches that case's four variants only, each wheel seeded from the variants before it,
+    and the section reads them under that rule alone. A case label not in the plan is refused, naming it."""
+    import _fake_solve as fake
+
+    trapezoid, backward = headline_search_configs(quick=True), headline_search_configs(quick=True, rate_rule="backward-euler")
+    assert [(a.case, a.label) for a in trapezoid] == [(b.case, b.label) for b in backward]
+    assert {b.config.rate_rule for b in backward} == {"backward-euler"}
+    assert not {a.config.key() for a in trapezoid} & {b.config.key() for b in backward}
+    store = ResultStore(tmp_path)
+    with ThreadPoolExecutor(1) as pool:
+        runs = run_headline_search(store, quick=True, executor=pool, solve=fake.fake_solve, progress=False,
+                                   rate_rule="backward-euler", cases=("optimal",), seeds=3)
+    assert [r.key for r in runs] == [b.config.key() for b in backward if b.case == "optimal"]
+    assert [r.n_solved for r in runs] == [3] * 4
+    kinds = [r["seed"]["params"]["kind"] for r in store.search_records(backward[3].config)]
+    assert kinds == ["built-in", "idle-wheel", "result"]  # the first 3 of its seeds: built-in, then the variants before it
+    assert store.search_records(trapezoid[0].config) == []
+    assert "| 10 kg point mass | 0.1" in search_section(store, quick=True, rate_rule="backward-euler")
+    assert "| 10 kg point mass | - |" in search_section(store, quick=True)
+    with pytest.raises(ConfigError, match="cases.*optimal"):
+        run_headline_search(store, quick=True, solve=fake.fake_solve, progress=False, cases=("d_s/l 1.0",))
+
+
 def test_store_check_finds_a_damaged_search_seed_and_repair_makes_it_solve_again(tmp_path):
     """A search seed's gait file altered after the fact is listed by check(); repair moves it aside and a
     re-run solves exactly that seed again."""

@@ -3,7 +3,8 @@
 The plan: the 10 kg point mass and the 10 kg wheel at eta_neg 0, 0.5 and 1, each at the optimal
 gait (speed and step free), at v* 0.18, and at d_s/l 1.0 and 1.25 (speed free), searched with
 :data:`~ernie_rws.studies.seeds.SEARCH_SEEDS` seeds; the quick mode (CI) runs N = 30, a few
-seeds, and only the optimal gait and v* 0.18.
+seeds, and only the optimal gait and v* 0.18. Each rate rule of eq. (14) has its own plan (``rate_rule``;
+the configurations, hence keys, differ in it): the census of local optima under both energies.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..config import ProblemConfig
+from ..errors import ConfigError
 from ..result import GaitResult
 from .optima import SearchSummary, search_summary
 from .paper import FIG6_SPEED, QUICK_N, REGENS, case_label, point_mass, wheel
@@ -40,13 +42,14 @@ class SearchCase:
     seeds: int
 
 
-def headline_search_configs(quick: bool = False) -> list[SearchCase]:
-    """The searched configurations, case by case, the point mass first and the wheels by rising eta_neg.
+def headline_search_configs(quick: bool = False, rate_rule: str = "trapezoid") -> list[SearchCase]:
+    """The searched configurations, case by case, the point mass first and the wheels by rising eta_neg,
+    optimised under ``rate_rule``.
 
     That order matters: :func:`run_headline_search` seeds each variant from the best optima of the
     variants before it in the same case.
     """
-    kw = {"N": QUICK_N} if quick else {}
+    kw = {"N": QUICK_N, "rate_rule": rate_rule} if quick else {"rate_rule": rate_rule}
     seeds = QUICK_SEEDS if quick else SEARCH_SEEDS
     out = []
     for case, fixed in CASES[:QUICK_CASES] if quick else CASES:
@@ -63,8 +66,10 @@ def best_search_result(store: ResultStore, config: ProblemConfig) -> GaitResult 
 
 def run_headline_search(store: ResultStore | str | Path, quick: bool = False, workers: int | None = None,
                         scheduler: str | None = None, progress: bool = True, solve=None, executor=None,
-                        seeds: int | None = None) -> list[SearchRun]:
-    """Search every headline configuration into ``store``; re-running resumes.
+                        seeds: int | None = None, rate_rule: str = "trapezoid",
+                        cases: tuple[str, ...] | None = None) -> list[SearchRun]:
+    """Search every headline configuration (optimised under ``rate_rule``; of ``cases`` only, by their
+    labels in :data:`CASES`, when given) into ``store``; re-running resumes.
 
     Within a case each variant is also seeded (after the built-in seed) from the best optimum found
     for each variant before it (the point mass's with the wheel idling, lower regenerations' as they
@@ -73,9 +78,14 @@ def run_headline_search(store: ResultStore | str | Path, quick: bool = False, wo
     :func:`~ernie_rws.studies.search.run_search`; ``seeds``: seeds per configuration instead of the
     plan's (the first K seeds of a search do not depend on K, so a later run with more resumes it).
     """
+    labels = [label for label, _ in (CASES[:QUICK_CASES] if quick else CASES)]
+    if cases is not None and (not cases or any(c not in labels for c in cases)):
+        raise ConfigError("cases", cases, f"labels of the {'quick ' if quick else ''}search plan's cases: {labels}")
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     runs, done = [], {}
-    for item in headline_search_configs(quick):
+    for item in headline_search_configs(quick, rate_rule):
+        if cases is not None and item.case not in cases:
+            continue
         others = [r for r in (best_search_result(store, c) for c in done.get(item.case, [])) if r is not None]
         runs.append(run_search(item.config, seeds or item.seeds, store, others=others, workers=workers, scheduler=scheduler,
                                executor=executor, progress=progress, solve=solve))
@@ -83,15 +93,16 @@ def run_headline_search(store: ResultStore | str | Path, quick: bool = False, wo
     return runs
 
 
-def by_case(quick: bool) -> dict[str, list[SearchCase]]:
+def by_case(quick: bool, rate_rule: str = "trapezoid") -> dict[str, list[SearchCase]]:
     """The searched configurations grouped by case, in the plan's order."""
     cases: dict[str, list[SearchCase]] = {}
-    for item in headline_search_configs(quick):
+    for item in headline_search_configs(quick, rate_rule):
         cases.setdefault(item.case, []).append(item)
     return cases
 
 
-def summaries(store: ResultStore | str | Path, quick: bool = False) -> dict[tuple[str, str], SearchSummary]:
+def summaries(store: ResultStore | str | Path, quick: bool = False,
+              rate_rule: str = "trapezoid") -> dict[tuple[str, str], SearchSummary]:
     """``(case, variant) -> SearchSummary`` of every headline configuration (what the section shows)."""
     store = store if isinstance(store, ResultStore) else ResultStore(store)
-    return {(i.case, i.label): search_summary(store, i.config) for i in headline_search_configs(quick)}
+    return {(i.case, i.label): search_summary(store, i.config) for i in headline_search_configs(quick, rate_rule)}

@@ -230,9 +230,10 @@ def _reduction_cell(cost: float, baseline: float) -> str:
     return percent(reduction_percent(cost, baseline))
 
 
-def search_section(store: ResultStore | str | Path, quick: bool = False) -> str:
+def search_section(store: ResultStore | str | Path, quick: bool = False, rate_rule: str = "trapezoid") -> str:
     """Markdown for the report: per case a table of the point mass and each wheel (best c_et,
-    distinct optima, converged/total, median local optimum) and the wheel's reduction three ways."""
+    distinct optima, converged/total, median local optimum) and the wheel's reduction three ways, for the
+    searches optimised under ``rate_rule``."""
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     lines = ["Each configuration is solved from K seeds (the built-in seed, the best optima of the variants "
              "before it in the table, perturbed pendulum seeds and random wheel kicks; `ernie-rws search`). "
@@ -240,7 +241,7 @@ def search_section(store: ResultStore | str | Path, quick: bool = False) -> str:
              "count as one local optimum. "
              "Reductions against the point mass, three ways: best wheel against best point mass (the claim), "
              "best wheel against the point mass's median local optimum, and median against median.", ""]
-    for case, items in by_case(quick).items():
+    for case, items in by_case(quick, rate_rule).items():
         summaries = {item.label: search_summary(store, item.config) for item in items}
         base = next(summaries[item.label] for item in items if not item.config.has_wheel)
         rows = []

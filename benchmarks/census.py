@@ -1,0 +1,139 @@
+"""The census of local optima of issue 20, item 3: the headline configurations' multi-start searches
+(``ernie_rws.studies.headline``) under each rate rule of eq. (14), with up to 64 seeds, into a results store;
+then a markdown summary from that store.
+
+    nice -n 19 python benchmarks/census.py run --store /tmp/census --rules backward-euler --cases optimal
+    python benchmarks/census.py write --store /tmp/census --rules trapezoid,backward-euler --cases optimal \\
+        --out docs/reproduction/census.md
+
+``run`` searches one case after the other, the point mass first and then the wheels by rising eta_neg, each
+wheel seeded after the built-in seed from the best optima of the variants before it (as the reproduction's
+search part does), on one worker process unless ``--workers``; it prints each configuration's CPU time (this
+process and its pool: ``os.times``) and wall time, and appends them to ``STORE/census-runs.jsonl``. Re-running
+resumes: a stored seed is not solved again, and a later run with more seeds adds the seeds after the stored
+ones (the first K seeds of a search do not depend on K). ``write`` solves nothing: per rule and case the
+report's table of the search (``search_section``), then per configuration the seeds at which its best optimum
+was found and the best of the first 16 seeds (the committed report's count) against the best of all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from ernie_rws.config import RATE_RULES
+from ernie_rws.studies.headline import CASES, by_case, run_headline_search
+from ernie_rws.studies.markdown import markdown_table
+from ernie_rws.studies.optima import search_results, search_summary
+from ernie_rws.studies.report import search_section
+from ernie_rws.studies.seeds import SEARCH_SEEDS
+from ernie_rws.studies.store import ResultStore
+
+EARLIER_SEEDS = 16  # seeds per configuration of the committed report's search
+RULE_NAMES = {"trapezoid": "the trapezoid rule (the paper's)", "backward-euler": "w_i = v_i"}
+
+
+def _cpu() -> float:
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _labels(text: str) -> tuple[str, ...]:
+    labels = tuple(label for label, _ in CASES)
+    return labels if text == "all" else tuple(t.strip() for t in text.split(";") if t.strip())
+
+
+def run(args) -> None:
+    store = ResultStore(args.store)
+    for rule in args.rules.split(","):
+        for case in _labels(args.cases):
+            t0, c0 = time.perf_counter(), _cpu()
+            runs = run_headline_search(store, workers=args.workers, progress=not args.no_progress, seeds=args.seeds,
+                                       rate_rule=rule, cases=(case,))
+            row = {"rule": rule, "case": case, "seeds": args.seeds, "configurations": [r.key for r in runs],
+                   "solved": sum(r.n_solved for r in runs), "converged": sum(r.n_converged for r in runs),
+                   "errors": sum(len(r.errors) for r in runs), "cpu_s": round(_cpu() - c0, 1),
+                   "wall_s": round(time.perf_counter() - t0, 1)}
+            with (Path(args.store) / "census-runs.jsonl").open("a", encoding="utf-8") as f:
+                f.write(json.dumps(row) + "\n")
+            print(json.dumps(row), flush=True)
+
+
+def _first_found(store: ResultStore, config, best_cost: float) -> tuple[list[int], float]:
+    """The seed indices whose converged result is the best optimum (to 1e-6 of c_et), and the best c_et of
+    the first :data:`EARLIER_SEEDS` seeds (NaN if none of them converged)."""
+    items = [(r["index"], g) for r, g in search_results(store, config) if r["success"] and g is not None]
+    at = [i for i, g in items if abs(g.cost_of_transport - best_cost) <= 1e-6 * best_cost]
+    early = [g.cost_of_transport for i, g in items if i < EARLIER_SEEDS]
+    return at, (min(early) if early else math.nan)
+
+
+def write(args) -> None:
+    store = ResultStore(args.store)
+    wanted = set(_labels(args.cases))
+    parts = ["# The census of local optima (issue 20, item 3)", "",
+             f"Written by `python benchmarks/census.py write` from the store of `benchmarks/census.py run` (N = 60; "
+             f"up to {SEARCH_SEEDS} seeds per configuration). Each wheel is seeded after the built-in seed from the best "
+             "optima of the variants before it in its table."]
+    for rule in args.rules.split(","):
+        section = search_section(store, rate_rule=rule).split("\n")
+        body, keep = [], False
+        for line in section[2:]:  # the per-case tables of the wanted cases (the method sentence once, below)
+            if line.startswith("### "):
+                keep = line[4:] in wanted
+            if keep:
+                body.append(line)
+        rows = []
+        for case, items in by_case(False, rule).items():
+            if case not in wanted:
+                continue
+            for item in items:
+                s = search_summary(store, item.config)
+                at, early = _first_found(store, item.config, s.best_cost) if s.best_index is not None else ([], math.nan)
+                gain = 100 * (early - s.best_cost) / early if math.isfinite(early) and math.isfinite(s.best_cost) else math.nan
+                rows.append([case, item.label, f"{s.n_converged}/{s.n_seeds}", str(s.n_optima),
+                             f"{s.best_cost:.5f}" if math.isfinite(s.best_cost) else "-",
+                             ", ".join(map(str, at[:8])) + (" ..." if len(at) > 8 else "") or "-",
+                             f"{early:.5f}" if math.isfinite(early) else "-",
+                             f"{gain:.2f} %" if math.isfinite(gain) else "-"])
+        parts += ["", f"## Optimised under {RULE_NAMES.get(rule, rule)}", "", section[0], "", *body,
+                  "### Where the best optimum was found", "",
+                  markdown_table(["case", "variant", "converged/stored", "distinct optima", "best c_et",
+                                  "seeds reaching it", f"best of seeds 0-{EARLIER_SEEDS - 1}",
+                                  f"best of all below seeds 0-{EARLIER_SEEDS - 1}'s"], rows)]
+    runs = Path(args.store) / "census-runs.jsonl"
+    if runs.exists():
+        lines = [json.loads(x) for x in runs.read_text(encoding="utf-8").splitlines() if x.strip()]
+        parts += ["", "## The runs", "", markdown_table(
+            ["rule", "case", "seeds", "solved", "converged", "errors", "CPU s", "wall s"],
+            [[r["rule"], r["case"], str(r["seeds"]), str(r["solved"]), str(r["converged"]), str(r["errors"]),
+              str(r["cpu_s"]), str(r["wall_s"])] for r in lines])]
+    Path(args.out).write_text("\n".join(parts) + "\n", encoding="utf-8")
+    print(args.out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    for name in ("run", "write"):
+        p = sub.add_parser(name)
+        p.add_argument("--store", required=True)
+        p.add_argument("--rules", default=",".join(RATE_RULES))
+        p.add_argument("--cases", default="all", help="all, or a ;-separated list of " + "; ".join(c for c, _ in CASES))
+    r = sub.choices["run"]
+    r.add_argument("--seeds", type=int, default=SEARCH_SEEDS)
+    r.add_argument("--workers", type=int, default=1)
+    r.add_argument("--no-progress", action="store_true")
+    sub.choices["write"].add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    (run if args.cmd == "run" else write)(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
