@@ -3,7 +3,8 @@ the number of workers, nor on which task ran first, nor on which process solved 
 and which on the compiled library (the first run compiles in the background, the second loads the library).
 
 Shown on the smallest plan that has every ingredient of the property: three chains (the point mass and two
-wheels of Fig. 5, at two speeds, on the quick grid) that two workers share out, then the ordering pass,
+wheels of Fig. 5, at two speeds, on the fast tier's N = 20: the property does not depend on the grid) that two
+workers share out, then the ordering pass,
 whose cross seeds read the other chains' results. The quick reproduction itself runs once
 (``test_report.py``); the scheduling of every pass is checked with fake solves in the fast tier
 (``test_execution.py``)."""
@@ -20,11 +21,13 @@ from ernie_rws.studies.reproduce import Plan, run_passes
 from ernie_rws.studies.store import ResultStore
 from ernie_rws.studies.study import Study
 
+from problems import FAST_N
+
 LABELS = ("10 kg point mass", "10 kg RWS, 0 % regeneration", "10 kg RWS, 100 % regeneration")
 
 
 def small_plan() -> Plan:
-    quick = fig5(quick=True)
+    quick = fig5(quick=True, N=FAST_N)
     study = Study(quick.name, quick.axis, (0.14, FIG6_SPEED), tuple(quick.case(label) for label in LABELS), quick.title)
     return Plan([study], [], [], (), quick=True, parts=frozenset({"paper"}))
 
