@@ -26,10 +26,11 @@ import sys
 import time
 from pathlib import Path
 
-from ernie_rws.config import RATE_RULES
-from ernie_rws.studies.headline import CASES, by_case, run_headline_search
+from ernie_rws.config import RATE_RULES, ProblemConfig
+from ernie_rws.studies.headline import CASES, QUICK_CASES, by_case, run_headline_search
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.optima import search_results, search_summary
+from ernie_rws.studies.paper import QUICK_N
 from ernie_rws.studies.report import search_section
 from ernie_rws.studies.seeds import SEARCH_SEEDS
 from ernie_rws.studies.store import ResultStore
@@ -43,18 +44,18 @@ def _cpu() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
-def _labels(text: str) -> tuple[str, ...]:
-    labels = tuple(label for label, _ in CASES)
+def _labels(text: str, quick: bool = False) -> tuple[str, ...]:
+    labels = tuple(label for label, _ in (CASES[:QUICK_CASES] if quick else CASES))
     return labels if text == "all" else tuple(t.strip() for t in text.split(";") if t.strip())
 
 
 def run(args) -> None:
     store = ResultStore(args.store)
     for rule in args.rules.split(","):
-        for case in _labels(args.cases):
+        for case in _labels(args.cases, args.quick):
             t0, c0 = time.perf_counter(), _cpu()
-            runs = run_headline_search(store, workers=args.workers, progress=not args.no_progress, seeds=args.seeds,
-                                       rate_rule=rule, cases=(case,))
+            runs = run_headline_search(store, quick=args.quick, workers=args.workers, progress=not args.no_progress,
+                                       seeds=args.seeds, rate_rule=rule, cases=(case,))
             row = {"rule": rule, "case": case, "seeds": args.seeds, "configurations": [r.key for r in runs],
                    "solved": sum(r.n_solved for r in runs), "converged": sum(r.n_converged for r in runs),
                    "errors": sum(len(r.errors) for r in runs), "cpu_s": round(_cpu() - c0, 1),
@@ -75,13 +76,14 @@ def _first_found(store: ResultStore, config, best_cost: float) -> tuple[list[int
 
 def write(args) -> None:
     store = ResultStore(args.store)
-    wanted = set(_labels(args.cases))
+    wanted = set(_labels(args.cases, args.quick))
     parts = ["# The census of local optima (issue 20, item 3)", "",
-             f"Written by `python benchmarks/census.py write` from the store of `benchmarks/census.py run` (N = 60; "
+             f"Written by `python benchmarks/census.py write` from the store of `benchmarks/census.py run` "
+             f"(N = {QUICK_N if args.quick else ProblemConfig().N}; "
              f"up to {SEARCH_SEEDS} seeds per configuration). Each wheel is seeded after the built-in seed from the best "
              "optima of the variants before it in its table."]
     for rule in args.rules.split(","):
-        section = search_section(store, rate_rule=rule).split("\n")
+        section = search_section(store, args.quick, rate_rule=rule).split("\n")
         body, keep = [], False
         for line in section[2:]:  # the per-case tables of the wanted cases (the method sentence once, below)
             if line.startswith("### "):
@@ -89,7 +91,7 @@ def write(args) -> None:
             if keep:
                 body.append(line)
         rows = []
-        for case, items in by_case(False, rule).items():
+        for case, items in by_case(args.quick, rule).items():
             if case not in wanted:
                 continue
             for item in items:
@@ -125,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         p.add_argument("--store", required=True)
         p.add_argument("--rules", default=",".join(RATE_RULES))
         p.add_argument("--cases", default="all", help="all, or a ;-separated list of " + "; ".join(c for c, _ in CASES))
+        p.add_argument("--quick", action="store_true", help="the quick plan (N = 30, its first two cases)")
     r = sub.choices["run"]
     r.add_argument("--seeds", type=int, default=SEARCH_SEEDS)
     r.add_argument("--workers", type=int, default=1)
