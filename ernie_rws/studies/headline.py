@@ -49,7 +49,7 @@ def headline_search_configs(quick: bool = False, rate_rule: str = "trapezoid") -
     That order matters: :func:`run_headline_search` seeds each variant from the best optima of the
     variants before it in the same case.
     """
-    kw = {"N": QUICK_N, "rate_rule": rate_rule} if quick else {"rate_rule": rate_rule}
+    kw = {"rate_rule": rate_rule, **({"N": QUICK_N} if quick else {})}
     seeds = QUICK_SEEDS if quick else SEARCH_SEEDS
     out = []
     for case, fixed in CASES[:QUICK_CASES] if quick else CASES:
