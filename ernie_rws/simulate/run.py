@@ -182,18 +182,27 @@ class Walker:
     computed on the nominal plant, so a plant with model errors is balanced about the nominal orbit);
     foot_falls: False leaves stance-foot slip and lift-off out of the fall criteria (a foot that hops or
     skids and lands again is then not a fall; the diagnostic of what limits the margins).
+    torque_scale: every motor's torque limit times this, in the plant (MuJoCo's ctrlrange) and the controller's
+    clip alike (a counterfactual of what limits the margins; 1 = Table I). fall_slip [m]: the stance-foot slip
+    that is a fall (default ``FALL_SLIP``; another value only as a diagnostic).
     """
 
     def __init__(self, gait: GaitResult, options: SimOptions | None = None, gains: ControllerGains | None = None,
                  wheel_mode: str = "phase", feedforward_scale: float = 1.0, robot: ErnieModel | None = None,
                  speed_correction: bool = True, rate_noise: float = 0.0, delay: float = 0.0, seed: int = 0,
-                 balance: BalanceReference | None = None, foot_falls: bool = True):
+                 balance: BalanceReference | None = None, foot_falls: bool = True, torque_scale: float = 1.0,
+                 fall_slip: float = FALL_SLIP):
         if wheel_mode not in WHEEL_MODES:
             raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
         if not (isinstance(rate_noise, (int, float)) and 0.0 <= rate_noise < 10.0):
             raise ConfigError("rate_noise", rate_noise, "a standard deviation in [0, 10) rad/s")
         if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
             raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
+        if not (isinstance(torque_scale, (int, float)) and 0.0 < torque_scale <= 100.0):
+            raise ConfigError("torque_scale", torque_scale, "a factor in (0, 100]")
+        if not (isinstance(fall_slip, (int, float)) and fall_slip > 0.0):
+            raise ConfigError("fall_slip", fall_slip, "a distance > 0 m")
+        self.fall_slip = float(fall_slip)
         self.gait = gait
         self.foot_falls = bool(foot_falls)
         self.speed_correction = speed_correction
@@ -202,7 +211,9 @@ class Walker:
         self.ref: Reference = build_reference(gait, self.robot, feedforward_scale)
         cfg = gait.config
         limits = np.array([cfg.wheel_torque_max if n == "wheel" else cfg.joint_torque_max for n in self.robot.actuator_names])
-        self.limits = np.minimum(limits, self.sim.limits)
+        self.limits = np.minimum(limits, self.sim.limits) * float(torque_scale)
+        if torque_scale != 1.0:
+            self.sim.model.actuator_ctrlrange[self.sim.actuator_index] = np.column_stack([-self.limits, self.limits])
         rate_limit = cfg.wheel_rate_max if self.robot.has_wheel else None
         self.wheel_mode = wheel_mode if self.robot.has_wheel else "none"
         if self.wheel_mode == "balance" and balance is None:
@@ -413,7 +424,7 @@ class Walker:
                     return self._book(self._fall(log, "pitch", f"torso pitch {pitch:.3f} rad"), energy)
                 if self.foot_falls and self.since_touchdown >= impact_steps:  # the impact's skid and bounce are not yet a slip
                     slip = max(slip, abs(float(stance_foot[0]) - self.foot_x0))
-                    if slip > FALL_SLIP:
+                    if slip > self.fall_slip:
                         return self._book(self._fall(log, "slip", f"stance foot slid {1e3 * slip:.1f} mm"), energy)
                     lift = float(stance_foot[2]) - ground
                     if lift > FALL_LIFT:
