@@ -37,6 +37,19 @@ def test_torque_scale_raises_the_plant_and_controller_limits(gait):
     assert np.allclose(w2.data.actuator_force[w2.sim.actuator_index], 1.9 * w1.limits)
 
 
+def test_torque_scale_by_actuator_name(gait):
+    """A dict scales the named motors only; an unknown name is refused."""
+    w1, w2 = Walker(gait), Walker(gait, torque_scale={"left_knee": 2.0})
+    names = list(w1.robot.actuator_names)
+    k = names.index("left_knee")
+    assert w2.limits[k] == pytest.approx(2.0 * w1.limits[k])
+    others = [i for i in range(len(names)) if i != k]
+    assert np.allclose(w2.limits[others], w1.limits[others])
+    assert w2.sim.model.actuator_ctrlrange[w2.sim.actuator_index][k, 1] == pytest.approx(2.0 * w1.limits[k])
+    with pytest.raises(ConfigError):
+        Walker(gait, torque_scale={"wheel": 2.0})  # the point-mass robot has no wheel
+
+
 def test_fall_slip_is_the_slip_criterion(gait):
     """The same undisturbed walk of two half steps: no fall at the default 5 mm, a slip fall at 1 micrometre
     (the stance foot creeps by more than that under load)."""
@@ -50,7 +63,8 @@ def test_fall_slip_is_the_slip_criterion(gait):
     assert log.fell and log.fall_mode == "slip"
 
 
-@pytest.mark.parametrize("kw", [{"torque_scale": 0.0}, {"torque_scale": -1.0}, {"fall_slip": 0.0}])
+@pytest.mark.parametrize("kw", [{"torque_scale": 0.0}, {"torque_scale": -1.0}, {"torque_scale": {"left_hip": 0.0}},
+                                {"fall_slip": 0.0}])
 def test_bad_knobs_are_refused(gait, kw):
     with pytest.raises(ConfigError):
         Walker(gait, **kw)

@@ -183,14 +183,15 @@ class Walker:
     foot_falls: False leaves stance-foot slip and lift-off out of the fall criteria (a foot that hops or
     skids and lands again is then not a fall; the diagnostic of what limits the margins).
     torque_scale: every motor's torque limit times this, in the plant (MuJoCo's ctrlrange) and the controller's
-    clip alike (a counterfactual of what limits the margins; 1 = Table I). fall_slip [m]: the stance-foot slip
+    clip alike (a counterfactual of what limits the margins; 1 = Table I); or a dict of factors by actuator name
+    (``{"wheel": 2.0}``: the wheel's only; a name not given keeps its limit). fall_slip [m]: the stance-foot slip
     that is a fall (default ``FALL_SLIP``; another value only as a diagnostic).
     """
 
     def __init__(self, gait: GaitResult, options: SimOptions | None = None, gains: ControllerGains | None = None,
                  wheel_mode: str = "phase", feedforward_scale: float = 1.0, robot: ErnieModel | None = None,
                  speed_correction: bool = True, rate_noise: float = 0.0, delay: float = 0.0, seed: int = 0,
-                 balance: BalanceReference | None = None, foot_falls: bool = True, torque_scale: float = 1.0,
+                 balance: BalanceReference | None = None, foot_falls: bool = True, torque_scale: float | dict = 1.0,
                  fall_slip: float = FALL_SLIP):
         if wheel_mode not in WHEEL_MODES:
             raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
@@ -198,8 +199,10 @@ class Walker:
             raise ConfigError("rate_noise", rate_noise, "a standard deviation in [0, 10) rad/s")
         if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
             raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
-        if not (isinstance(torque_scale, (int, float)) and 0.0 < torque_scale <= 100.0):
-            raise ConfigError("torque_scale", torque_scale, "a factor in (0, 100]")
+        by_name = dict(torque_scale) if isinstance(torque_scale, dict) else None
+        factors = list(by_name.values()) if by_name is not None else [torque_scale]
+        if not all(isinstance(f, (int, float)) and 0.0 < f <= 100.0 for f in factors):
+            raise ConfigError("torque_scale", torque_scale, "a factor in (0, 100], or a dict of them by actuator name")
         if not (isinstance(fall_slip, (int, float)) and fall_slip > 0.0):
             raise ConfigError("fall_slip", fall_slip, "a distance > 0 m")
         self.fall_slip = float(fall_slip)
@@ -211,8 +214,16 @@ class Walker:
         self.ref: Reference = build_reference(gait, self.robot, feedforward_scale)
         cfg = gait.config
         limits = np.array([cfg.wheel_torque_max if n == "wheel" else cfg.joint_torque_max for n in self.robot.actuator_names])
-        self.limits = np.minimum(limits, self.sim.limits) * float(torque_scale)
-        if torque_scale != 1.0:
+        names = self.robot.actuator_names
+        if by_name is not None:
+            unknown = set(by_name) - set(names)
+            if unknown:
+                raise ConfigError("torque_scale", sorted(unknown), f"actuator names among {tuple(names)}")
+            scale = np.array([float(by_name.get(n, 1.0)) for n in names])
+        else:
+            scale = np.full(len(names), float(torque_scale))
+        self.limits = np.minimum(limits, self.sim.limits) * scale
+        if np.any(scale != 1.0):
             self.sim.model.actuator_ctrlrange[self.sim.actuator_index] = np.column_stack([-self.limits, self.limits])
         rate_limit = cfg.wheel_rate_max if self.robot.has_wheel else None
         self.wheel_mode = wheel_mode if self.robot.has_wheel else "none"

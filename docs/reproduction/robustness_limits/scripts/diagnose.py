@@ -6,12 +6,17 @@ recorder, and the same trial with one variable changed (a counterfactual).
 CONTROLLER: point_mass, wheel_plan, wheel_balance. KIND: step_down, step_up or rough (MAGNITUDE_MM the height or
 sigma [mm]). Variants (one variable each; ``base`` is the code's defaults):
 
-- ``torque2``: every motor's torque limit x2 (``Walker(torque_scale=2)``: plant and controller);
+- ``torque2``: every motor's torque limit x2 (``Walker(torque_scale=2)``: plant and controller); ``wheeltorque2``,
+  ``jointtorque2``: the wheel's only, the four joints' only;
 - ``mu1.5``: the plant's friction mu 0.9 -> 1.5 (``SimOptions(mu=1.5)``);
 - ``slip10``, ``slip20``: the slip fall criterion 5 -> 10 / 20 mm (``Walker(fall_slip=...)``; a diagnostic only);
 - ``nofootfalls``: slip and lift-off are no falls (``Walker(foot_falls=False)``);
 - ``kp100``, ``kp1600``: output gains kp 400 -> 100 / 1600 with kd = 2 sqrt(kp) (critically damped);
-- ``cone``, ``landing``: the controller's contact law (``ControllerGains(contact=...)``).
+- ``cone``, ``landing``: the controller's contact law (``ControllerGains(contact=...)``);
+- ``damp3``: the plant's contact damping ratio 1 -> 3 (``SimOptions(solref=(0.002, 3.0))``; the contact model, a
+  diagnostic of the impact's rebound).
+
+Variants join with ``+`` (e.g. ``landing+torque2``): a second variable on top of a first.
 
 Every variant walks its own settled walk (half step 10) from the plan, then the trial. At every simulation step
 the recorder reads MuJoCo's contact force on the stance foot (after ``mj_step2``, world frame: tangential F_t
@@ -41,6 +46,8 @@ from ernie_rws.simulate.robustness import REDUCED_PLAN, Case, Trial, run_trial
 VARIANTS = {
     "base": {},
     "torque2": {"torque_scale": 2.0},
+    "wheeltorque2": {"torque_scale": {"wheel": 2.0}},
+    "jointtorque2": {"torque_scale": {"left_hip": 2.0, "left_knee": 2.0, "right_hip": 2.0, "right_knee": 2.0}},
     "mu1.5": {"options": SimOptions(mu=1.5)},
     "slip10": {"fall_slip": 0.010},
     "slip20": {"fall_slip": 0.020},
@@ -48,8 +55,22 @@ VARIANTS = {
     "kp100": {"gains": ControllerGains(kp=100.0, kd=20.0)},
     "kp1600": {"gains": ControllerGains(kp=1600.0, kd=80.0)},
     "cone": {"gains": ControllerGains(contact="cone")},
+    "damp3": {"options": SimOptions(solref=(0.002, 3.0))},
     "landing": {"gains": ControllerGains(contact="landing")},
 }
+
+
+def variant(name: str) -> dict:
+    """The Walker keywords of a variant (parts joined by '+'; their ControllerGains' changed fields merged)."""
+    extra: dict = {}
+    default = ControllerGains()
+    for part in name.split("+"):
+        for key, value in VARIANTS[part].items():
+            if key == "gains" and "gains" in extra:
+                changed = {f: getattr(value, f) for f in default.__dataclass_fields__ if getattr(value, f) != getattr(default, f)}
+                value = replace(extra["gains"], **changed)
+            extra[key] = value
+    return extra
 
 
 def record_trial(case: Case, trial: Trial):
@@ -155,7 +176,7 @@ def main():
     plan = replace(REDUCED_PLAN, survive=10, rough_half_steps=20)
     trial = Trial(args.kind, round(1e-3 * args.magnitude_mm, 9), seed=args.seed)
     for name in args.variant or ["base"]:
-        extra = VARIANTS[name]
+        extra = variant(name)
         t0 = time.time()
         case = Case(Path(args.gait).stem, gait, args.controller, plan, extra=dict(extra))
         out, series, start = record_trial(case, trial)
