@@ -24,7 +24,8 @@ and normal F_n); at every control update the torques, the pinned model's foot fo
 (``WalkingController.foot_force``), the stance-foot slip since its touchdown, and the wheel's rate. One JSON line
 per run with the outcome and, from the disturbance on, per half step: the peak |F_t|/F_n (steps with F_n > 5 N,
 after the impact window) and the time it first exceeds mu, the peak slip, the share of control updates each
-motor is at its torque limit, the peak wheel torque and rate against their limits. ``--series DIR`` also keeps
+motor is at its torque limit, the peak wheel torque and rate against their limits. The torques are the controller's,
+in its canonical order (leg 1, "left", is the stance leg). ``--series DIR`` also keeps
 the time series (npz).
 """
 

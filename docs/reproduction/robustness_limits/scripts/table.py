@@ -1,6 +1,7 @@
 """The diagnosis table of docs/reproduction/stability.md from diagnose.py's JSON lines: per run, the outcome and,
 in the half step the trial fell in (or, for a survivor, the stance on the disturbed foothold, half step 1 of
-steps; the worst of rough), what the recorder measured.
+steps; the one with the longest unloaded time otherwise), what the recorder measured. The joints are named by
+their role (the controller's canonical order: leg 1 in stance).
 
     python table.py DIAGNOSIS.jsonl
 """
@@ -26,7 +27,9 @@ for r in rows:
     if h is None:
         continue
     sat = h["saturated_share"]
-    joints = max((v, k) for k, v in sat.items() if k != "wheel")
+    # the recorder reads the controller's canonical torques: leg 1 ("left") is the stance leg
+    canon = {"left_hip": "stance hip", "left_knee": "stance knee", "right_hip": "swing hip", "right_knee": "swing knee"}
+    joints = max((v, canon.get(k, k)) for k, v in sat.items() if k != "wheel")
     ratio = "no load" if h["share_ratio_at_mu"] is None else f"{h['share_ratio_at_mu']:.2f}"
     trial = r["trial"].split(":")
     tname = f"{trial[0]} {1e3 * float(trial[1]):g} mm" + (f" seed {trial[3]}" if trial[0] == "rough" else "")
