@@ -1,18 +1,45 @@
-"""Floquet multipliers (``robustness_report.floquet_cases``: Newton fixed point, Jacobians at two step sizes) of
-every case of the given gaits - for the hybrid wheel gait, the wheel following its plan and the wheel balancing -
-into OUT/floquet.json (resumable per case).
+"""Floquet multipliers (``stability.floquet_multipliers``: Newton fixed point, Jacobians at two step sizes) of the
+wheel balancing, then of the wheel following its plan, on the given wheel gait(s), into OUT/floquet.json in the
+format of ``robustness_report.floquet_cases`` (resumable per case; the balancing wheel first, so that a run cut
+short has it).
 
     python floquet.py OUT GAIT.npz...
 """
 
+import json
 import sys
 import time
 from pathlib import Path
 
 from ernie_rws.result import load_gait
-from ernie_rws.simulate.robustness_report import floquet_cases
+from ernie_rws.simulate.robustness import Case, SweepPlan, TrialStore
+from ernie_rws.simulate.stability import NEWTON_TOL, STEP_RATIO, floquet_multipliers
 
-out, paths = Path(sys.argv[1]), sys.argv[2:]
+out = Path(sys.argv[1])
+out.mkdir(parents=True, exist_ok=True)
+path = out / "floquet.json"
+done = json.loads(path.read_text()) if path.exists() else {}
 t0 = time.time()
-print(floquet_cases({Path(p).stem: load_gait(p) for p in paths}, out,
-                    progress=lambda s: print(f"[{time.time() - t0:.0f} s] {s}", flush=True)))
+for p in sys.argv[2:]:
+    gait = load_gait(p)
+    for controller in ("wheel_balance", "wheel_plan"):
+        case = Case(Path(p).stem, gait, controller, SweepPlan())
+        key = TrialStore.case_key(case.label, case.controller)
+        if key in done:
+            continue
+        print(f"[{time.time() - t0:.0f} s] Floquet: {key}", flush=True)
+        start = time.time()
+        try:
+            f = floquet_multipliers(case.gait, progress=lambda s: print(f"[{time.time() - t0:.0f} s] {s}", flush=True),
+                                    **case.walker_options())
+        except Exception as exc:  # a fall is a result here: recorded, not raised
+            done[key] = {"error": str(exc)}
+        else:
+            done[key] = {"multipliers": [[z.real, z.imag] for z in f.multipliers],
+                         "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
+                         "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
+                         "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL,
+                         "steps": list(map(float, f.steps)), "step_ratio": STEP_RATIO, "coordinates": list(f.coordinates)}
+        done[key]["wall_time"] = time.time() - start
+        path.write_text(json.dumps(done, indent=1))
+        print(f"[{time.time() - t0:.0f} s] {key}: {done[key].get('max_modulus', done[key].get('error'))}", flush=True)

@@ -21,7 +21,7 @@ Variants join with ``+`` (e.g. ``landing+torque2``): a second variable on top of
 Every variant walks its own settled walk (half step 10) from the plan, then the trial. At every simulation step
 the recorder reads MuJoCo's contact force on the stance foot (after ``mj_step2``, world frame: tangential F_t
 and normal F_n); at every control update the torques, the pinned model's foot force the torques need
-(``WalkingController.foot_force``), the stance-foot slip since its touchdown, and the wheel's rate. One JSON line
+(``WalkingController.foot_force``), the stance-foot slip (from ``Walker.foot_x0``, as the fall criterion), its height, and the wheel's rate. One JSON line
 per run with the outcome and, from the disturbance on, per half step: the peak |F_t|/F_n (steps with F_n > 5 N,
 after the impact window) and the time it first exceeds mu, the peak slip, the share of control updates each
 motor is at its torque limit, the peak wheel torque and rate against their limits. The torques are the controller's,
