@@ -171,6 +171,21 @@ class WalkLog:
     wheel_energy: float = 0.0  # [J] the wheel motor's share
 
 
+def torque_scales(torque_scale: float | dict, names) -> np.ndarray:
+    """The factor on each actuator's torque limit, in the order of ``names``: one factor for all, or factors by
+    actuator name (a name not given keeps its limit). Each factor in (0, 100]; an unknown name is refused."""
+    by_name = dict(torque_scale) if isinstance(torque_scale, dict) else None
+    factors = list(by_name.values()) if by_name is not None else [torque_scale]
+    if not all(isinstance(f, (int, float)) and not isinstance(f, bool) and 0.0 < f <= 100.0 for f in factors):
+        raise ConfigError("torque_scale", torque_scale, "a factor in (0, 100], or a dict of them by actuator name")
+    if by_name is None:
+        return np.full(len(names), float(torque_scale))
+    unknown = set(by_name) - set(names)
+    if unknown:
+        raise ConfigError("torque_scale", sorted(unknown), f"actuator names among {tuple(names)}")
+    return np.array([float(by_name.get(n, 1.0)) for n in names])
+
+
 class Walker:
     """The closed loop: plant, controller, hybrid state. See the module docstring.
 
@@ -199,10 +214,6 @@ class Walker:
             raise ConfigError("rate_noise", rate_noise, "a standard deviation in [0, 10) rad/s")
         if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
             raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
-        by_name = dict(torque_scale) if isinstance(torque_scale, dict) else None
-        factors = list(by_name.values()) if by_name is not None else [torque_scale]
-        if not all(isinstance(f, (int, float)) and 0.0 < f <= 100.0 for f in factors):
-            raise ConfigError("torque_scale", torque_scale, "a factor in (0, 100], or a dict of them by actuator name")
         if not (isinstance(fall_slip, (int, float)) and fall_slip > 0.0):
             raise ConfigError("fall_slip", fall_slip, "a distance > 0 m")
         self.fall_slip = float(fall_slip)
@@ -214,14 +225,7 @@ class Walker:
         self.ref: Reference = build_reference(gait, self.robot, feedforward_scale)
         cfg = gait.config
         limits = np.array([cfg.wheel_torque_max if n == "wheel" else cfg.joint_torque_max for n in self.robot.actuator_names])
-        names = self.robot.actuator_names
-        if by_name is not None:
-            unknown = set(by_name) - set(names)
-            if unknown:
-                raise ConfigError("torque_scale", sorted(unknown), f"actuator names among {tuple(names)}")
-            scale = np.array([float(by_name.get(n, 1.0)) for n in names])
-        else:
-            scale = np.full(len(names), float(torque_scale))
+        scale = torque_scales(torque_scale, self.robot.actuator_names)
         self.limits = np.minimum(limits, self.sim.limits) * scale
         if np.any(scale != 1.0):
             self.sim.model.actuator_ctrlrange[self.sim.actuator_index] = np.column_stack([-self.limits, self.limits])
