@@ -34,7 +34,7 @@ FLOQUET_FIGURE = "robustness_floquet.png"
 
 def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
     """Floquet multipliers (``stability.floquet_multipliers``) of every case of ``gaits`` into ``out/floquet.json``."""
-    from .stability import NEWTON_TOL, STEP_RATIO, floquet_multipliers
+    from .stability import floquet_multipliers
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -50,13 +50,20 @@ def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Pa
         except Exception as exc:  # a fall is a result here: recorded, not raised
             done[key] = {"error": str(exc)}
         else:
-            done[key] = {"multipliers": [[z.real, z.imag] for z in f.multipliers],
-                         "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
-                         "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
-                         "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL,
-                         "steps": list(map(float, f.steps)), "step_ratio": STEP_RATIO, "coordinates": list(f.coordinates)}
+            done[key] = floquet_record(f)
         path.write_text(json.dumps(done, indent=1))
     return path
+
+
+def floquet_record(f) -> dict:
+    """A ``stability.FloquetResult`` as the JSON record of ``floquet.json``."""
+    from .stability import NEWTON_TOL, STEP_RATIO
+
+    return {"multipliers": [[z.real, z.imag] for z in f.multipliers],
+            "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
+            "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
+            "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL,
+            "steps": list(map(float, f.steps)), "step_ratio": STEP_RATIO, "coordinates": list(f.coordinates)}
 
 
 def _f(x, fmt=".3g"):

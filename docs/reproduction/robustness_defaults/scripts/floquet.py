@@ -13,7 +13,8 @@ from pathlib import Path
 
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.robustness import Case, SweepPlan, TrialStore
-from ernie_rws.simulate.stability import NEWTON_TOL, STEP_RATIO, floquet_multipliers
+from ernie_rws.simulate.robustness_report import floquet_record
+from ernie_rws.simulate.stability import floquet_multipliers
 
 out = Path(sys.argv[1])
 out.mkdir(parents=True, exist_ok=True)
@@ -35,11 +36,7 @@ for p in sys.argv[2:]:
         except Exception as exc:  # a fall is a result here: recorded, not raised
             done[key] = {"error": str(exc)}
         else:
-            done[key] = {"multipliers": [[z.real, z.imag] for z in f.multipliers],
-                         "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
-                         "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
-                         "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL,
-                         "steps": list(map(float, f.steps)), "step_ratio": STEP_RATIO, "coordinates": list(f.coordinates)}
+            done[key] = floquet_record(f)
         done[key]["wall_time"] = time.time() - start
         path.write_text(json.dumps(done, indent=1))
         print(f"[{time.time() - t0:.0f} s] {key}: {done[key].get('max_modulus', done[key].get('error'))}", flush=True)
