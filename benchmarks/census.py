@@ -3,15 +3,20 @@
 then a markdown summary from that store.
 
     nice -n 19 python benchmarks/census.py run --store /tmp/census --rules backward-euler --cases optimal
+    python benchmarks/census.py hybrid --store /tmp/census --rules trapezoid,backward-euler --cases optimal
     python benchmarks/census.py write --store /tmp/census --rules trapezoid,backward-euler --cases optimal \\
-        --out docs/reproduction/census.md
+        --hybrid 20 --out docs/reproduction/census.md
 
 ``run`` searches one case after the other, the point mass first and then the wheels by rising eta_neg, each
 wheel seeded after the built-in seed from the best optima of the variants before it (as the reproduction's
 search part does), on one worker process unless ``--workers``; it prints each configuration's CPU time (this
 process and its pool: ``os.times``) and wall time, and appends them to ``STORE/census-runs.jsonl``. Re-running
 resumes: a stored seed is not solved again, and a later run with more seeds adds the seeds after the stored
-ones (the first K seeds of a search do not depend on K). ``write`` solves nothing: per rule and case the
+ones (the first K seeds of a search do not depend on K). ``hybrid`` is the census on the hybrid transcription
+(``refinement.refine_search``): each distinct local optimum a configuration's search found, under every rule
+given, re-solved on the hybrid counterpart (N_h ``--intervals``; the point mass also from each wheel's optima
+with the wheel dropped), every result a seed of the hybrid configuration's own search in the same store; it
+appends its CPU time to ``STORE/census-hybrid-runs.jsonl``. ``write`` solves nothing: per rule and case the
 report's table of the search (``search_section``), then per configuration the seeds at which its best optimum
 was found and the best of the first 16 seeds (the committed report's count) against the best of all.
 """
@@ -27,10 +32,12 @@ import time
 from pathlib import Path
 
 from ernie_rws.config import RATE_RULES, ProblemConfig
+from ernie_rws.refine import DEFAULT_INTERVALS, hybrid_config
 from ernie_rws.studies.headline import CASES, QUICK_CASES, by_case, run_headline_search
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.optima import search_results, search_summary
 from ernie_rws.studies.paper import QUICK_N
+from ernie_rws.studies.refinement import refine_search
 from ernie_rws.studies.report import search_section
 from ernie_rws.studies.seeds import SEARCH_SEEDS
 from ernie_rws.studies.store import ResultStore
@@ -63,6 +70,67 @@ def run(args) -> None:
             with (Path(args.store) / "census-runs.jsonl").open("a", encoding="utf-8") as f:
                 f.write(json.dumps(row) + "\n")
             print(json.dumps(row), flush=True)
+
+
+def hybrid(args) -> None:
+    store = ResultStore(args.store)
+    rules = args.rules.split(",")
+    for case in _labels(args.cases, args.quick):
+        t0, c0 = time.perf_counter(), _cpu()
+        variants = list(zip(*(by_case(args.quick, rule)[case] for rule in rules), strict=True))  # each: one variant, every rule
+        wheels = [item.config for variant in variants[1:] for item in variant]
+        solved: dict[str, int] = {}
+        for n, variant in enumerate(variants):
+            solved.update(refine_search(store, [item.config for item in variant], args.intervals,
+                                        cross=wheels if n == 0 else (), progress=None if args.no_progress else print))
+        row = {"rules": ",".join(rules), "case": case, "intervals": args.intervals, "solved": sum(solved.values()),
+               "cpu_s": round(_cpu() - c0, 1), "wall_s": round(time.perf_counter() - t0, 1)}
+        with (Path(args.store) / "census-hybrid-runs.jsonl").open("a", encoding="utf-8") as f:
+            f.write(json.dumps(row) + "\n")
+        print(json.dumps(row), flush=True)
+
+
+def hybrid_section(store: ResultStore, rules: list[str], cases: set[str], quick: bool, intervals: int) -> list[str]:
+    """Markdown: per case, each variant's hybrid census (its seeds: the distinct contact-implicit optima of
+    every rule's search), the distinct hybrid optima, the best and the reduction against the point mass's best."""
+    parts = ["", f"## On the hybrid transcription (N_h = {intervals})", "",
+             "Each distinct local optimum of each search above (the cheapest seed of each), under "
+             + " and ".join(RULE_NAMES.get(r, r) for r in rules) + ", re-solved on the hybrid transcription "
+             "(`refinement.refine_search`; the point mass also from every wheel's optima with the wheel dropped). "
+             "The hybrid optima are clustered as the searches' are. Reduction: best wheel against best point mass."]
+    for case, items in by_case(quick, rules[0]).items():
+        if case not in cases:
+            continue
+        rows, pm_best = [], math.nan
+        for n, item in enumerate(items):
+            target = hybrid_config(item.config, intervals)
+            s = search_summary(store, target)
+            if not s.n_seeds:
+                continue
+            sources = {r["index"]: r["seed"]["params"] for r in store.search_records(target)}
+            best_from = sources.get(s.best_index, {})
+            own = [by_case(quick, r)[case][n].config for r in rules]  # this variant under each rule
+            ci = [search_summary(store, c).best_cost for c in own]
+            if n == 0:
+                pm_best = s.best_cost
+            red = 100 * (pm_best - s.best_cost) / pm_best if n and math.isfinite(pm_best) and math.isfinite(s.best_cost) else math.nan
+            found = f"{best_from.get('rate_rule', '-')} seed {best_from.get('seed_index', '-')}"
+            if best_from and best_from.get("source") not in {c.key() for c in own}:
+                found = f"a wheel's optimum ({found})"
+            rows.append([item.label, f"{s.n_converged}/{s.n_seeds}", str(s.n_optima),
+                         f"{s.best_cost:.5f}" if math.isfinite(s.best_cost) else "-", found,
+                         " / ".join(f"{c:.5f}" if math.isfinite(c) else "-" for c in ci),
+                         f"{red:.1f} %" if math.isfinite(red) else ""])
+        parts += ["", f"### {case}", "", markdown_table(
+            ["variant", "converged/seeds", "distinct hybrid optima", "best hybrid c_et", "best found from",
+             "best contact-implicit c_et (" + " / ".join(rules) + ")", "reduction best/best"], rows)]
+    runs = Path(store.root) / "census-hybrid-runs.jsonl"
+    if runs.exists():
+        lines = [json.loads(x) for x in runs.read_text(encoding="utf-8").splitlines() if x.strip()]
+        parts += ["", markdown_table(["rules", "case", "N_h", "solved", "CPU s", "wall s"],
+                                     [[r["rules"], r["case"], str(r["intervals"]), str(r["solved"]), str(r["cpu_s"]),
+                                       str(r["wall_s"])] for r in lines])]
+    return parts
 
 
 def _first_found(store: ResultStore, config, best_cost: float) -> tuple[list[int], float]:
@@ -108,6 +176,8 @@ def write(args) -> None:
                   markdown_table(["case", "variant", "converged/stored", "distinct optima", "best c_et",
                                   "seeds reaching it", f"best of seeds 0-{EARLIER_SEEDS - 1}",
                                   f"best of all below seeds 0-{EARLIER_SEEDS - 1}'s"], rows)]
+    if args.hybrid:
+        parts += hybrid_section(store, args.rules.split(","), wanted, args.quick, args.hybrid)
     runs = Path(args.store) / "census-runs.jsonl"
     if runs.exists():
         lines = [json.loads(x) for x in runs.read_text(encoding="utf-8").splitlines() if x.strip()]
@@ -122,7 +192,7 @@ def write(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    for name in ("run", "write"):
+    for name in ("run", "hybrid", "write"):
         p = sub.add_parser(name)
         p.add_argument("--store", required=True)
         p.add_argument("--rules", default=",".join(RATE_RULES))
@@ -132,9 +202,14 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--seeds", type=int, default=SEARCH_SEEDS)
     r.add_argument("--workers", type=int, default=1)
     r.add_argument("--no-progress", action="store_true")
-    sub.choices["write"].add_argument("--out", required=True)
+    h = sub.choices["hybrid"]
+    h.add_argument("--intervals", type=int, default=DEFAULT_INTERVALS, help="N_h of the hybrid transcription")
+    h.add_argument("--no-progress", action="store_true")
+    w = sub.choices["write"]
+    w.add_argument("--out", required=True)
+    w.add_argument("--hybrid", type=int, default=0, metavar="N_H", help="also the hybrid census on N_H intervals")
     args = ap.parse_args(argv)
-    (run if args.cmd == "run" else write)(args)
+    {"run": run, "hybrid": hybrid, "write": write}[args.cmd](args)
     return 0
 
 

@@ -295,3 +295,28 @@ def test_a_hybrid_solve_that_does_not_converge_is_recorded_as_such_and_never_cou
     assert [p.state for p in study_points(store, hybrid)["10 kg RWS"]] == ["solved", INFEASIBLE]
     (row,) = [c for c in hybrid_claims(store, [hybrid]) if "eta_neg 1 (Fig. 5)" in c.claim]
     assert row.measured.endswith("over v* 0.2-0.2 (1 of 2 points); infeasible at v* 0.25"), row.measured
+
+
+def test_the_hybrid_census_refines_each_stored_optimum_with_the_real_solver_and_resumes(tmp_path, point_mass_gait, wheel_gait):
+    """refine_search on real optima: the point mass's hybrid search gets its own optimum and the wheel's with the
+    wheel dropped, both converge to physically consistent gaits that reload from the store, and a re-run solves
+    nothing."""
+    from ernie_rws.refine import hybrid_config
+    from ernie_rws.studies.optima import search_summary
+    from ernie_rws.studies.refinement import refine_search
+
+    store = ResultStore(tmp_path / "store")
+    for gait in (point_mass_gait, wheel_gait):
+        store.put_search(gait, 0, {"label": "built-in", "params": {}})
+    solve = Counting()
+    pm, wheel = point_mass_gait.config, wheel_gait.config
+    target = hybrid_config(pm, N_H)
+    assert refine_search(store, [pm], N_H, cross=[wheel], solve=solve) == {target.key(): 2}
+    assert [seed for _, seed in solve.calls] == [pm.key(), wheel.key()]
+    for index in (0, 1):
+        result = store.search_result(target, index)
+        assert result.success and result.config.key() == target.key() and "wheel" not in result.coordinate_names
+        assert result.max_constraint_violation < 1e-6
+    summary = search_summary(store, target)
+    assert summary.n_converged == 2 and 1 <= summary.n_optima <= 2
+    assert refine_search(store, [pm], N_H, cross=[wheel], solve=solve) == {target.key(): 0} and len(solve.calls) == 2

@@ -31,12 +31,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..config import ProblemConfig
-from ..errors import SolveError
+from ..errors import ConfigError, SolveError
 from ..model import model_of
 from ..refine import DEFAULT_INTERVALS, hybrid_config, solve_hybrid
 from ..result import GaitResult
 from ..robot import WHEEL
 from .continuation import Solve, cost_or_inf
+from .optima import search_summary
 from .ordering import ORDERING_RTOL, REGENERATION_COSTS_MORE, WHEEL_ABOVE_POINT_MASS, ordering_groups
 from .records import attempt_record
 from .seeds import SeedKind, seed_label
@@ -294,6 +295,58 @@ def rule_pairs(studies: Sequence[Study], rule_studies: Sequence[Study] = ()) -> 
     return [(s, [s] + ([by_name[s.name]] if s.name in by_name else [])) for s in studies]
 
 
-__all__ = ["NO_SEED", "QUICK_REFINE_INTERVALS", "REFINED_STUDIES", "REFINED_VARIANTS", "REFINE_INTERVALS",
-           "as_robot", "hybrid_solve", "hybrid_study", "refine_group", "refine_groups", "refine_pass_tasks", "refined_studies",
+# -- the census on the hybrid transcription ----------------------------------------------------
+CENSUS_LABEL = "census"  # seed label of a refined census optimum: census:<source key>:<seed index>
+
+
+def refine_search(store: ResultStore, sources: Sequence[ProblemConfig], intervals: int = REFINE_INTERVALS, *,
+                  cross: Sequence[ProblemConfig] = (), solve: Solve = hybrid_solve, progress=None) -> dict[str, int]:
+    """The census of local optima on the hybrid transcription: every distinct local optimum of each
+    configuration's stored multi-start search, re-solved on its hybrid counterpart.
+
+    ``sources``: configurations of one hybrid problem (a variant under each rate rule: the hybrid
+    transcription has none, so they share :func:`~ernie_rws.refine.hybrid_config`) whose stored searches
+    (:meth:`ResultStore.search_records`) are clustered (:func:`~.optima.search_summary`); each distinct
+    optimum's cheapest member seeds one hybrid solve. ``cross``: configurations of other robots whose
+    optima also seed it, as its robot (:func:`as_robot`: a wheel's optimum with the wheel dropped seeds
+    the point mass). Each hybrid result, converged or not, is stored as a seed of the hybrid configuration's
+    own search (:meth:`ResultStore.put_search`, label ``census:<source key>:<seed index>``), so that
+    ``search_summary(store, hybrid)`` counts the hybrid optima. A re-run solves only the seeds not stored.
+    Returns the number of solves made, by hybrid key.
+    """
+    targets: dict[str, ProblemConfig] = {}
+    for src in sources:
+        h = hybrid_config(src, intervals)
+        targets.setdefault(h.key(), h)
+    if len(targets) != 1:
+        raise ConfigError("sources", f"{len(targets)} hybrid problems ({', '.join(sorted(targets))})",
+                          "configurations of one hybrid problem (one variant under each rate rule)")
+    (target,) = targets.values()
+    records = store.search_records(target)
+    done = {r["seed"]["label"] for r in records}
+    index = 1 + max((r["index"] for r in records), default=-1)
+    solved = 0
+    for src in (*sources, *cross):
+        for optimum in search_summary(store, src).optima:
+            seed_index = optimum.indices[0]
+            label = f"{CENSUS_LABEL}:{src.key()}:{seed_index}"
+            if label in done:
+                continue
+            seed = as_robot(store.search_result(src, seed_index), target)
+            try:
+                result = solve(target, seed)
+            except SolveError as exc:
+                result = exc.result
+            store.put_search(result, index, {"label": label, "params": {"source": src.key(), "seed_index": seed_index,
+                                                                          "rate_rule": src.rate_rule,
+                                                                          "source_cost": optimum.cost}})
+            if progress:
+                progress(f"{target.key()} #{index} from {label}: {result.status}, c_et {result.cost_of_transport:.5f}")
+            index, solved = index + 1, solved + 1
+            done.add(label)
+    return {target.key(): solved}
+
+
+__all__ = ["CENSUS_LABEL", "NO_SEED", "QUICK_REFINE_INTERVALS", "REFINED_STUDIES", "REFINED_VARIANTS", "REFINE_INTERVALS",
+           "as_robot", "hybrid_solve", "hybrid_study", "refine_group", "refine_groups", "refine_pass_tasks", "refine_search", "refined_studies",
            "refined_variants", "rule_pairs", "source_map"]
