@@ -99,7 +99,7 @@ def _pinned_matrices(robot: ErnieModel, q: np.ndarray, foot: int):
     return M, J[[0, 2], :]
 
 
-def _double_support(result: GaitResult, threshold: float = 1.0) -> bool:
+def double_support(result: GaitResult, threshold: float = 1.0) -> bool:
     """Whether the optimum loads the swing foot (leg 2) anywhere but at the touchdown waypoint N [N]."""
     lz = result.lam[1:-1, result.contact_names.index("right_foot_z")]
     return bool(lz.max(initial=0.0) > threshold)
@@ -113,7 +113,7 @@ def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) ->
     velocity after the impact from periodicity, the impulse by least squares from the impact's momentum
     balance. From a hybrid gait: its points, v+ and impulse as they are.
     """
-    if result.config.transcription == "contact-implicit" and _double_support(result):
+    if result.config.transcription == "contact-implicit" and double_support(result):
         raise SolveError("the optimum has a double-support phase (the swing foot carries load before touchdown); "
                          "the hybrid transcription models one single-support phase", result)
     T = result.duration

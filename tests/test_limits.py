@@ -314,3 +314,69 @@ def test_the_limit_study_and_the_reproduction_use_the_elastic_verdict(tmp_path):
     plan = LimitPlan((LimitCase(_template()),), 1.0, 2.0, 0.25)
     (lim,) = run_limits(plan, tmp_path, solve=CountingSolve(1.4), elastic=elastic)
     assert elastic.calls and all(t.elastic for t in lim.trials)
+
+
+def test_hybrid_trial_seeds_are_the_nearest_hybrid_optimum_the_contact_implicit_optimum_and_the_idle_point_mass(tmp_path):
+    """HybridSeeds: the nearest hybrid optimum first; then the contact-implicit optimum at the trial's step, read
+    from the store when it is there (no solve), else solved from the nearest one known (the built-in seed at
+    first); a contact-implicit optimum with a double-support phase is left out; a wheel also gets the point
+    mass's hybrid optimum with the wheel idling."""
+    import dataclasses
+
+    from ernie_rws.refine import hybrid_config
+    from ernie_rws.studies.limits import HybridSeeds, step_config
+
+    calls = []
+
+    def solve(config, seed=None):
+        calls.append((config.step_length, None if seed is None else seed.config.step_length))
+        result = make_result(config)
+        if config.step_length == 1.5:  # loads the swing foot mid-step: double support
+            lam = result.lam.copy()
+            lam[1:-1, result.contact_names.index("right_foot_z")] = 50.0
+            result = dataclasses.replace(result, lam=lam)
+        return result
+
+    store = ResultStore(tmp_path)
+    source = ProblemConfig(robot="wheel", N=5, speed=None, added_mass=10.0)
+    stored = make_result(step_config(source, 1.25))
+    store.put(stored)
+    seeds = HybridSeeds(source, store, solve)
+    target = hybrid_config(source, 4)
+    first = seeds(step_config(target, 1.0), None, None)
+    assert [label.split(":")[0] for label, _ in first] == ["refined"] and calls == [(1.0, None)]
+    nearest = (1.0, make_result(step_config(target, 1.0).replace(transcription="contact-implicit")))
+    from_store = seeds(step_config(target, 1.25), nearest, None)
+    assert [label.split(":")[0] for label, _ in from_store] == ["nearest", "refined"] and len(calls) == 1
+    assert from_store[1][1].config.key() == stored.config.key()
+    pm = make_result(ProblemConfig(robot="point-mass", N=9, speed=None, added_mass=10.0, step_length=1.5))
+    pm = dataclasses.replace(pm, q=pm.q[:, :7], v=pm.v[:, :7], u=pm.u[:, :4], coordinate_names=pm.coordinate_names[:7],
+                             actuator_names=pm.actuator_names[:4])
+    double = seeds(step_config(target, 1.5), nearest, pm)
+    assert calls[-1] == (1.5, 1.25)  # solved from the nearest contact-implicit optimum known
+    assert [label.split(":")[0] for label, _ in double] == ["nearest", "idle-wheel"]  # the double-support optimum left out
+    assert double[1][1].coordinate_names[-1] == "wheel" and np.all(double[1][1].u[:, -1] == 0.0)
+
+
+def test_a_real_hybrid_bisection_decides_each_trial_by_the_elastic_verdict_and_replays_from_the_store(tmp_path):
+    """The point mass on the hybrid transcription (N_h 10, from the fast grid's contact-implicit template),
+    bracket [1, 1.25] to 0.25: d_s/l 1 is solved (seeded by the contact-implicit optimum there); a trial refused
+    is refused by every seed's converged elastic optimum above tolerance; the solved trials' optima are hybrid
+    gaits within the constraints; the bisection replays from the store with nothing solved."""
+    from ernie_rws.studies.elastic import VIOLATION_TOL
+    from ernie_rws.studies.limits import INFEASIBLE, SOLVED, LimitCase, LimitPlan, run_hybrid_limits
+    from ernie_rws.studies.paper import point_mass
+
+    plan = LimitPlan((LimitCase(point_mass(10.0, speed=None, N=20)),), 1.0, 1.25, 0.25, ())
+    (lim,) = run_hybrid_limits(plan, tmp_path, 10)
+    assert lim.trials[0].step == 1.0 and lim.trials[0].verdict == SOLVED and lim.settled
+    assert lim.trials[0].seeds[0].startswith("elastic|refined:trapezoid:")
+    for t in lim.trials:
+        assert t.verdict in (SOLVED, INFEASIBLE)
+        if t.verdict == INFEASIBLE:
+            assert t.elastic and all(conv and v > VIOLATION_TOL for _, v, conv, _ in t.elastic)
+        else:
+            result = ResultStore(tmp_path).get(lim.trial_config(t.step))
+            assert result.config.transcription == "hybrid" and result.success and result.max_constraint_violation < 1e-6
+    (again,) = run_hybrid_limits(plan, tmp_path, 10, solve=None)
+    assert (again.last_feasible, again.first_infeasible, again.complete) == (lim.last_feasible, lim.first_infeasible, True)

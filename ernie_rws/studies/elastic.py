@@ -19,6 +19,8 @@ import numpy as np
 
 from .. import codegen
 from ..config import FINAL_EPS_MARGIN, ProblemConfig
+from ..errors import ConfigError
+from ..refine import HybridSolver, build_hybrid_solver, hybrid_result, hybrid_seed
 from ..result import GaitResult
 from ..seed import FEASIBLE, Seed, pendulum_seed, seed_from_result
 from ..solve import GaitSolver, build_solver
@@ -45,7 +47,8 @@ class ElasticVerdict:
     violation: the optimal l1 violation; worst: ``(constraint group, its l1 violation)`` of the groups
     still violated, largest first; status and iterations: IPOPT's; seconds: wall time of the solve [s];
     cpu_seconds: its CPU time (this process) [s], the solver's build and compile left out.
-    point: the elastic optimum as a seed (``start="feasible"``: it meets the constraints to ``tol``).
+    point: the elastic optimum as a seed (``start="feasible"``: it meets the constraints to ``tol``); on the
+    hybrid transcription a hybrid gait.
     """
 
     config: ProblemConfig
@@ -57,7 +60,7 @@ class ElasticVerdict:
     worst: tuple[tuple[str, float], ...]
     tol: float = VIOLATION_TOL
     cpu_seconds: float = 0.0
-    point: Seed | None = field(default=None, repr=False, compare=False)
+    point: Seed | GaitResult | None = field(default=None, repr=False, compare=False)
 
     @property
     def feasible(self) -> bool:
@@ -83,7 +86,7 @@ class ElasticVerdict:
                 "worst": [list(w) for w in self.worst]}
 
 
-def elastic_nlp(solver: GaitSolver) -> dict:
+def elastic_nlp(solver: GaitSolver | HybridSolver) -> dict:
     """The elastic problem of ``solver``'s transcription: x, then s+ and s- (one each per row of g)."""
     tr = solver.transcription
     x, p, g = tr.nlp["x"], tr.nlp["p"], tr.nlp["g"]
@@ -92,7 +95,7 @@ def elastic_nlp(solver: GaitSolver) -> dict:
     return {"x": ca.vertcat(x, sp, sm), "p": p, "f": ca.sum1(sp + sm), "g": g - sp + sm}
 
 
-def elastic_solver(solver: GaitSolver, compiled: bool | None = None) -> ca.Function:
+def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = None) -> ca.Function:
     """The elastic problem's IPOPT instance for ``solver``'s transcription (built on first use).
 
     ``compiled``: its functions from a compiled library (:mod:`ernie_rws.codegen`, cached on disk like the
@@ -108,18 +111,10 @@ def elastic_solver(solver: GaitSolver, compiled: bool | None = None) -> ca.Funct
     return _ELASTIC[id(tr), compiled]
 
 
-def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None, label: str = "built-in",
-                    tol: float = VIOLATION_TOL, compiled: bool | None = None) -> ElasticVerdict:
-    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed).
-
-    ``compiled``: see :func:`elastic_solver` (the same iterates either way, the library about 5x faster).
-    """
-    solver = build_solver(config, compiled=False)
+def _solve_elastic(solver: GaitSolver | HybridSolver, x0: np.ndarray, p: np.ndarray, compiled: bool | None):
+    """The elastic optimum from ``x0`` (the slacks started at the violation there): x, IPOPT's stats, wall
+    and CPU seconds, the l1 violation at x and the worst groups."""
     tr = solver.transcription
-    guess = pendulum_seed(config, solver.robot) if seed is None else (
-        seed_from_result(seed, config, solver.robot) if isinstance(seed, GaitResult) else seed)
-    x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
-    p = tr.parameters(FINAL_EPS_MARGIN * config.complementarity_tol, config)
     g0 = np.asarray(tr.functions["g"](x0, p)).ravel()
     sp0, sm0 = np.maximum(g0 - tr.ubg, 0.0), np.maximum(tr.lbg - g0, 0.0)
     n = len(g0)
@@ -128,15 +123,54 @@ def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None
     sol = ipopt(x0=np.concatenate([x0, sp0, sm0]), p=p, lbg=tr.lbg, ubg=tr.ubg,
                 lbx=np.concatenate([tr.lbx, np.zeros(2 * n)]), ubx=np.concatenate([tr.ubx, np.full(2 * n, np.inf)]))
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-    stats = ipopt.stats()
     x = np.asarray(sol["x"]).ravel()[: len(x0)]
-    violation = _violation(tr, x, p)
+    return x, ipopt.stats(), seconds, cpu, _violation(tr, x, p), _worst_groups(tr, x, p)
+
+
+def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None, label: str = "built-in",
+                    tol: float = VIOLATION_TOL, compiled: bool | None = None) -> ElasticVerdict:
+    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed).
+
+    ``compiled``: see :func:`elastic_solver` (the same iterates either way, the library about 5x faster).
+    A configuration on the hybrid transcription goes to :func:`hybrid_elastic_verdict`.
+    """
+    if config.transcription == "hybrid":
+        return hybrid_elastic_verdict(config, seed, label, tol, compiled)
+    solver = build_solver(config, compiled=False)
+    tr = solver.transcription
+    guess = pendulum_seed(config, solver.robot) if seed is None else (
+        seed_from_result(seed, config, solver.robot) if isinstance(seed, GaitResult) else seed)
+    x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
+    p = tr.parameters(FINAL_EPS_MARGIN * config.complementarity_tol, config)
+    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled)
     point = None
     if np.all(np.isfinite(x)):
         d = tr.unpack(x)
         point = Seed(d["q"], d["v"], d["u"], d["lam"], float(d["h"]), f"elastic|{label}", FEASIBLE)
     return ElasticVerdict(config, label, violation, stats.get("return_status", "unknown"),
-                          int(stats.get("iter_count", 0)), seconds, _worst_groups(tr, x, p), tol, cpu, point)
+                          int(stats.get("iter_count", 0)), seconds, worst, tol, cpu, point)
+
+
+def hybrid_elastic_verdict(config: ProblemConfig, seed: GaitResult, label: str = "seed", tol: float = VIOLATION_TOL,
+                           compiled: bool | None = None) -> ElasticVerdict:
+    """The elastic problem of a hybrid ``config`` (``transcription="hybrid"``) from the gait ``seed`` (a
+    contact-implicit optimum, or a hybrid gait; :func:`~ernie_rws.refine.hybrid_seed`). The hybrid
+    transcription has no built-in seed. The elastic optimum comes back as a hybrid gait (``point``, not
+    converged as an energy optimum) to start the energy problem from."""
+    if not isinstance(seed, GaitResult):
+        raise ConfigError("seed", type(seed).__name__, "a gait (GaitResult): the hybrid transcription has no built-in seed")
+    solver = build_hybrid_solver(config)
+    tr = solver.transcription
+    z = hybrid_seed(seed, config, solver.robot)
+    x0 = np.clip(tr.pack(z["q"], z["v"], z["a"], z["u"], z["lam"], z["h"], z["v_plus"], z["impulse"]), tr.lbx, tr.ubx)
+    p = tr.parameters(config)
+    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled)
+    status = stats.get("return_status", "unknown")
+    point = None
+    if np.all(np.isfinite(x)):
+        point = hybrid_result(tr, x, p, False, status, int(stats.get("iter_count", 0)), seconds, f"elastic|{label}", None,
+                              config=config)
+    return ElasticVerdict(config, label, violation, status, int(stats.get("iter_count", 0)), seconds, worst, tol, cpu, point)
 
 
 def _row_violations(tr: Transcription, x: np.ndarray, p: np.ndarray) -> np.ndarray:

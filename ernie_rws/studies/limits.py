@@ -32,11 +32,13 @@ from dataclasses import dataclass, field
 from ..config import RATE_RULES, ProblemConfig
 from ..errors import ConfigError
 from ..model import LEG_LENGTH
+from ..refine import double_support, hybrid_config, solve_hybrid
 from ..result import GaitResult
 from ..solve import solve_gait
 from .continuation import Solve, solve_best
 from .elastic import ElasticVerdict, elastic_verdict
 from .paper import QUICK_N, REGENS, case_label, fig7, point_mass, wheel
+from .refinement import as_robot
 from .seeds import SeedKind, idle_wheel_seed, seed_label, wheel_seeds
 from .store import ResultStore
 
@@ -392,6 +394,78 @@ def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = 
     solve = solve_gait if solve is None else solve
     return [feasibility_limit(c.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=c.label,
                               baseline=c.baseline, neighbours=plan.neighbours, elastic=elastic) for c in plan.cases]
+
+
+class HybridSeeds:
+    """The seeds of a trial on the hybrid transcription (the ``seeds`` of :func:`feasibility_limit`), which has
+    no built-in seed: the nearest feasible hybrid optimum; the contact-implicit optimum of ``source`` (the
+    template the hybrid case refines) at the trial's step, from the store if it holds one (a contact-implicit
+    bisection in the same store), else solved here (``solve``, default :func:`~ernie_rws.solve.solve_gait`)
+    from the nearest contact-implicit optimum known, the built-in seed at first, and kept in memory, not
+    stored; for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A
+    contact-implicit optimum with a double-support phase is left out (the hybrid transcription models one
+    single-support phase)."""
+
+    def __init__(self, source: ProblemConfig, store: ResultStore, solve: Solve | None = None):
+        self.source, self.store, self.solve = source, store, solve
+        self._known: dict[float, GaitResult] = {}  # converged contact-implicit optima by step
+
+    def contact_implicit(self, step: float) -> GaitResult | None:
+        """The converged contact-implicit optimum of ``source`` at ``step`` (stored, or solved here), or None."""
+        src = step_config(self.source, step)
+        found = self.store.get(src)
+        if found is None and step not in self._known:
+            near = _nearest(self._known, step)
+            found = (self.solve or solve_gait)(src, seed=None if near is None else near[1])
+        if found is not None and found.success:
+            self._known[step] = found
+        return self._known.get(step)
+
+    def __call__(self, config: ProblemConfig, nearest: tuple[float, GaitResult] | None,
+                 baseline: GaitResult | None) -> list[tuple[str, object]]:
+        seeds: list[tuple[str, object]] = []
+        if nearest is not None:
+            seeds.append((seed_label(SeedKind.NEAREST, f"{nearest[0]:.6g}"), nearest[1]))
+        found = self.contact_implicit(float(config.step_length))
+        if found is not None and not double_support(found):
+            seeds.append((seed_label(SeedKind.REFINED, found.config.rate_rule, found.config.key()), found))
+        if config.has_wheel and baseline is not None and baseline.success:
+            seeds.append((seed_label(SeedKind.IDLE_WHEEL, f"{baseline.config.step_length:.6g}"), as_robot(baseline, config)))
+        return seeds
+
+
+def hybrid_limit_solve(config: ProblemConfig, seed: GaitResult | None = None) -> GaitResult:
+    """The energy problem of a hybrid trial: :func:`~ernie_rws.refine.solve_hybrid` from ``seed`` (a gait),
+    waiting for the compiled library."""
+    if seed is None:
+        raise ConfigError("seed", None, "a gait: the hybrid transcription has no built-in seed")
+    return solve_hybrid(config, seed, wait=True)
+
+
+def hybrid_cases(plan: LimitPlan, intervals: int) -> list[tuple[LimitCase, LimitCase]]:
+    """``(hybrid case, its contact-implicit source)`` for each case of ``plan`` on N_h = ``intervals`` (the
+    hybrid transcription has no rate rule: a case under a second rule is the same hybrid case, refined from
+    the first rule's template only)."""
+    out, seen = [], set()
+    for c in plan.cases:
+        h = hybrid_config(c.config, intervals)
+        if h.key() in seen:
+            continue
+        seen.add(h.key())
+        out.append((LimitCase(h, None if c.baseline is None else hybrid_config(c.baseline, intervals)), c))
+    return out
+
+
+def run_hybrid_limits(plan: LimitPlan, store: ResultStore | str, intervals: int, solve: Solve | None = hybrid_limit_solve,
+                      elastic: Elastic | None = default_elastic, source_solve: Solve | None = None) -> list[FeasibilityLimit]:
+    """The bisections of ``plan``'s cases on the hybrid transcription (N_h ``intervals``), the point mass first,
+    with :class:`HybridSeeds` (``source_solve``: its contact-implicit solve) and the elastic verdict on the
+    hybrid NLP (:func:`~ernie_rws.studies.elastic.hybrid_elastic_verdict`); ``solve`` None reads the store only."""
+    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    return [feasibility_limit(h.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve,
+                              label=f"{c.label} (hybrid, N_h {intervals})", baseline=h.baseline,
+                              seeds=HybridSeeds(c.config, store, source_solve), elastic=elastic)
+            for h, c in hybrid_cases(plan, intervals)]
 
 
 def stored_limits(plan: LimitPlan, store: ResultStore | str) -> list[FeasibilityLimit]:
