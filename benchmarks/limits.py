@@ -5,6 +5,13 @@ case at a time, into a results store; then docs/reproduction/limits.md from that
     nice -n 19 python benchmarks/limits.py run --store /tmp/limits-store -N 60 --cases pm    # the paper grid, one case
     python benchmarks/limits.py write --store /tmp/limits-store -N 30 -N 60 --out docs/reproduction/limits.md
 
+``--hybrid N_H`` (both commands): the same bisections on the hybrid transcription (N_H Hermite-Simpson intervals;
+``limits.run_hybrid_limits``: no rate rule, so one case per robot, refined from the first rule's template; seeds:
+the nearest hybrid optimum, the contact-implicit optimum at the step, the idle-wheel point mass), and ``write``'s
+section of them names the constraint groups the elastic optimum leaves violated at the first infeasible step.
+
+    nice -n 19 python benchmarks/limits.py run --store /tmp/limits-store -N 60 --rules trapezoid --cases all --hybrid 20
+
 ``run`` prints each case's verdict, its CPU time (this process, ``time.process_time``: the elastic and energy
 solves, the code generation; a compiler's child process is not in it) and wall time, and appends them to
 ``STORE/limits-runs.jsonl``; re-running reads the stored trials and solves nothing new. ``write`` replays the
@@ -24,7 +31,7 @@ from pathlib import Path
 
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.binding import limit_bindings
-from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, run_limits, stored_limits
+from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, run_hybrid_limits, run_limits, stored_limits
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.paper import REGENS
 from ernie_rws.studies.report import limits_section
@@ -47,17 +54,57 @@ def run(args) -> None:
     rules = tuple(args.rules.split(","))
     cases = list(CASES) if args.cases == "all" else args.cases.split(",")
     plan = plan_of(args.N, rules, cases)
-    for case in plan.cases:
+    for case in plan.cases if not args.hybrid else plan.cases[: len(plan.cases) // len(rules)]:
         one = LimitPlan((case,), plan.lo, plan.hi, plan.tol, plan.neighbours)
         t0, c0 = time.perf_counter(), time.process_time()
-        (lim,) = run_limits(one, store)
+        if args.hybrid:
+            (lim,) = run_hybrid_limits(one, store, args.hybrid)
+        else:
+            (lim,) = run_limits(one, store)
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
         trials = [(t.step, t.verdict, len(t.seeds), [round(c, 2) for _, _, _, c in t.elastic]) for t in lim.trials]
-        row = {"case": lim.label, "N": args.N, "last_feasible": lim.last_feasible, "first_infeasible": lim.first_infeasible,
-               "settled": lim.settled, "cpu_s": round(cpu, 1), "wall_s": round(wall, 1), "trials": trials}
+        row = {"case": lim.label, "N": args.N, "hybrid": args.hybrid, "last_feasible": lim.last_feasible,
+               "first_infeasible": lim.first_infeasible, "settled": lim.settled, "cpu_s": round(cpu, 1),
+               "wall_s": round(wall, 1), "trials": trials}
         print(json.dumps(row), flush=True)
         with open(Path(args.store) / "limits-runs.jsonl", "a", encoding="utf-8") as fh:
             fh.write(json.dumps(row) + "\n")
+
+
+def hybrid_section(store: ResultStore, limits, intervals: int) -> str:
+    """Markdown: the bisections on the hybrid transcription, and the groups the elastic optimum leaves violated
+    at each case's first infeasible step (its first seed's)."""
+    rows = []
+    for lim in limits:
+        decided = [t.verdict for t in lim.trials]
+        counts = ", ".join(f"{decided.count(v)} {v}" for v in ("solved", "infeasible", "undecided") if v in decided)
+        last = lim.trial_at(lim.last_feasible) if lim.last_feasible is not None else None
+        worst = "-"
+        if lim.first_infeasible is not None:
+            record = store.record(lim.trial_config(lim.first_infeasible)) or {}
+            elastic = [a for a in record.get("attempts", []) if a.get("elastic")]
+            if elastic:
+                worst = ", ".join(f"{name} ({v:.2g})" for name, v in elastic[0].get("worst", []))
+        cpu = [c for t in lim.trials for _, _, _, c in t.elastic if c == c]
+        violations = [v for t in lim.trials if t.verdict == "infeasible" for _, v, _, _ in t.elastic]
+        rows.append([lim.label + ("" if lim.complete else " (incomplete)"),
+                     "-" if lim.last_feasible is None else f"{lim.last_feasible:.4g}",
+                     "-" if lim.first_infeasible is None else f"{lim.first_infeasible:.4g}", str(len(lim.trials)), counts,
+                     "-" if last is None or last.cost_of_transport is None else f"{last.cost_of_transport:.4f}",
+                     f"{min(cpu):.1f}-{max(cpu):.1f} ({len(cpu)})" if cpu else "-",
+                     f"{min(violations):.2g}-{max(violations):.2g}" if violations else "-", worst])
+    head = (f"## The limits on the hybrid transcription, N_h = {intervals}\n\n"
+            "The same bisection (d_s/l from 1 to the 2.0 m step bound, to 0.05) on the physically consistent "
+            "transcription. Seeds of a trial: the nearest feasible hybrid optimum, the contact-implicit optimum at the "
+            "step (from the built-in seed at the first trial, else from the nearest contact-implicit optimum), and for "
+            "a wheel the point mass's hybrid optimum with the wheel idling. The verdicts are the elastic ones above, on "
+            "the hybrid NLP. Violated at the first infeasible step: the constraint groups the elastic optimum from the "
+            "first seed leaves violated, with their l1 violation (the multipliers' binding constraints are not computed "
+            "on the hybrid transcription).\n\n")
+    table = markdown_table(["case", "last feasible d_s/l", "first infeasible d_s/l", "trials", "decided",
+                            "c_et at the last feasible step", "elastic verdict CPU s, min-max (verdicts)",
+                            "elastic violation at infeasible trials", "violated at the first infeasible step"], rows)
+    return head + table + "\n\n" + trial_list(limits)
 
 
 def verdict_times(store: ResultStore) -> str:
@@ -91,9 +138,16 @@ def trial_list(limits) -> str:
 def write(args) -> None:
     store = ResultStore(args.store)
     parts = ["## The elastic verdicts' CPU time, by seed\n\n" + verdict_times(store)]
+    cases = list(CASES) if args.cases == "all" else args.cases.split(",")
+    rules = tuple(args.rules.split(","))
     for N in args.N:
-        cases = list(CASES) if args.cases == "all" else args.cases.split(",")
-        found = [lim for lim in stored_limits(plan_of(N, tuple(args.rules.split(",")), cases), store) if lim.trials]
+        plan = plan_of(N, rules, cases)
+        if args.hybrid:
+            found = [lim for lim in run_hybrid_limits(plan, store, args.hybrid, solve=None) if lim.trials]
+            if found:
+                parts.append(hybrid_section(store, found, args.hybrid))
+            continue
+        found = [lim for lim in stored_limits(plan, store) if lim.trials]
         if found:
             parts.append(f"## The limits, N = {N}\n\n" + limits_section(store, found, limit_bindings(found, resolve=True)).split("\n", 2)[2]
                          + "\n" + trial_list(found))
@@ -109,12 +163,14 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("-N", type=int, default=30)
     r.add_argument("--rules", default=",".join(RATE_RULES))
     r.add_argument("--cases", default="all", help="all, or a comma list of " + ", ".join(CASES))
+    r.add_argument("--hybrid", type=int, default=0, metavar="N_H", help="on the hybrid transcription, N_H intervals")
     w = sub.add_parser("write")
     w.add_argument("--store", required=True)
     w.add_argument("-N", type=int, action="append", required=True)
     w.add_argument("--out", required=True)
     w.add_argument("--rules", default=",".join(RATE_RULES))
     w.add_argument("--cases", default="all", help="all, or a comma list of " + ", ".join(CASES))
+    w.add_argument("--hybrid", type=int, default=0, metavar="N_H", help="the bisections on the hybrid transcription")
     args = ap.parse_args(argv)
     (run if args.cmd == "run" else write)(args)
     return 0

@@ -380,3 +380,16 @@ def test_a_real_hybrid_bisection_decides_each_trial_by_the_elastic_verdict_and_r
             assert result.config.transcription == "hybrid" and result.success and result.max_constraint_violation < 1e-6
     (again,) = run_hybrid_limits(plan, tmp_path, 10, solve=None)
     assert (again.last_feasible, again.first_infeasible, again.complete) == (lim.last_feasible, lim.first_infeasible, True)
+    # benchmarks/limits.py's section of it: the bracket, and at a refused step the groups left violated
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import limits as bench
+
+    row = next(line for line in bench.hybrid_section(ResultStore(tmp_path), [again], 10).splitlines()
+               if line.startswith(f"| {lim.label}"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == f"{lim.last_feasible:.4g}"
+    if lim.first_infeasible is not None:
+        assert cells[2] == f"{lim.first_infeasible:.4g}" and cells[8] != "-"
