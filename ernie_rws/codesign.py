@@ -257,3 +257,26 @@ def point_mass_of(design: GaitResult) -> GaitResult:
     results = [solve_gait(target), solve_gait(target, design)]
     converged = [r for r in results if r.success]
     return min(converged, key=lambda r: r.cost_of_transport) if converged else results[-1]
+
+
+def hybrid_design(design: GaitResult, point_mass: GaitResult | None = None, intervals: int | None = None,
+                  wait: bool | None = None) -> tuple[GaitResult, GaitResult | None]:
+    """The design's optimum and its point mass re-solved on the hybrid transcription (physically consistent
+    gaits; ``intervals``: N_h, default :data:`~ernie_rws.refine.DEFAULT_INTERVALS`): the wheel from the design's
+    optimum; the point mass (if given: :func:`point_mass_of`'s optimum) from its own optimum and from the
+    wheel's hybrid optimum with the wheel dropped, the cheaper converged kept (the last attempt if neither
+    converged). The design itself is not re-optimised on the hybrid transcription: ``parametric`` differentiates
+    the contact-implicit NLP only. ``wait``: as :func:`~ernie_rws.refine.solve_hybrid`'s."""
+    from .refine import DEFAULT_INTERVALS, hybrid_config, solve_hybrid
+    from .studies.refinement import as_robot
+
+    n = DEFAULT_INTERVALS if intervals is None else intervals
+    wheel = solve_hybrid(hybrid_config(design.config, n), design, wait=wait)
+    if point_mass is None:
+        return wheel, None
+    target = hybrid_config(point_mass.config, n)
+    seeds = [point_mass] + ([as_robot(wheel, target)] if wheel.success else [])
+    results = [solve_hybrid(target, seed, wait=wait) for seed in seeds]
+    converged = [r for r in results if r.success]
+    return wheel, (min(converged, key=lambda r: r.cost_of_transport) if converged else results[-1])
+

@@ -99,9 +99,13 @@ def test_the_cli_designs_a_wheel_at_a_box_stationary_point_that_costs_no_more_th
     assert start.is_optimal()
     path = save_gait(start, tmp_path / "wheel.npz")
     code = main(["codesign", str(path), "--parameters", "wheel_motor_ratio", "added_mass", "wheel_radius",
-                 "--compare", "--json", "--out", str(tmp_path / "best.npz")])
+                 "--compare", "--hybrid", "10", "--json", "--out", str(tmp_path / "best.npz")])
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert code == (0 if summary["converged"] else 1)
+    assert code == (0 if summary["converged"] and summary["hybrid"]["converged"] else 1)
+    hybrid = summary["hybrid"]  # the design on the hybrid transcription, and its point mass there
+    assert hybrid["intervals"] == 10 and hybrid["converged"]
+    assert hybrid["reduction_percent"] == pytest.approx(
+        100 * (1 - hybrid["cost_of_transport"] / hybrid["point_mass_cost_of_transport"]))
     assert summary["cost_of_transport"] <= start.cost_of_transport
     assert summary["point_mass_cost_of_transport"] >= summary["cost_of_transport"] * (1 - 1e-5)
     last = {}
@@ -117,3 +121,20 @@ def test_the_cli_designs_a_wheel_at_a_box_stationary_point_that_costs_no_more_th
         else:
             slopes = [s for v, c, s in last[name]]
             assert min(slopes) < 0 < max(slopes), (name, slopes)
+
+
+def test_a_design_and_its_point_mass_are_re_solved_on_the_hybrid_transcription(wheel_gait, point_mass_gait):
+    """hybrid_design: the wheel from its contact-implicit optimum, the point mass from its own optimum and from the
+    wheel's hybrid optimum with the wheel dropped, the cheaper kept; both physically consistent gaits of the same
+    robots and problems as the contact-implicit ones."""
+    from ernie_rws.codesign import hybrid_design
+    from ernie_rws.refine import hybrid_config, solve_hybrid
+
+    wheel, pm = hybrid_design(wheel_gait, point_mass_gait, 10)
+    for hybrid, source in ((wheel, wheel_gait), (pm, point_mass_gait)):
+        assert hybrid.success and hybrid.max_constraint_violation < 1e-6
+        assert hybrid.config.key() == hybrid_config(source.config, 10).key()
+    own = solve_hybrid(hybrid_config(point_mass_gait.config, 10), point_mass_gait)
+    assert pm.cost_of_transport <= own.cost_of_transport * (1 + 1e-9)
+    alone, none = hybrid_design(wheel_gait, None, 10)
+    assert none is None and alone.cost_of_transport == pytest.approx(wheel.cost_of_transport, rel=1e-9)

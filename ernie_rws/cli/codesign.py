@@ -23,6 +23,9 @@ def register(sub) -> None:
     p.add_argument("--compare", action="store_true",
                    help="also solve the point mass of the design's mass (from the built-in seed and from the design's gait "
                         "with the wheel dropped, the cheaper kept) and print the wheel's reduction")
+    p.add_argument("--hybrid", type=int, nargs="?", const=20, default=None, metavar="N_H",
+                   help="also re-solve the design's optimum (and with --compare its point mass) on the hybrid "
+                        "transcription, N_H intervals (default 20): physically consistent gaits at the design found")
     p.add_argument("--out", metavar="FILE.npz", help="write the optimum at the best design here")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     p.set_defaults(run=run)
@@ -68,6 +71,22 @@ def run(args) -> int:
             summary["point_mass_cost_of_transport"], summary["reduction_percent"] = pm.cost_of_transport, reduction
         else:
             print(f"point mass of {best.config.added_mass:.4g} kg: not converged ({pm.status}); no reduction")
+    if args.hybrid is not None:
+        from ..codesign import hybrid_design
+
+        wheel_h, pm_h = hybrid_design(best, pm if args.compare and pm.success else None, args.hybrid)
+        state = "converged" if wheel_h.success else f"NOT converged ({wheel_h.status})"
+        print(f"on the hybrid transcription (N_h {args.hybrid}): the design's wheel {state}, c_et {wheel_h.cost_of_transport:.6f}")
+        summary["hybrid"] = {"intervals": args.hybrid, "converged": bool(wheel_h.success),
+                             "cost_of_transport": wheel_h.cost_of_transport}
+        if pm_h is not None:
+            if pm_h.success and wheel_h.success:
+                reduction = 100.0 * (1.0 - wheel_h.cost_of_transport / pm_h.cost_of_transport)
+                print(f"  its point mass: c_et {pm_h.cost_of_transport:.6f}; the wheel's reduction {reduction:.2f} %")
+                summary["hybrid"].update(point_mass_cost_of_transport=pm_h.cost_of_transport, reduction_percent=reduction)
+            else:
+                print(f"  its point mass: {'converged' if pm_h.success else 'NOT converged (' + pm_h.status + ')'}; no reduction")
+        ok = ok and bool(wheel_h.success)
     if args.out:
         print(f"gait saved to {save_gait(best, args.out)}")
     if args.json:
