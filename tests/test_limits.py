@@ -5,6 +5,7 @@ constraints of one real small solve."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -318,8 +319,9 @@ def test_the_limit_study_and_the_reproduction_use_the_elastic_verdict(tmp_path):
 
 def test_hybrid_trial_seeds_are_the_nearest_hybrid_optimum_the_contact_implicit_optimum_and_the_idle_point_mass(tmp_path):
     """HybridSeeds: the nearest hybrid optimum first; then the contact-implicit optimum at the trial's step, read
-    from the store when it is there (no solve), else solved from the nearest one known (the built-in seed at
-    first); a contact-implicit optimum with a double-support phase is left out; a wheel also gets the point
+    from the store when it is there (no solve), else solved (the built-in seed at first, then from the elastic
+    optimum of the nearest one known, and not at all where that elastic verdict refuses the step); a
+    contact-implicit optimum with a double-support phase is left out; a wheel also gets the point
     mass's hybrid optimum with the wheel idling."""
     import dataclasses
 
@@ -341,7 +343,13 @@ def test_hybrid_trial_seeds_are_the_nearest_hybrid_optimum_the_contact_implicit_
     source = ProblemConfig(robot="wheel", N=5, speed=None, added_mass=10.0)
     stored = make_result(step_config(source, 1.25))
     store.put(stored)
-    seeds = HybridSeeds(source, store, solve)
+    judged = []
+
+    def elastic(config, seed, label):  # the contact-implicit verdict before a solve away from the first trial
+        judged.append((config.step_length, seed.config.step_length, label))
+        return SimpleNamespace(feasible=config.step_length != 1.75, point=seed)
+
+    seeds = HybridSeeds(source, store, solve, elastic)
     target = hybrid_config(source, 4)
     first = seeds(step_config(target, 1.0), None, None)
     assert [label.split(":")[0] for label, _ in first] == ["refined"] and calls == [(1.0, None)]
@@ -353,9 +361,12 @@ def test_hybrid_trial_seeds_are_the_nearest_hybrid_optimum_the_contact_implicit_
     pm = dataclasses.replace(pm, q=pm.q[:, :7], v=pm.v[:, :7], u=pm.u[:, :4], coordinate_names=pm.coordinate_names[:7],
                              actuator_names=pm.actuator_names[:4])
     double = seeds(step_config(target, 1.5), nearest, pm)
-    assert calls[-1] == (1.5, 1.25)  # solved from the nearest contact-implicit optimum known
+    assert calls[-1] == (1.5, 1.25)  # solved from the elastic optimum of the nearest contact-implicit optimum known
+    assert judged == [(1.5, 1.25, "nearest:1.25")]
     assert [label.split(":")[0] for label, _ in double] == ["nearest", "idle-wheel"]  # the double-support optimum left out
     assert double[1][1].coordinate_names[-1] == "wheel" and np.all(double[1][1].u[:, -1] == 0.0)
+    refused = seeds(step_config(target, 1.75), nearest, None)  # the elastic verdict refuses it: no solve
+    assert [label.split(":")[0] for label, _ in refused] == ["nearest"] and calls[-1] == (1.5, 1.25)
 
 
 def test_a_real_hybrid_bisection_decides_each_trial_by_the_elastic_verdict_and_replays_from_the_store(tmp_path):

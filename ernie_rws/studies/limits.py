@@ -400,23 +400,32 @@ class HybridSeeds:
     """The seeds of a trial on the hybrid transcription (the ``seeds`` of :func:`feasibility_limit`), which has
     no built-in seed: the nearest feasible hybrid optimum; the contact-implicit optimum of ``source`` (the
     template the hybrid case refines) at the trial's step, from the store if it holds one (a contact-implicit
-    bisection in the same store), else solved here (``solve``, default :func:`~ernie_rws.solve.solve_gait`)
-    from the nearest contact-implicit optimum known, the built-in seed at first, and kept in memory, not
-    stored; for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A
+    bisection in the same store), else solved here (``solve``, default :func:`~ernie_rws.solve.solve_gait`;
+    from the built-in seed at the first trial, else from the contact-implicit elastic optimum (``elastic``,
+    default the limit study's) from the nearest contact-implicit optimum known, where that meets the
+    constraints) and kept in memory, not stored; for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A
     contact-implicit optimum with a double-support phase is left out (the hybrid transcription models one
     single-support phase)."""
 
-    def __init__(self, source: ProblemConfig, store: ResultStore, solve: Solve | None = None):
-        self.source, self.store, self.solve = source, store, solve
+    def __init__(self, source: ProblemConfig, store: ResultStore, solve: Solve | None = None, elastic: Elastic | None = None):
+        self.source, self.store, self.solve, self.elastic = source, store, solve, elastic
         self._known: dict[float, GaitResult] = {}  # converged contact-implicit optima by step
 
     def contact_implicit(self, step: float) -> GaitResult | None:
-        """The converged contact-implicit optimum of ``source`` at ``step`` (stored, or solved here), or None."""
+        """The converged contact-implicit optimum of ``source`` at ``step`` (stored, or solved here), or None.
+        Away from the first trial the contact-implicit elastic verdict from the nearest optimum known comes
+        first, and only a step it finds feasible is solved (from the elastic optimum): beyond the contact-implicit
+        limit a gait solve wanders for thousands of iterations."""
         src = step_config(self.source, step)
         found = self.store.get(src)
         if found is None and step not in self._known:
             near = _nearest(self._known, step)
-            found = (self.solve or solve_gait)(src, seed=None if near is None else near[1])
+            solve = self.solve or solve_gait
+            if near is None:
+                found = solve(src)
+            else:
+                verdict = (self.elastic or default_elastic)(src, near[1], seed_label(SeedKind.NEAREST, f"{near[0]:.6g}"))
+                found = solve(src, seed=verdict.point) if verdict.feasible and verdict.point is not None else None
         if found is not None and found.success:
             self._known[step] = found
         return self._known.get(step)
