@@ -367,6 +367,9 @@ def test_hybrid_trial_seeds_are_the_nearest_hybrid_optimum_the_contact_implicit_
     assert double[1][1].coordinate_names[-1] == "wheel" and np.all(double[1][1].u[:, -1] == 0.0)
     refused = seeds(step_config(target, 1.75), nearest, None)  # the elastic verdict refuses it: no solve
     assert [label.split(":")[0] for label, _ in refused] == ["nearest"] and calls[-1] == (1.5, 1.25)
+    resumed = HybridSeeds(source, ResultStore(tmp_path / "other"), solve, elastic)  # nothing known: the anchor first
+    resumed(step_config(target, 1.5), nearest, None)
+    assert calls[-2:] == [(1.0, None), (1.5, 1.0)]
 
 
 def test_a_real_hybrid_bisection_decides_each_trial_by_the_elastic_verdict_and_replays_from_the_store(tmp_path):

@@ -401,14 +401,15 @@ class HybridSeeds:
     no built-in seed: the nearest feasible hybrid optimum; the contact-implicit optimum of ``source`` (the
     template the hybrid case refines) at the trial's step, from the store if it holds one (a contact-implicit
     bisection in the same store), else solved here (``solve``, default :func:`~ernie_rws.solve.solve_gait`;
-    from the built-in seed at the first trial, else from the contact-implicit elastic optimum (``elastic``,
-    default the limit study's) from the nearest contact-implicit optimum known, where that meets the
-    constraints) and kept in memory, not stored; for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A
+    from the built-in seed at ``anchor``, the bracket's feasible end, which a resumed bisection solves first;
+    elsewhere from the contact-implicit elastic optimum (``elastic``, default the limit study's) from the
+    nearest contact-implicit optimum known, where that meets the constraints) and kept in memory, not stored; for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A
     contact-implicit optimum with a double-support phase is left out (the hybrid transcription models one
     single-support phase)."""
 
-    def __init__(self, source: ProblemConfig, store: ResultStore, solve: Solve | None = None, elastic: Elastic | None = None):
-        self.source, self.store, self.solve, self.elastic = source, store, solve, elastic
+    def __init__(self, source: ProblemConfig, store: ResultStore, solve: Solve | None = None, elastic: Elastic | None = None,
+                 anchor: float = LO):
+        self.source, self.store, self.solve, self.elastic, self.anchor = source, store, solve, elastic, float(anchor)
         self._known: dict[float, GaitResult] = {}  # converged contact-implicit optima by step
 
     def contact_implicit(self, step: float) -> GaitResult | None:
@@ -418,9 +419,11 @@ class HybridSeeds:
         limit a gait solve wanders for thousands of iterations."""
         src = step_config(self.source, step)
         found = self.store.get(src)
+        solve = self.solve or solve_gait
+        if found is None and not self._known and step != self.anchor:  # a resumed bisection: the anchor's optimum first
+            self.contact_implicit(self.anchor)
         if found is None and step not in self._known:
             near = _nearest(self._known, step)
-            solve = self.solve or solve_gait
             if near is None:
                 found = solve(src)
             else:
@@ -473,7 +476,7 @@ def run_hybrid_limits(plan: LimitPlan, store: ResultStore | str, intervals: int,
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     return [feasibility_limit(h.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve,
                               label=f"{c.label} (hybrid, N_h {intervals})", baseline=h.baseline,
-                              seeds=HybridSeeds(c.config, store, source_solve), elastic=elastic)
+                              seeds=HybridSeeds(c.config, store, source_solve, anchor=plan.lo), elastic=elastic)
             for h, c in hybrid_cases(plan, intervals)]
 
 
