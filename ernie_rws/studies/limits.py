@@ -411,6 +411,7 @@ class HybridSeeds:
                  anchor: float = LO):
         self.source, self.store, self.solve, self.elastic, self.anchor = source, store, solve, elastic, float(anchor)
         self._known: dict[float, GaitResult] = {}  # converged contact-implicit optima by step
+        self._anchored = False  # the anchor was tried (once, converged or not)
 
     def contact_implicit(self, step: float) -> GaitResult | None:
         """The converged contact-implicit optimum of ``source`` at ``step`` (stored, or solved here), or None.
@@ -420,8 +421,9 @@ class HybridSeeds:
         src = step_config(self.source, step)
         found = self.store.get(src)
         solve = self.solve or solve_gait
-        if found is None and not self._known and step != self.anchor:  # a resumed bisection: the anchor's optimum first
+        if found is None and not self._anchored and step != self.anchor:  # a resumed bisection: the anchor's optimum first
             self.contact_implicit(self.anchor)
+        self._anchored = True
         if found is None and step not in self._known:
             near = _nearest(self._known, step)
             if near is None:
