@@ -18,6 +18,10 @@ elastic optimum itself as a feasible start). A trial that is neither - an elasti
 converge, or a feasible elastic point from which the energy problem did not converge - is *undecided*:
 the bisection treats it as not feasible (its limit is then a lower bound) and the report says so.
 
+On the hybrid transcription (:func:`run_hybrid_limits`) the same bisection runs on each case's hybrid
+counterpart, with the elastic verdict on the hybrid NLP and the seeds of :class:`HybridSeeds` (it has no
+built-in seed).
+
 :func:`~ernie_rws.studies.binding.binding_constraints` names the constraint groups that hold the last
 feasible gait back; the section and the figure are in :mod:`~ernie_rws.studies.report` and
 :mod:`~ernie_rws.studies.figures`.
@@ -403,9 +407,9 @@ class HybridSeeds:
     bisection in the same store), else solved here (``solve``, default :func:`~ernie_rws.solve.solve_gait`;
     from the built-in seed at ``anchor``, the bracket's feasible end, which a resumed bisection solves first;
     elsewhere from the contact-implicit elastic optimum (``elastic``, default the limit study's) from the
-    nearest contact-implicit optimum known, where that meets the constraints) and kept in memory, not stored; for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A
-    contact-implicit optimum with a double-support phase is left out (the hybrid transcription models one
-    single-support phase)."""
+    nearest contact-implicit optimum known, where that meets the constraints) and kept in memory, not stored;
+    for a wheel, the point mass's hybrid optimum at the step with the wheel idling. A contact-implicit optimum
+    with a double-support phase is left out (the hybrid transcription models one single-support phase)."""
 
     def __init__(self, source: ProblemConfig, store: ResultStore, solve: Solve | None = None, elastic: Elastic | None = None,
                  anchor: float = LO):
