@@ -71,6 +71,9 @@ def run(args) -> None:
             fh.write(json.dumps(row) + "\n")
 
 
+WORST_FLOOR = 1e-6  # [-] l1 violation of a group below which it is IPOPT's tolerance, not a violated group
+
+
 def hybrid_section(store: ResultStore, limits, intervals: int) -> str:
     """Markdown: the bisections on the hybrid transcription, and the groups the elastic optimum leaves violated
     at each case's first infeasible step (its first seed's)."""
@@ -84,7 +87,7 @@ def hybrid_section(store: ResultStore, limits, intervals: int) -> str:
             record = store.record(lim.trial_config(lim.first_infeasible)) or {}
             elastic = [a for a in record.get("attempts", []) if a.get("elastic")]
             if elastic:
-                worst = ", ".join(f"{name} ({v:.2g})" for name, v in elastic[0].get("worst", []))
+                worst = ", ".join(f"{name} ({v:.2g})" for name, v in elastic[0].get("worst", []) if v > WORST_FLOOR) or "-"
         cpu = [c for t in lim.trials for _, _, _, c in t.elastic if c == c]
         violations = [v for t in lim.trials if t.verdict == "infeasible" for _, v, _, _ in t.elastic]
         rows.append([lim.label + ("" if lim.complete else " (incomplete)"),
@@ -99,8 +102,8 @@ def hybrid_section(store: ResultStore, limits, intervals: int) -> str:
             "step (from the built-in seed at the first trial, else from the nearest contact-implicit optimum), and for "
             "a wheel the point mass's hybrid optimum with the wheel idling. The verdicts are the elastic ones above, on "
             "the hybrid NLP. Violated at the first infeasible step: the constraint groups the elastic optimum from the "
-            "first seed leaves violated, with their l1 violation (the multipliers' binding constraints are not computed "
-            "on the hybrid transcription).\n\n")
+            "first seed leaves violated (above 1e-6), with their l1 violation (the multipliers' binding constraints are "
+            "not computed on the hybrid transcription).\n\n")
     table = markdown_table(["case", "last feasible d_s/l", "first infeasible d_s/l", "trials", "decided",
                             "c_et at the last feasible step", "elastic verdict CPU s, min-max (verdicts)",
                             "elastic violation at infeasible trials", "violated at the first infeasible step"], rows)
