@@ -110,10 +110,13 @@ def hybrid_section(store: ResultStore, limits, intervals: int) -> str:
     return head + table + "\n\n" + trial_list(limits)
 
 
-def verdict_times(store: ResultStore) -> str:
-    """Markdown: the CPU time of the store's elastic verdicts by grid and kind of seed."""
+def verdict_times(store: ResultStore, keys: set[str] | None = None) -> str:
+    """Markdown: the CPU time of the store's elastic verdicts by grid and kind of seed (``keys``: of those trials'
+    records only; a store may hold other cases' bisections)."""
     rows: dict[tuple[int, str], list[dict]] = {}
     for record in store.records():
+        if keys is not None and record["key"] not in keys:
+            continue
         for a in record.get("attempts", []):
             if a.get("elastic"):
                 kind = str(a["seed"]).split("|", 1)[1].split(":")[0]
@@ -140,20 +143,22 @@ def trial_list(limits) -> str:
 
 def write(args) -> None:
     store = ResultStore(args.store)
-    parts = ["## The elastic verdicts' CPU time, by seed\n\n" + verdict_times(store)]
     cases = list(CASES) if args.cases == "all" else args.cases.split(",")
     rules = tuple(args.rules.split(","))
+    parts, keys = [], set()
     for N in args.N:
         plan = plan_of(N, rules, cases)
         if args.hybrid:
             found = [lim for lim in run_hybrid_limits(plan, store, args.hybrid, solve=None) if lim.trials]
             if found:
                 parts.append(hybrid_section(store, found, args.hybrid))
-            continue
-        found = [lim for lim in stored_limits(plan, store) if lim.trials]
-        if found:
-            parts.append(f"## The limits, N = {N}\n\n" + limits_section(store, found, limit_bindings(found, resolve=True)).split("\n", 2)[2]
-                         + "\n" + trial_list(found))
+        else:
+            found = [lim for lim in stored_limits(plan, store) if lim.trials]
+            if found:
+                parts.append(f"## The limits, N = {N}\n\n" + limits_section(store, found, limit_bindings(found, resolve=True)).split("\n", 2)[2]
+                             + "\n" + trial_list(found))
+        keys |= {lim.trial_config(t.step).key() for lim in found for t in lim.trials}
+    parts.insert(0, "## The elastic verdicts' CPU time, by seed\n\n" + verdict_times(store, keys))
     Path(args.out).write_text("\n\n".join(parts), encoding="utf-8")
     print(args.out)
 
