@@ -33,7 +33,7 @@ import numpy as np
 from ..config import ProblemConfig
 from ..errors import ConfigError, SolveError
 from ..model import model_of
-from ..refine import DEFAULT_INTERVALS, hybrid_config, solve_hybrid
+from ..refine import DEFAULT_INTERVALS, double_support, hybrid_config, solve_hybrid
 from ..result import GaitResult
 from ..robot import WHEEL
 from .continuation import Solve, cost_or_inf
@@ -311,7 +311,8 @@ def refine_search(store: ResultStore, sources: Sequence[ProblemConfig], interval
     optima also seed it, as its robot (:func:`as_robot`: a wheel's optimum with the wheel dropped seeds
     the point mass). Each hybrid result, converged or not, is stored as a seed of the hybrid configuration's
     own search (:meth:`ResultStore.put_search`, label ``census:<source key>:<seed index>``), so that
-    ``search_summary(store, hybrid)`` counts the hybrid optima. A re-run solves only the seeds not stored.
+    ``search_summary(store, hybrid)`` counts the hybrid optima. An optimum with a double-support phase seeds
+    nothing (the hybrid transcription has one single-support phase). A re-run solves only the seeds not stored.
     Returns the number of solves made, by hybrid key.
     """
     targets: dict[str, ProblemConfig] = {}
@@ -332,11 +333,10 @@ def refine_search(store: ResultStore, sources: Sequence[ProblemConfig], interval
             label = f"{CENSUS_LABEL}:{src.key()}:{seed_index}"
             if label in done:
                 continue
-            seed = as_robot(store.search_result(src, seed_index), target)
-            try:
-                result = solve(target, seed)
-            except SolveError as exc:
-                result = exc.result
+            source = store.search_result(src, seed_index)
+            if double_support(source):  # the hybrid transcription models one single-support phase: no seed
+                continue
+            result = solve(target, as_robot(source, target))
             store.put_search(result, index, {"label": label, "params": {"source": src.key(), "seed_index": seed_index,
                                                                           "rate_rule": src.rate_rule,
                                                                           "source_cost": optimum.cost}})
