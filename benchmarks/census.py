@@ -18,12 +18,15 @@ given, re-solved on the hybrid counterpart (N_h ``--intervals``; the point mass 
 with the wheel dropped), every result a seed of the hybrid configuration's own search in the same store; it
 appends its CPU time to ``STORE/census-hybrid-runs.jsonl``. ``write`` solves nothing: per rule and case the
 report's table of the search (``search_section``), then per configuration the seeds at which its best optimum
-was found and the best of the first 16 seeds (the committed report's count) against the best of all.
+was found and the best of the first 16 seeds (the committed report's count) against the best of all; with
+``--index`` a reproduction store's ``index.csv`` (the committed one: ``docs/reproduction/index.csv``), the claims at
+the searched configurations from that store's optima and the census's together.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import os
@@ -37,6 +40,7 @@ from ernie_rws.studies.headline import CASES, QUICK_CASES, by_case, run_headline
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.optima import search_results, search_summary
 from ernie_rws.studies.paper import QUICK_N
+from ernie_rws.studies.readback import reduction_percent
 from ernie_rws.studies.refinement import refine_search
 from ernie_rws.studies.report import search_section
 from ernie_rws.studies.seeds import SEARCH_SEEDS
@@ -142,6 +146,45 @@ def _first_found(store: ResultStore, config, best_cost: float) -> tuple[list[int
     return at, (min(early) if early else math.nan)
 
 
+def chain_costs(index_csv: str | Path) -> dict[str, float]:
+    """c_et of every converged configuration of a results store's ``index.csv`` (the report's kept optimum of
+    each point: its chain's, the report's own search's and the ordering pass's cheapest), by key."""
+    with Path(index_csv).open(encoding="utf-8", newline="") as f:
+        return {r["key"]: float(r["cost_of_transport"]) for r in csv.DictReader(f)
+                if r.get("success") == "True" and r.get("cost_of_transport")}
+
+
+def _reduction(baseline: float, cost: float) -> str:
+    value = reduction_percent(cost, baseline)
+    return f"{value:.1f} %" if math.isfinite(value) else "-"
+
+
+def claims_section(store: ResultStore, chains: dict[str, float], rules: list[str], cases: set[str], quick: bool,
+                   source: str) -> list[str]:
+    """Markdown: each searched configuration's optimum as the report kept it (``chains``: key -> c_et, from
+    ``source``), the census's best, and the cheaper of the two, with each wheel's reduction against its point
+    mass both ways: the claims columns taken from the chains and the census together."""
+    rows = []
+    for rule in rules:
+        for case, items in by_case(quick, rule).items():
+            if case not in cases:
+                continue
+            report = [chains.get(item.config.key(), math.nan) for item in items]
+            census = [search_summary(store, item.config).best_cost for item in items]
+            kept = [min((c for c in pair if math.isfinite(c)), default=math.nan) for pair in zip(report, census)]
+            for n, item in enumerate(items):
+                rows.append([RULE_NAMES.get(rule, rule), case, item.label,
+                             *(f"{c:.5f}" if math.isfinite(c) else "-" for c in (report[n], census[n], kept[n])),
+                             *(_reduction(costs[0], costs[n]) if n else "" for costs in (report, kept))])
+    return ["", "## The claims at the searched configurations, from the chains and the census together", "",
+            f"Each configuration's optimum as the committed report kept it (`{source}`: the cheapest of its chain, "
+            f"the report's {EARLIER_SEEDS}-seed search and the ordering pass), the census's best, and the cheaper of the two "
+            "(kept). Reductions: each wheel against its point mass, the report's optima and the kept ones; "
+            "a dash: not in that source.", "",
+            markdown_table(["rule", "case", "variant", "report c_et", "census best c_et", "kept c_et",
+                            "reduction, report", "reduction, kept"], rows)]
+
+
 def write(args) -> None:
     store = ResultStore(args.store)
     wanted = set(_labels(args.cases, args.quick))
@@ -176,6 +219,8 @@ def write(args) -> None:
                   markdown_table(["case", "variant", "converged/stored", "distinct optima", "best c_et",
                                   "seeds reaching it", f"best of seeds 0-{EARLIER_SEEDS - 1}",
                                   f"best of all below seeds 0-{EARLIER_SEEDS - 1}'s"], rows)]
+    if args.index:
+        parts += claims_section(store, chain_costs(args.index), args.rules.split(","), wanted, args.quick, args.index)
     if args.hybrid:
         parts += hybrid_section(store, args.rules.split(","), wanted, args.quick, args.hybrid)
     runs = Path(args.store) / "census-runs.jsonl"
@@ -207,6 +252,8 @@ def main(argv: list[str] | None = None) -> int:
     h.add_argument("--no-progress", action="store_true")
     w = sub.choices["write"]
     w.add_argument("--out", required=True)
+    w.add_argument("--index", metavar="CSV", help="a reproduction store's index.csv (docs/reproduction/index.csv): "
+                   "the claims from its optima and the census's together")
     w.add_argument("--hybrid", type=int, default=0, metavar="N_H", help="also the hybrid census on N_H intervals")
     args = ap.parse_args(argv)
     {"run": run, "hybrid": hybrid, "write": write}[args.cmd](args)

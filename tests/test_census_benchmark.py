@@ -4,6 +4,7 @@ and whether the seeds after the first 16 found a cheaper one."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -109,3 +110,39 @@ def test_the_hybrid_census_solves_one_seed_per_distinct_optimum_resumes_and_repo
     for row in cells[1:]:
         assert row[1] == "2/2"
         assert row[6] == f"{100 * (best_pm - float(row[3])) / best_pm:.1f} %"
+
+
+def test_the_claims_take_the_cheaper_of_the_reports_optimum_and_the_census_best(tmp_path):
+    """``write --index``: per searched configuration the report's kept c_et (a store's index.csv), the census's
+    best and the cheaper of the two, and each wheel's reduction from the report's optima and from the kept ones."""
+    store = ResultStore(tmp_path / "store")
+    with ThreadPoolExecutor(1) as pool:
+        run_headline_search(store, quick=True, executor=pool, solve=fake.fake_solve, progress=False, seeds=2,
+                            rate_rule="trapezoid", cases=("optimal",))
+    items = bench.by_case(True, "trapezoid")["optimal"]
+    census = [bench.search_summary(store, i.config).best_cost for i in items]
+    # the report kept a dearer point mass (the census found a cheaper one), a cheaper first wheel, no second wheel
+    report = {items[0].config.key(): 1.5 * census[0], items[1].config.key(): 0.5 * census[1],
+              items[3].config.key(): census[3]}
+    index = tmp_path / "index.csv"
+    with index.open("w", encoding="utf-8", newline="") as f:
+        f.write("key,success,cost_of_transport\n")
+        f.writelines(f"{k},True,{c!r}\n" for k, c in report.items())
+        f.write(f"{items[2].config.key()},False,\n")  # an unconverged record is not an optimum
+    out = tmp_path / "census.md"
+    assert bench.main(["write", "--store", str(store.root), "--rules", "trapezoid", "--cases", "optimal", "--quick",
+                       "--index", str(index), "--out", str(out)]) == 0
+    text = out.read_text()
+    section = text[text.index("## The claims at the searched configurations"):]
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in section.splitlines()
+             if line.startswith("| the trapezoid")]
+    assert [c[2] for c in cells] == [i.label for i in items]
+    kept = [min(report.get(i.config.key(), math.inf), c) for i, c in zip(items, census)]
+    for n, row in enumerate(cells):
+        assert row[3] == (f"{report[items[n].config.key()]:.5f}" if items[n].config.key() in report else "-")
+        assert row[4] == f"{census[n]:.5f}" and row[5] == f"{kept[n]:.5f}"
+    assert kept[0] == census[0] and kept[1] == report[items[1].config.key()]
+    for n, row in enumerate(cells[1:], start=1):
+        assert row[7] == f"{100 * (kept[0] - kept[n]) / kept[0]:.1f} %"
+    assert cells[1][6] == f"{100 * (1.5 * census[0] - 0.5 * census[1]) / (1.5 * census[0]):.1f} %"
+    assert cells[2][6] == "-"  # no converged report optimum for that wheel
