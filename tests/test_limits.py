@@ -407,3 +407,57 @@ def test_a_real_hybrid_bisection_decides_each_trial_by_the_elastic_verdict_and_r
     assert cells[1] == f"{lim.last_feasible:.4g}"
     if lim.first_infeasible is not None:
         assert cells[2] == f"{lim.first_infeasible:.4g}" and cells[8] != "-"
+
+
+class RuleElastic(ThresholdElastic):
+    """The elastic verdict of two templates with the same constraints: under w_i = v_i every seed's elastic
+    optimum meets them up to d_s/l 1.63; under the trapezoid rule only a sibling's gait finds that, the other
+    seeds end in elastic local optima above tolerance beyond 1.3 (the disagreeing bisections of issue 20)."""
+
+    def __call__(self, config, seed=None, label="built-in"):
+        from ernie_rws.studies.elastic import ElasticVerdict
+
+        self.calls.setdefault((config.rate_rule, config.step_length), []).append(label)
+        reach = 1.63 if config.rate_rule == "backward-euler" or label.startswith("sibling") else 1.3
+        ok = config.step_length <= reach
+        return ElasticVerdict(config, label, 1e-7 if ok else 0.3, "Solve_Succeeded", 50, 0.1,
+                              () if ok else (("fixed step length", 0.3),), cpu_seconds=0.1)
+
+
+def test_a_refusal_a_siblings_gait_contradicts_is_re_examined_so_one_robots_bisections_agree(tmp_path):
+    """eta_neg and the rate rule enter only the energy: the trapezoid and the w_i = v_i point mass share one
+    feasible set. The trapezoid bisection, run first, refuses beyond 1.3 from its own seeds; once the w_i = v_i
+    bisection has walked 1.63, run_limits re-examines those refusals from its gaits (the stored attempts kept),
+    and both bisections end on the same bracket. A re-run solves nothing; without pooling the refusals stand."""
+    from ernie_rws.studies.limits import INFEASIBLE, SOLVED, LimitCase, LimitPlan, run_limits, same_constraints, siblings_of
+
+    trap, be = _template(rate_rule="trapezoid"), _template(rate_rule="backward-euler")
+    assert same_constraints(trap, be) and be in siblings_of(trap) and not same_constraints(trap, trap)
+    assert not same_constraints(trap, trap.replace(N=6)) and not same_constraints(trap, trap.replace(robot="wheel"))
+    plan = LimitPlan((LimitCase(trap), LimitCase(be)), 1.0, 2.0, 0.05)
+    alone = run_limits(plan, tmp_path / "alone", solve=CountingSolve(2.0), elastic=RuleElastic(0.0), pool=False)
+    assert alone[0].last_feasible <= 1.3 < alone[0].first_infeasible and alone[1].last_feasible <= 1.63 < alone[1].first_infeasible
+
+    store = ResultStore(tmp_path / "pooled")
+    elastic = RuleElastic(0.0)
+    first_pass = feasibility_limit(trap, 1.0, 2.0, tol=0.05, store=store, solve=CountingSolve(2.0), elastic=elastic,
+                                   siblings=siblings_of(trap))
+    refused = [t.step for t in first_pass.trials if t.verdict == INFEASIBLE]
+    before = {s: store.record(first_pass.trial_config(s))["attempts"] for s in refused}
+    lims = run_limits(plan, store, solve=CountingSolve(2.0), elastic=elastic)
+    assert (lims[0].last_feasible, lims[0].first_infeasible) == (lims[1].last_feasible, lims[1].first_infeasible)
+    assert lims[0].last_feasible <= 1.63 < lims[0].first_infeasible and lims[0].settled
+    on_path = [s for s in refused if lims[0].trial_at(s) is not None]  # the others are off the new bisection's path
+    assert any(s <= lims[1].last_feasible for s in on_path)
+    for s in on_path:
+        t = lims[0].trial_at(s)
+        attempts = store.record(first_pass.trial_config(s))["attempts"]
+        assert attempts[:len(before[s])] == before[s]  # the refusal's attempts kept, the sibling's after them
+        contradicted = s <= lims[1].last_feasible  # the w_i = v_i bisection walked this step or a longer one
+        assert any(str(a["seed"]).startswith("elastic|sibling:") for a in attempts[len(before[s]):]) == contradicted
+        assert t.verdict == (SOLVED if contradicted else INFEASIBLE)
+    calls = sum(len(v) for v in elastic.calls.values())
+    again = run_limits(plan, store, solve=CountingSolve(2.0), elastic=elastic)
+    assert sum(len(v) for v in elastic.calls.values()) == calls and not any(lim.reexamined for lim in again)
+    assert any(lim.reexamined for lim in lims) is False  # the last pass of a run re-examines nothing
+    assert [(t.step, t.verdict) for t in again[0].trials] == [(t.step, t.verdict) for t in lims[0].trials]

@@ -18,6 +18,13 @@ elastic optimum itself as a feasible start). A trial that is neither - an elasti
 converge, or a feasible elastic point from which the energy problem did not converge - is *undecided*:
 the bisection treats it as not feasible (its limit is then a lower bound) and the report says so.
 
+eta_neg and the rate rule enter only the energy, never the constraints, so the cases of one robot share one
+feasible set: their bisections are searches of the same set (``siblings``). A trial also gets, as its last
+seed, the shortest feasible optimum that a sibling holds at this step or a longer one: a gait that shows the
+step is (or a longer one is) walkable. A stored refusal that such a gait contradicts, and that was decided
+without it, is re-examined from it (its attempts kept, the new ones added), and :func:`run_limits` repeats
+its cases until no refusal is re-examined, so that a robot's bisections agree wherever a gait settles it.
+
 On the hybrid transcription (:func:`run_hybrid_limits`) the same bisection runs on each case's hybrid
 counterpart, with the elastic verdict on the hybrid NLP and the seeds of :class:`HybridSeeds` (it has no
 built-in seed).
@@ -91,7 +98,8 @@ class FeasibilityLimit:
     last_feasible: the longest trial step that converged [-] (None: not even ``lo``);
     first_infeasible: the shortest trial step above it at which every seed failed [-] (None: the
     bracket's top - ``hi`` capped at Table I's step_max / l - is feasible); trials in the order run.
-    complete: False when run from the store only and a trial was not stored.
+    complete: False when run from the store only and a trial was not stored; reexamined: the steps [-]
+    whose stored refusal this run re-examined from a sibling's gait.
     """
 
     label: str
@@ -103,6 +111,7 @@ class FeasibilityLimit:
     tol: float
     complete: bool = True
     result: GaitResult | None = field(default=None, repr=False, compare=False)  # the last feasible optimum
+    reexamined: tuple[float, ...] = ()
 
     def trial_config(self, step: float) -> ProblemConfig:
         return step_config(self.config, step)
@@ -158,6 +167,31 @@ def trial_seeds(config: ProblemConfig, nearest: tuple[float, GaitResult] | None,
     return seeds
 
 
+def same_constraints(a: ProblemConfig, b: ProblemConfig) -> bool:
+    """Whether templates ``a`` and ``b`` differ at most in what enters only the energy (eta_neg, the rate rule)."""
+    return a != b and a.replace(eta_neg_wheel=b.eta_neg_wheel, rate_rule=b.rate_rule) == b
+
+
+def sibling_optimum(store: ResultStore, siblings: tuple[ProblemConfig, ...], step: float
+                    ) -> tuple[str, GaitResult] | None:
+    """The stored feasible optimum of any of ``siblings`` (templates with the same constraints) at the shortest
+    step >= ``step``, labelled by its step and key; None if no sibling holds one."""
+    if not siblings:
+        return None
+    found = []
+    for row in store.index_rows():
+        if row.get("success") != "True" or not row.get("config.step_length"):
+            continue
+        s = float(row["config.step_length"])
+        if s >= step - 1e-9 and any(step_config(c, s).key() == row["key"] for c in siblings):
+            found.append((s, row["key"]))
+    if not found:
+        return None
+    s, key = min(found)
+    result = store.get(key)
+    return (seed_label(SeedKind.SIBLING, f"{s:.6g}", key), result) if result is not None and result.success else None
+
+
 def _baseline_optimum(store: ResultStore, baseline: ProblemConfig | None, step: float,
                       candidates: tuple[float, ...]) -> GaitResult | None:
     """The stored optimum of the ``baseline`` template at ``step``, else at the nearest of the
@@ -194,7 +228,7 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
                       store: ResultStore | str, solve: Solve | None = None, label: str = "",
                       baseline: ProblemConfig | None = None, neighbours: tuple[float, ...] = (),
                       seeds: Callable[..., list] | None = None, all_seeds: bool = False,
-                      elastic: Elastic | None = None) -> FeasibilityLimit:
+                      elastic: Elastic | None = None, siblings: tuple[ProblemConfig, ...] = ()) -> FeasibilityLimit:
     """Bisect on d_s / l in [lo, hi] for the longest feasible step of ``config`` (speed free).
 
     ``hi`` is capped at ``config.step_max / l`` (Table I's 2.0 m bound). ``lo`` is tried first, then
@@ -210,6 +244,8 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
     ``elastic(config, seed, label)``: an elastic verdict (e.g. :func:`~ernie_rws.studies.elastic.elastic_verdict`)
     that judges each seed before its energy problem is solved (see the module's docstring); None: the
     energy problem from every seed decides alone.
+    ``siblings``: templates with the same constraints (other eta_neg, other rate rule; see the module's
+    docstring) whose stored optima at this step or a longer one seed a trial last and re-examine a refusal.
     """
     if not (isinstance(tol, (int, float)) and tol > 0):
         raise ConfigError("tol", tol, "a bracket width in d_s / l > 0")
@@ -218,7 +254,8 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
     if not (0.0 < lo < hi):
         raise ConfigError("lo/hi", (lo, hi), f"0 < lo < hi (hi capped at step_max / l = {cap:.4g})")
     store = store if isinstance(store, ResultStore) else ResultStore(store)
-    bisection = _Bisection(config, store, solve, baseline, neighbours, seeds or trial_seeds, all_seeds, elastic)
+    bisection = _Bisection(config, store, solve, baseline, neighbours, seeds or trial_seeds, all_seeds, elastic,
+                           tuple(siblings))
     return bisection.run(lo, hi, float(tol), label or config.robot, cap)
 
 
@@ -227,10 +264,12 @@ class _Bisection:
 
     def __init__(self, config: ProblemConfig, store: ResultStore, solve: Solve | None, baseline: ProblemConfig | None,
                  neighbours: tuple[float, ...], seeds: Callable[..., list], all_seeds: bool,
-                 elastic: Elastic | None = None):
+                 elastic: Elastic | None = None, siblings: tuple[ProblemConfig, ...] = ()):
         self.config, self.store, self.solve, self.baseline = config, store, solve, baseline
         self.neighbours, self.seeds, self.all_seeds, self.elastic = neighbours, seeds, all_seeds, elastic
+        self.siblings = siblings
         self.trials: list[Trial] = []
+        self.reexamined: list[float] = []
         self.feasible: dict[float, GaitResult] = {}
         for step in neighbours:
             stored = store.get(step_config(config, step))
@@ -242,7 +281,7 @@ class _Bisection:
         def done(last, first, complete=True):
             kept = {t.step for t in self.trials if t.feasible}
             return FeasibilityLimit(label, self.config, last, first, tuple(self.trials), cap, tol, complete,
-                                    self.feasible.get(last) if last in kept else None)
+                                    self.feasible.get(last) if last in kept else None, tuple(self.reexamined))
 
         ok = self.trial(lo)
         if ok is None:
@@ -269,6 +308,10 @@ class _Bisection:
         stored = _stored_trial(self.store, cfg, step)
         if stored is not None:
             t, result = stored
+            witness = sibling_optimum(self.store, self.siblings, step) if not t.feasible and self.solve else None
+            if witness is not None and not any(witness[0] in s for s in t.seeds):  # a gait contradicts the refusal
+                t, result = self._solve_trial(cfg, step, [witness], self.store.record(cfg).get("attempts", []), t.verdict)
+                self.reexamined.append(step)
         elif self.solve is None:
             return None
         else:
@@ -278,14 +321,21 @@ class _Bisection:
             self.feasible[step] = result
         return t.feasible
 
-    def _solve_trial(self, cfg: ProblemConfig, step: float) -> tuple[Trial, GaitResult | None]:
-        """Every seed until one converges (``all_seeds``: every seed, keeping the cheapest), stored."""
-        base = _baseline_optimum(self.store, self.baseline, step, (*self.neighbours, *(t.step for t in self.trials)))
+    def _solve_trial(self, cfg: ProblemConfig, step: float, seeds: list[tuple[str, object]] | None = None,
+                     prior: list[dict] = (), prior_verdict: str = INFEASIBLE) -> tuple[Trial, GaitResult | None]:
+        """Every seed until one converges (``all_seeds``: every seed, keeping the cheapest), stored. ``seeds``:
+        these instead of the trial's own (a re-examination, after the ``prior`` attempts of a stored refusal
+        whose verdict was ``prior_verdict``)."""
         nearest = _nearest(self.feasible, step)
-        seeds = self.seeds(cfg, nearest, base)
+        if seeds is None:
+            base = _baseline_optimum(self.store, self.baseline, step, (*self.neighbours, *(t.step for t in self.trials)))
+            seeds = self.seeds(cfg, nearest, base)
+            witness = sibling_optimum(self.store, self.siblings, step)
+            seeds = seeds + ([witness] if witness is not None else [])
         if self.elastic is not None:
-            return self._elastic_trial(cfg, step, seeds, warm=nearest is not None)
-        attempts: list[dict] = []
+            return self._elastic_trial(cfg, step, seeds, warm=nearest is not None or bool(prior), prior=prior,
+                                       prior_verdict=prior_verdict)
+        attempts: list[dict] = list(prior)
         found = solve_best(cfg, seeds, self.solve, attempts, first_success=not self.all_seeds)
         best, last = found.best, found.last
         if best is not None:
@@ -295,8 +345,8 @@ class _Bisection:
                                       attempts=attempts)
         return _trial(step, attempts, best, SOLVED if best is not None else INFEASIBLE), best
 
-    def _elastic_trial(self, cfg: ProblemConfig, step: float, seeds: list[tuple[str, object]], warm: bool
-                       ) -> tuple[Trial, GaitResult | None]:
+    def _elastic_trial(self, cfg: ProblemConfig, step: float, seeds: list[tuple[str, object]], warm: bool,
+                       prior: list[dict] = (), prior_verdict: str = INFEASIBLE) -> tuple[Trial, GaitResult | None]:
         """Each seed's elastic verdict, in order; from a seed whose elastic optimum meets the constraints,
         the energy problem (from the seed, then from the elastic optimum as a feasible start) until one
         converges (``all_seeds``: every seed, keeping the cheapest); stored with every attempt.
@@ -304,8 +354,9 @@ class _Bisection:
         ``warm``: the seeds include a feasible optimum of a nearby step. Without one (the first trial) an
         elastic refusal from every seed is not trusted: the energy problem from every seed decides instead.
         Measured: at d_s/l 1.0, N = 20, the built-in seed's elastic optimum ends above tolerance (an elastic
-        local optimum) where the energy problem converges from the same seed."""
-        attempts: list[dict] = []
+        local optimum) where the energy problem converges from the same seed. ``prior``: the attempts of a stored
+        refusal re-examined from ``seeds`` (infeasible only if its ``prior_verdict`` was and every new seed is refused)."""
+        attempts: list[dict] = list(prior)
         best = last = None
         proved = 0  # seeds whose elastic optimum converged above tolerance
         for label, seed in seeds:
@@ -332,7 +383,7 @@ class _Bisection:
         if best is not None:
             self.store.put(best, attempts=attempts)
             return _trial(step, attempts, best, SOLVED), best
-        verdict = INFEASIBLE if proved == len(seeds) else UNDECIDED
+        verdict = INFEASIBLE if proved == len(seeds) and prior_verdict == INFEASIBLE else UNDECIDED
         self.store.put_infeasible(cfg, ELASTIC_INFEASIBLE if verdict == INFEASIBLE else UNDECIDED_STATUS,
                                   last_iterate=last, attempts=attempts)
         return _trial(step, attempts, None, verdict), None
@@ -389,15 +440,41 @@ def default_elastic(config: ProblemConfig, seed=None, label: str = "built-in") -
     return elastic_verdict(config, seed, label)
 
 
+def siblings_of(config: ProblemConfig) -> tuple[ProblemConfig, ...]:
+    """The templates with ``config``'s constraints that the studies hold: every eta_neg of the paper and every
+    rate rule (a point mass's or a hybrid template's, where one of them means nothing, match no stored result)."""
+    out = {config.replace(eta_neg_wheel=e, rate_rule=r) for e in (*REGENS, config.eta_neg_wheel) for r in RATE_RULES}
+    return tuple(sorted((c for c in out if same_constraints(config, c)), key=lambda c: c.key()))
+
+
+def pooled(run_case: Callable[[LimitCase], FeasibilityLimit], cases) -> list[FeasibilityLimit]:
+    """``run_case`` for every case in order, then again until a pass changes no case's trials: a later case's
+    gait can contradict an earlier case's refusal, which the next pass re-examines (a pass that changes
+    nothing replays the store)."""
+    def trials(limits):
+        return [[(t.step, t.verdict, t.seeds) for t in lim.trials] for lim in limits]
+
+    limits = [run_case(c) for c in cases]
+    while True:
+        again = [run_case(c) for c in cases]
+        if trials(again) == trials(limits):
+            return again
+        limits = again
+
+
 def run_limits(plan: LimitPlan, store: ResultStore | str, solve: Solve | None = None,
-               elastic: Elastic | None = default_elastic) -> list[FeasibilityLimit]:
+               elastic: Elastic | None = default_elastic, pool: bool = True) -> list[FeasibilityLimit]:
     """Every case's bisection, the point mass first (its optima seed the wheels' trials).
 
     ``solve``: default :func:`~ernie_rws.solve.solve_gait`; pass None to read the store only.
-    ``elastic``: the elastic verdict that decides the trials the energy problem cannot (None: none)."""
+    ``elastic``: the elastic verdict that decides the trials the energy problem cannot (None: none).
+    ``pool``: each trial also seeded from, and each refusal re-examined by, the gaits of the templates with the
+    same constraints (:func:`siblings_of`, :func:`pooled`; the module's docstring)."""
     solve = solve_gait if solve is None else solve
-    return [feasibility_limit(c.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=c.label,
-                              baseline=c.baseline, neighbours=plan.neighbours, elastic=elastic) for c in plan.cases]
+    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    return pooled(lambda c: feasibility_limit(
+        c.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=c.label, baseline=c.baseline,
+        neighbours=plan.neighbours, elastic=elastic, siblings=siblings_of(c.config) if pool else ()), plan.cases)
 
 
 class HybridSeeds:
@@ -475,15 +552,19 @@ def hybrid_cases(plan: LimitPlan, intervals: int) -> list[tuple[LimitCase, Limit
 
 
 def run_hybrid_limits(plan: LimitPlan, store: ResultStore | str, intervals: int, solve: Solve | None = hybrid_limit_solve,
-                      elastic: Elastic | None = default_elastic, source_solve: Solve | None = None) -> list[FeasibilityLimit]:
+                      elastic: Elastic | None = default_elastic, source_solve: Solve | None = None,
+                      pool: bool = True) -> list[FeasibilityLimit]:
     """The bisections of ``plan``'s cases on the hybrid transcription (N_h ``intervals``), the point mass first,
     with :class:`HybridSeeds` (``source_solve``: its contact-implicit solve) and the elastic verdict on the
-    hybrid NLP (:func:`~ernie_rws.studies.elastic.hybrid_elastic_verdict`); ``solve`` None reads the store only."""
+    hybrid NLP (:func:`~ernie_rws.studies.elastic.hybrid_elastic_verdict`); ``solve`` None reads the store only;
+    ``pool`` as in :func:`run_limits`."""
     store = store if isinstance(store, ResultStore) else ResultStore(store)
-    return [feasibility_limit(h.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve,
-                              label=f"{c.label} (hybrid, N_h {intervals})", baseline=h.baseline,
-                              seeds=HybridSeeds(c.config, store, source_solve, anchor=plan.lo), elastic=elastic)
-            for h, c in hybrid_cases(plan, intervals)]
+    seeds = {h.config.key(): HybridSeeds(c.config, store, source_solve, anchor=plan.lo) for h, c in hybrid_cases(plan, intervals)}
+    labels = {h.config.key(): f"{c.label} (hybrid, N_h {intervals})" for h, c in hybrid_cases(plan, intervals)}
+    return pooled(lambda h: feasibility_limit(
+        h.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=labels[h.config.key()],
+        baseline=h.baseline, seeds=seeds[h.config.key()], elastic=elastic,
+        siblings=siblings_of(h.config) if pool and solve is not None else ()), [h for h, _ in hybrid_cases(plan, intervals)])
 
 
 def stored_limits(plan: LimitPlan, store: ResultStore | str) -> list[FeasibilityLimit]:

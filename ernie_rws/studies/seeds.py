@@ -45,6 +45,7 @@ class SeedKind(Enum):
     PENDULUM = "pendulum"  # a perturbed pendulum seed (a search)
     SEARCH = "search"  # seed <index> of a multi-start search
     REFINED = "refined"  # a contact-implicit optimum refined on the hybrid transcription, by its rate rule and key
+    SIBLING = "sibling"  # a feasible optimum of a template with the same constraints (a bisection's), by its step and key
 
 
 def seed_label(kind: SeedKind, *sources) -> str:
