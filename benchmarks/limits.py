@@ -14,7 +14,9 @@ section of them names the constraint groups the elastic optimum leaves violated 
 
 ``run`` prints each case's verdict, its CPU time (this process, ``time.process_time``: the elastic and energy
 solves, the code generation; a compiler's child process is not in it) and wall time, and appends them to
-``STORE/limits-runs.jsonl``; re-running reads the stored trials and solves nothing new. ``write`` replays the
+``STORE/limits-runs.jsonl``; then the cases again (``limits.pooled``), until a pass changes no case's trials: a
+robot's cases share one feasible set, and a refusal that a later case's gait contradicts is re-examined from it
+(``reexamined`` in the row). Re-running reads the stored trials and solves only what pooling adds. ``write`` replays the
 bisections from the store (no solve) and re-solves each last feasible optimum from itself for its multipliers
 (the binding constraints; gait files keep no multipliers).
 """
@@ -31,7 +33,7 @@ from pathlib import Path
 
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.binding import limit_bindings
-from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, run_hybrid_limits, run_limits, stored_limits
+from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, pooled, run_hybrid_limits, run_limits, stored_limits
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.paper import REGENS
 from ernie_rws.studies.report import limits_section
@@ -54,7 +56,9 @@ def run(args) -> None:
     rules = tuple(args.rules.split(","))
     cases = list(CASES) if args.cases == "all" else args.cases.split(",")
     plan = plan_of(args.N, rules, cases)
-    for case in plan.cases if not args.hybrid else plan.cases[: len(plan.cases) // len(rules)]:
+    pass_of: dict[str, int] = {}
+
+    def run_case(case):  # one case's bisection, timed and logged (pooled passes: a later pass mostly replays)
         one = LimitPlan((case,), plan.lo, plan.hi, plan.tol, plan.neighbours)
         t0, c0 = time.perf_counter(), time.process_time()
         if args.hybrid:
@@ -62,13 +66,19 @@ def run(args) -> None:
         else:
             (lim,) = run_limits(one, store)
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+        pass_of[lim.label] = pass_of.get(lim.label, 0) + 1
         trials = [(t.step, t.verdict, len(t.seeds), [round(c, 2) for _, _, _, c in t.elastic]) for t in lim.trials]
-        row = {"case": lim.label, "N": args.N, "hybrid": args.hybrid, "last_feasible": lim.last_feasible,
-               "first_infeasible": lim.first_infeasible, "settled": lim.settled, "cpu_s": round(cpu, 1),
-               "wall_s": round(wall, 1), "trials": trials}
+        row = {"case": lim.label, "N": args.N, "hybrid": args.hybrid, "pass": pass_of[lim.label],
+               "last_feasible": lim.last_feasible, "first_infeasible": lim.first_infeasible, "settled": lim.settled,
+               "reexamined": list(lim.reexamined), "cpu_s": round(cpu, 1), "wall_s": round(wall, 1), "trials": trials}
         print(json.dumps(row), flush=True)
         with open(Path(args.store) / "limits-runs.jsonl", "a", encoding="utf-8") as fh:
             fh.write(json.dumps(row) + "\n")
+        return lim
+
+    # the cases one after the other, again until a pass changes nothing: a later case's gait can contradict an
+    # earlier case's refusal (the robot's cases share one feasible set), which the next pass re-examines
+    pooled(run_case, plan.cases if not args.hybrid else plan.cases[: len(plan.cases) // len(rules)])
 
 
 WORST_FLOOR = 1e-6  # [-] l1 violation of a group below which it is IPOPT's tolerance, not a violated group
