@@ -142,13 +142,16 @@ def verdict_times(store: ResultStore, keys: set[str] | None = None) -> str:
 
 
 def trial_list(limits) -> str:
-    """Markdown: each case's trials in the order run, as ``step verdict`` (c_et where solved)."""
+    """Markdown: each case's trials in the order run, as ``step verdict`` (c_et where solved; a star where a
+    sibling's gait was among the trial's seeds, the pooled seed of ``limits.sibling_optimum``)."""
     lines = []
     for lim in limits:
         trials = ", ".join(f"{t.step:.4g} {t.verdict}" + (f" ({t.cost_of_transport:.4f})" if t.cost_of_transport else "")
+                           + ("*" if any(s.split("|")[-1].startswith("sibling:") for s in t.seeds) else "")
                            for t in lim.trials)
         lines.append(f"- {lim.label}: {trials}")
-    return "Trials in the order run (d_s/l, verdict, c_et):\n\n" + "\n".join(lines) + "\n"
+    return ("Trials in the order run (d_s/l, verdict, c_et; *: a sibling's gait - the same robot under another eta_neg "
+            "or rate rule - was among its seeds):\n\n" + "\n".join(lines) + "\n")
 
 
 def write(args) -> None:

@@ -445,6 +445,7 @@ def test_a_refusal_a_siblings_gait_contradicts_is_re_examined_so_one_robots_bise
     refused = [t.step for t in first_pass.trials if t.verdict == INFEASIBLE]
     before = {s: store.record(first_pass.trial_config(s))["attempts"] for s in refused}
     lims = run_limits(plan, store, solve=CountingSolve(2.0), elastic=elastic)
+    assert lims[0].reexamined and set(lims[0].reexamined) <= set(refused)  # every pass's re-examinations reported
     assert (lims[0].last_feasible, lims[0].first_infeasible) == (lims[1].last_feasible, lims[1].first_infeasible)
     assert lims[0].last_feasible <= 1.63 < lims[0].first_infeasible and lims[0].settled
     on_path = [s for s in refused if lims[0].trial_at(s) is not None]  # the others are off the new bisection's path
@@ -459,5 +460,4 @@ def test_a_refusal_a_siblings_gait_contradicts_is_re_examined_so_one_robots_bise
     calls = sum(len(v) for v in elastic.calls.values())
     again = run_limits(plan, store, solve=CountingSolve(2.0), elastic=elastic)
     assert sum(len(v) for v in elastic.calls.values()) == calls and not any(lim.reexamined for lim in again)
-    assert any(lim.reexamined for lim in lims) is False  # the last pass of a run re-examines nothing
     assert [(t.step, t.verdict) for t in again[0].trials] == [(t.step, t.verdict) for t in lims[0].trials]

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..config import RATE_RULES, ProblemConfig
 from ..errors import ConfigError
@@ -455,10 +455,13 @@ def pooled(run_case: Callable[[LimitCase], FeasibilityLimit], cases) -> list[Fea
         return [[(t.step, t.verdict, t.seeds) for t in lim.trials] for lim in limits]
 
     limits = [run_case(c) for c in cases]
+    seen = [set(lim.reexamined) for lim in limits]
     while True:
         again = [run_case(c) for c in cases]
-        if trials(again) == trials(limits):
-            return again
+        for steps, lim in zip(seen, again):
+            steps.update(lim.reexamined)
+        if trials(again) == trials(limits):  # reexamined: every pass's
+            return [replace(lim, reexamined=tuple(sorted(steps))) for lim, steps in zip(again, seen)]
         limits = again
 
 
