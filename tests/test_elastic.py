@@ -89,3 +89,22 @@ def test_the_hybrid_elastic_verdict_meets_the_constraints_near_an_optimum_and_re
     assert far.converged and far.infeasible and far.violation > 0.05, far
     with pytest.raises(ConfigError, match="seed"):
         hybrid_elastic_verdict(near, None)
+
+
+def test_a_start_that_meets_the_constraints_is_its_own_elastic_optimum_under_either_rate_rule():
+    """A converged gait meets its constraints, so its elastic verdict is feasible with nothing solved (IPOPT started
+    there can wander off to a worse elastic local optimum: measured at N = 60); the rate rule enters only the energy,
+    so the trapezoid optimum meets the w_i = v_i problem's constraints too. A start that does not meet them is solved."""
+    from ernie_rws.studies.elastic import FEASIBLE_START
+
+    from conftest import solved
+
+    seed = solved("point_mass_optimal")
+    assert seed.config.rate_rule == "trapezoid"
+    for config in (seed.config, seed.config.replace(rate_rule="backward-euler")):
+        verdict = elastic_verdict(config, seed, "itself", compiled=False)
+        assert verdict.status == FEASIBLE_START and verdict.iterations == 0 and verdict.feasible, verdict
+        assert verdict.violation <= verdict.tol and verdict.point is not None and verdict.point.start == "feasible"
+    # the same gait at a longer step (the seed stretched to d_s/l 0.8) does not meet them: IPOPT runs
+    verdict = elastic_verdict(_point_mass(0.8), seed, "optimal", compiled=False)
+    assert verdict.status != FEASIBLE_START and verdict.iterations > 0

@@ -37,7 +37,8 @@ ELASTIC_IPOPT = {"mu_strategy": "adaptive", "mu_init": 1e-6, "warm_start_init_po
                  "bound_frac": 1e-9, "slack_bound_push": 1e-9, "slack_bound_frac": 1e-9, "nlp_scaling_method": "none",
                  "max_iter": 1000, "max_cpu_time": 300.0}  # [s] CPU time per verdict
 _ELASTIC: dict[tuple[int, bool], ca.Function] = {}  # the elastic IPOPT instance of each transcription (by id), compiled or not
-CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+FEASIBLE_START = "Feasible_Start"  # the status of a verdict whose start already met the constraints: nothing solved
+CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", FEASIBLE_START)
 
 
 @dataclass(frozen=True)
@@ -111,10 +112,17 @@ def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = No
     return _ELASTIC[id(tr), compiled]
 
 
-def _solve_elastic(solver: GaitSolver | HybridSolver, x0: np.ndarray, p: np.ndarray, compiled: bool | None):
+def _solve_elastic(solver: GaitSolver | HybridSolver, x0: np.ndarray, p: np.ndarray, compiled: bool | None,
+                   tol: float = VIOLATION_TOL):
     """The elastic optimum from ``x0`` (the slacks started at the violation there): x, IPOPT's stats, wall
-    and CPU seconds, the l1 violation at x and the worst groups."""
+    and CPU seconds, the l1 violation at x and the worst groups. A start whose violation is within ``tol``
+    already is that optimum (to ``tol``) and is returned unsolved (status :data:`FEASIBLE_START`): measured, at
+    N = 60 IPOPT started on a converged gait of the same constraints (violation 1.7e-5) wandered for 977
+    iterations to an elastic local optimum of 0.013, a refusal of a step that gait walks."""
     tr = solver.transcription
+    v0 = _violation(tr, x0, p)
+    if v0 <= tol:
+        return x0, {"return_status": FEASIBLE_START, "iter_count": 0}, 0.0, 0.0, v0, _worst_groups(tr, x0, p)
     g0 = np.asarray(tr.functions["g"](x0, p)).ravel()
     sp0, sm0 = np.maximum(g0 - tr.ubg, 0.0), np.maximum(tr.lbg - g0, 0.0)
     n = len(g0)
@@ -142,7 +150,7 @@ def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None
         seed_from_result(seed, config, solver.robot) if isinstance(seed, GaitResult) else seed)
     x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
     p = tr.parameters(FINAL_EPS_MARGIN * config.complementarity_tol, config)
-    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled)
+    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled, tol)
     point = None
     if np.all(np.isfinite(x)):
         d = tr.unpack(x)
@@ -164,7 +172,7 @@ def hybrid_elastic_verdict(config: ProblemConfig, seed: GaitResult, label: str =
     z = hybrid_seed(seed, config, solver.robot)
     x0 = np.clip(tr.pack(z["q"], z["v"], z["a"], z["u"], z["lam"], z["h"], z["v_plus"], z["impulse"]), tr.lbx, tr.ubx)
     p = tr.parameters(config)
-    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled)
+    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled, tol)
     status = stats.get("return_status", "unknown")
     point = None
     if np.all(np.isfinite(x)):
