@@ -33,6 +33,7 @@ from pathlib import Path
 
 from ernie_rws.config import RATE_RULES
 from ernie_rws.studies.binding import limit_bindings
+from ernie_rws.studies.elastic import CONVERGED
 from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, pooled, run_hybrid_limits, run_limits, stored_limits
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.paper import REGENS
@@ -134,7 +135,7 @@ def verdict_times(store: ResultStore, keys: set[str] | None = None) -> str:
     out = []
     for (N, kind), attempts in sorted(rows.items()):
         cpu = sorted(float(a["cpu_time_s"]) for a in attempts)
-        unconverged = sum(a["status"] not in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for a in attempts)
+        unconverged = sum(a["status"] not in CONVERGED for a in attempts)  # a feasible start solves nothing: converged
         out.append([str(N), kind, str(len(cpu)), f"{cpu[0]:.1f} / {statistics.median(cpu):.1f} / {cpu[-1]:.1f}",
                     str(sum(c > 30.0 for c in cpu)), str(max(int(a["iterations"]) for a in attempts)), str(unconverged)])
     return markdown_table(["N", "seed", "verdicts", "CPU s min / median / max", "over 30 s", "max iterations",

@@ -47,7 +47,7 @@ from ..refine import double_support, hybrid_config, solve_hybrid
 from ..result import GaitResult
 from ..solve import solve_gait
 from .continuation import Solve, solve_best
-from .elastic import ElasticVerdict, elastic_verdict
+from .elastic import CONVERGED, ElasticVerdict, elastic_verdict
 from .paper import QUICK_N, REGENS, case_label, fig7, point_mass, wheel
 from .refinement import as_robot
 from .seeds import SeedKind, idle_wheel_seed, seed_label, wheel_seeds
@@ -217,7 +217,7 @@ def _stored_trial(store: ResultStore, config: ProblemConfig, step: float) -> tup
 
 def _trial(step: float, attempts: list[dict], best: GaitResult | None, verdict: str) -> Trial:
     elastic = tuple((str(a["seed"]).split("|", 1)[-1], float(a.get("violation", math.nan)),
-                     str(a.get("status")) in ("Solve_Succeeded", "Solved_To_Acceptable_Level"),
+                     str(a.get("status")) in CONVERGED,
                      float(a.get("cpu_time_s", math.nan))) for a in attempts if a.get("elastic"))
     return Trial(step, best is not None, tuple(str(a.get("seed")) for a in attempts),
                  tuple(str(a.get("status")) for a in attempts),
