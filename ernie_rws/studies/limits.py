@@ -23,7 +23,8 @@ feasible set: their bisections are searches of the same set (``siblings``). A tr
 seed, the shortest feasible optimum that a sibling holds at this step or a longer one: a gait that shows the
 step is (or a longer one is) walkable. A stored refusal that such a gait contradicts, and that was decided
 without it, is re-examined from it (its attempts kept, the new ones added), and :func:`run_limits` repeats
-its cases until no refusal is re-examined, so that a robot's bisections agree wherever a gait settles it.
+its cases until a pass changes nothing (:func:`pooled`), so that a robot's bisections agree wherever a gait
+settles it.
 
 On the hybrid transcription (:func:`run_hybrid_limits`) the same bisection runs on each case's hybrid
 counterpart, with the elastic verdict on the hybrid NLP and the seeds of :class:`HybridSeeds` (it has no
@@ -447,7 +448,7 @@ def siblings_of(config: ProblemConfig) -> tuple[ProblemConfig, ...]:
     return tuple(sorted((c for c in out if same_constraints(config, c)), key=lambda c: c.key()))
 
 
-def pooled(run_case: Callable[[LimitCase], FeasibilityLimit], cases) -> list[FeasibilityLimit]:
+def pooled(run_case: Callable[..., FeasibilityLimit], cases) -> list[FeasibilityLimit]:
     """``run_case`` for every case in order, then again until a pass changes no case's trials: a later case's
     gait can contradict an earlier case's refusal, which the next pass re-examines (a pass that changes
     nothing replays the store)."""
@@ -562,12 +563,11 @@ def run_hybrid_limits(plan: LimitPlan, store: ResultStore | str, intervals: int,
     hybrid NLP (:func:`~ernie_rws.studies.elastic.hybrid_elastic_verdict`); ``solve`` None reads the store only;
     ``pool`` as in :func:`run_limits`."""
     store = store if isinstance(store, ResultStore) else ResultStore(store)
-    seeds = {h.config.key(): HybridSeeds(c.config, store, source_solve, anchor=plan.lo) for h, c in hybrid_cases(plan, intervals)}
-    labels = {h.config.key(): f"{c.label} (hybrid, N_h {intervals})" for h, c in hybrid_cases(plan, intervals)}
-    return pooled(lambda h: feasibility_limit(
-        h.config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=labels[h.config.key()],
-        baseline=h.baseline, seeds=seeds[h.config.key()], elastic=elastic,
-        siblings=siblings_of(h.config) if pool and solve is not None else ()), [h for h, _ in hybrid_cases(plan, intervals)])
+    cases = [(h, f"{c.label} (hybrid, N_h {intervals})", HybridSeeds(c.config, store, source_solve, anchor=plan.lo))
+             for h, c in hybrid_cases(plan, intervals)]
+    return pooled(lambda case: feasibility_limit(
+        case[0].config, plan.lo, plan.hi, tol=plan.tol, store=store, solve=solve, label=case[1], baseline=case[0].baseline,
+        seeds=case[2], elastic=elastic, siblings=siblings_of(case[0].config) if pool else ()), cases)
 
 
 def stored_limits(plan: LimitPlan, store: ResultStore | str) -> list[FeasibilityLimit]:
