@@ -113,12 +113,12 @@ NOTEBOOKS = {
                  "show_gaits(simulation_results(gait, walker, log), steps=1, labels=['simulated (MuJoCo)', 'plan'])"),
         ("md", "## Survival curves: does the wheel make walking more robust?\n"
                "Every trial of a grid of disturbances (rough terrain, steps) with its outcome and failure mode, in a resumable "
-               "store. Full mode reads the committed run on the current defaults (`docs/reproduction/robustness_defaults/`, the hybrid "
-               "gaits, 483 trials: `ernie-rws simulate GAITS --robustness --reduced --store DIR`); quick mode walks a tiny sweep "
-               "of this notebook's gait."),
+               "store. Full mode reads the committed run of the issue's full grids (`docs/reproduction/robustness_full/`: "
+               "`ernie-rws simulate GAITS --robustness --store DIR`, steps every 1 mm, 100 rough terrains per sigma, pushes "
+               "every 0.5 N s at five phases, the model errors); quick mode walks a tiny sweep of this notebook's gait."),
         ("code", "from pathlib import Path\nfrom ernie_rws.simulate.robustness import SweepPlan, TrialStore, run_sweep, survival\n"
                  "from ernie_rws.simulate.robustness_report import survival_figure\n"
-                 "committed = Path('..') / 'docs' / 'reproduction' / 'robustness_defaults'\n"
+                 "committed = Path('..') / 'docs' / 'reproduction' / 'robustness_full'\n"
                  "if QUICK or not (committed / 'trials.jsonl').exists():\n"
                  "    import tempfile\n"
                  "    plan = SweepPlan(step_heights=(0.0, 0.01), rough_sigmas=(0.005,), rough_seeds=2, rough_half_steps=3,\n"
@@ -130,12 +130,18 @@ NOTEBOOKS = {
                  "        s = survival(store.of_case(label, controller), sigma)\n"
                  "        print(f'{label} {controller}: sigma {1e3 * sigma:.0f} mm: {s.k}/{s.n} survived, 95 % CI {s.ci[0]:.2f}-{s.ci[1]:.2f}')\n"
                  "survival_figure(store);"),
-        ("md", "## Floquet multipliers of the stride map (full mode only: a few minutes)"),
-        ("code", "if not QUICK:\n    from ernie_rws.simulate.stability import floquet_multipliers\n"
+        ("md", "## Floquet multipliers of the stride map (full mode only: a few minutes each)\n"
+               "By Newton and central differences, and by least-squares fits of the stride map over random perturbations "
+               "(the estimate that still holds where the map jumps at the impacts)."),
+        ("code", "if not QUICK:\n    from ernie_rws.simulate.stability import floquet_multipliers, regression_multipliers\n"
                  "    f = floquet_multipliers(gait)\n"
                  "    print('max |multiplier| =', f.max_modulus, '(steps / 4:', f.max_modulus_fine, ') spread', f.spread,\n"
                  "          ' Newton residual', f.residual)\n"
-                 "    print(np.round(f.multipliers, 3))"),
+                 "    print(np.round(f.multipliers, 3))\n"
+                 "    r = regression_multipliers(gait)\n"
+                 "    for fit in r.fits:\n"
+                 "        print(f'fit at {fit.scale:g} x steps: max |multiplier| {fit.max_modulus:.3f} '\n"
+                 "              f'(95 % {fit.modulus_ci[0]:.3f}-{fit.modulus_ci[1]:.3f}), min R^2 {fit.r2.min():.3f}')"),
     ],
 }
 

@@ -227,3 +227,25 @@ def test_the_report_describes_a_plan_of_one_step_height_without_failing():
 
     assert _steps((0.02,)) == "20 mm only"
     assert _steps((0.0, 0.002, 0.004)) == "0-4 mm in 2 mm increments"
+
+
+def test_the_report_tables_the_fitted_multipliers_with_their_interval_fit_and_falls(tmp_path):
+    """A fitted stride map (``stability.fit_map`` on an affine map) goes into floquet_fit.json and the report's fit
+    table: each amplitude's largest modulus with its bootstrap interval, the worst R^2, both residuals, and the
+    perturbed strides that fell; a case whose settling walk fell is a row with its error."""
+    from ernie_rws.simulate.robustness_report import FIT_FILE, _floquet_fit_section, fit_record
+    from ernie_rws.simulate.stability import RegressionResult, fit_map
+
+    M = np.array([[0.5, 0.2], [-0.1, 0.3]])
+    rng = np.random.default_rng(0)
+    fits = [fit_map(lambda x: M @ x, np.zeros(2), np.full(2, 1e-2 * s), 12, rng, scale=s) for s in (1.0, 4.0)]
+    fits[1].falls = 3
+    r = RegressionResult(fits, 0.0, np.zeros(2), 0.0, np.zeros(2), 1e-17, ("pitch", "dpitch"))
+    (tmp_path / FIT_FILE).write_text(json.dumps({"pm | point_mass": fit_record(r),
+                                                  "w | wheel_balance": {"error": "fell (slip) in half step 3"}}))
+    text = "\n".join(_floquet_fit_section(tmp_path))
+    top = np.abs(np.linalg.eigvals(M)).max()
+    assert f"| pm, point mass | {top:.3f} ({top:.3f}-{top:.3f}) | {top:.3f} ({top:.3f}-{top:.3f}) |" in text
+    assert "1.000 (1.00), 1.000 (1.00)" in text and "(3 perturbed strides fell)" in text
+    assert "a = 1, 4" in text and "6 strides per coordinate" in text
+    assert "fell (slip) in half step 3 |" in text

@@ -43,7 +43,8 @@ def register(sub) -> None:
                    help="the swing path (ControllerGains.swing): shifted up to a raised foothold the controller is told of, "
                         "as by a height sensor (default), or the plan's flat-ground path")
     p.add_argument("--floquet-dir", default=None, metavar="DIR",
-                   help="--robustness: also the Floquet multipliers of every case, written to DIR/floquet.json")
+                   help="--robustness: also the Floquet multipliers of every case, by Newton and central differences "
+                        "(DIR/floquet.json) and by least-squares fits of the stride map (DIR/floquet_fit.json)")
     p.set_defaults(run=run)
 
 
@@ -152,8 +153,9 @@ def _robustness(args) -> int:
     store = run_sweep(gaits, plan, args.store, workers=args.workers, time_limit=args.time_limit, trials=trials,
                       walker_options=options or None)
     if args.floquet_dir:
-        from ..simulate.robustness_report import floquet_cases
+        from ..simulate.robustness_report import floquet_cases, floquet_fit_cases
 
         floquet_cases(gaits, Path(args.floquet_dir))
+        floquet_fit_cases(gaits, Path(args.floquet_dir))
     print(f"wrote {write_robustness_report(store, Path(args.store), plan=plan, reduced=args.reduced)}")
     return 0

@@ -30,6 +30,7 @@ NAMES = {"point_mass": "point mass", "wheel_plan": "wheel following its plan", "
          "wheel_phase": "wheel on the phase rate"}
 FIGURE = "robustness_survival.png"
 FLOQUET_FIGURE = "robustness_floquet.png"
+FIT_FILE = "floquet_fit.json"
 
 
 def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
@@ -53,6 +54,44 @@ def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Pa
             done[key] = floquet_record(f)
         path.write_text(json.dumps(done, indent=1))
     return path
+
+
+def floquet_fit_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
+    """Floquet multipliers from least-squares fits of the stride map (``stability.regression_multipliers``) of every
+    case of ``gaits`` into ``out/floquet_fit.json`` (resumable per case; a fall is recorded, not raised)."""
+    from .stability import regression_multipliers
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / FIT_FILE
+    done = json.loads(path.read_text()) if path.exists() else {}
+    for case in build_cases(gaits, SweepPlan()):
+        key = TrialStore.case_key(case.label, case.controller)
+        if key in done:
+            continue
+        progress(f"Floquet (fit): {key}")
+        try:
+            r = regression_multipliers(case.gait, progress=progress, **case.walker_options())
+        except Exception as exc:  # a fall is a result here: recorded, not raised
+            done[key] = {"error": str(exc)}
+        else:
+            done[key] = fit_record(r)
+        path.write_text(json.dumps(done, indent=1))
+    return path
+
+
+def fit_record(r) -> dict:
+    """A ``stability.RegressionResult`` as the JSON record of ``floquet_fit.json``."""
+    from .stability import BOOTSTRAP
+
+    def z(m):
+        return [[float(a.real), float(a.imag)] for a in m]
+
+    return {"fits": [{"scale": f.scale, "multipliers": z(f.multipliers), "max_modulus": f.max_modulus,
+                      "modulus_ci": list(f.modulus_ci), "r2": list(map(float, f.r2)), "r2_all": f.r2_all, "samples": f.samples,
+                      "falls": f.falls} for f in r.fits],
+            "spread": r.spread, "residual_x0": r.residual_x0, "residual": r.residual,
+            "fixed_point_stop": r.fixed_point_stop, "bootstrap": BOOTSTRAP, "coordinates": list(r.coordinates)}
 
 
 def floquet_record(f) -> dict:
@@ -98,6 +137,7 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
     for section in (_rough_section, _margins_section, _model_errors_section, _energy_section):
         L += section(store, cases)
     L += _floquet_section(out)
+    L += _floquet_fit_section(out)
     _plot_survival(store, cases, out / FIGURE)
     L += ["", f"![Survival over rough terrain and steps]({FIGURE})", ""]
     path = out / "robustness.md"
@@ -221,6 +261,44 @@ def _floquet_section(out: Path) -> list[str]:
         L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e}{stop} | {big} |")
     _plot_floquet(fl, out / FLOQUET_FIGURE)
     return L + ["", f"![Floquet multipliers at both step sizes]({FLOQUET_FIGURE})"]
+
+
+def _floquet_fit_section(out: Path) -> list[str]:
+    fpath = out / FIT_FILE
+    if not fpath.exists():
+        return []
+    fl = json.loads(fpath.read_text())
+    first = next((f for f in fl.values() if "fits" in f), None)
+    if first is None:
+        return []
+    scales = [g["scale"] for g in first["fits"]]
+    L = ["", "### Floquet multipliers from fits of the stride map", "",
+         ("The stride map fitted by least squares, P(x0 + d) = c + J d, over random perturbations d uniform in "
+          "+-a h (h the steps above; a = " + ", ".join(f"{a:g}" for a in scales) + "; "
+          f"{(first['fits'][0]['samples'] + first['fits'][0]['falls']) // max(len(first['coordinates']), 1)} strides per coordinate and amplitude) about the "
+          "section state after 8 strides, x0 (`stability.regression_multipliers`). Where P jumps at the impacts the jumps "
+          "are noise to the fit, not a quotient. The multipliers are J's eigenvalues; the interval is the bootstrap 95 % "
+          "interval of the largest modulus; R^2 is of all coordinates in units of their steps (in brackets the worst "
+          "coordinate's: one the section barely moves has a small response and a low R^2 of its own); spread as above, between the two amplitudes; "
+          "the residuals |P(x) - x| (inf-norm) are walked at x0 and at the first fit's fixed point x0 + (I - J)^-1 (c - x0)."), "",
+         "| case | " + " | ".join(f"max abs(mu), a = {a:g} (95 %)" for a in scales) + " | spread | R^2 per amplitude | residual at x0, at x* | "
+         "multipliers (first fit, modulus > 0.05) |",
+         "|---|" + "---|" * len(scales) + "---|---|---|---|"]
+    for key, f in fl.items():
+        label, _, controller = key.partition(" | ")
+        name = f"{label}, {NAMES.get(controller, controller)}"
+        if "error" in f:
+            L.append(f"| {name} | " + "n/a | " * len(scales) + f"n/a | n/a | n/a | {f['error']} |")
+            continue
+        mods = " | ".join(f"{g['max_modulus']:.3f} ({g['modulus_ci'][0]:.3f}-{g['modulus_ci'][1]:.3f})" for g in f["fits"])
+        r2 = ", ".join(f"{g['r2_all']:.3f} ({min(g['r2']):.2f})" for g in f["fits"])
+        mult = [complex(a, b) for a, b in f["fits"][0]["multipliers"]]
+        big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
+        star = f"{f['residual']:.1e}" if f["residual"] == f["residual"] else f"n/a ({f['fixed_point_stop']})"
+        falls = sum(g["falls"] for g in f["fits"])
+        fell = f" ({falls} perturbed strides fell)" if falls else ""
+        L.append(f"| {name} | {mods} | {f['spread']:.3f} | {r2} | {f['residual_x0']:.1e}, {star} | {big}{fell} |")
+    return L
 
 
 def _plot_survival(store: TrialStore, cases, path: Path) -> None:

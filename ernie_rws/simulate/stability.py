@@ -36,6 +36,14 @@ reached, and the two step sizes' spread shows what the jumps do to the Jacobian.
 wheel's rate a stride on by 0.05 one way and 0.001 the other. For the wheel following its plan, the swing hip's
 rate carries them. The Jacobians at h and h/4 then differ in entries by factors of up to 36, and there are no
 multipliers to be had by finite differences (docs/reproduction/stability.md, first section).
+
+Where difference quotients are not derivatives, :func:`regression_multipliers` fits the stride map instead, as
+gait studies do with measured strides: P(x0 + d) = c + J d by least squares over random perturbations d of
+``REGRESSION_SCALES`` times ``STEPS`` (``REGRESSION_SAMPLES`` strides per coordinate and amplitude) about the
+settled section state x0. For a smooth map J tends to dP/dx as the amplitude shrinks; where P jumps, the jumps
+enter as noise that the fit averages out rather than divides by the step. The result gives J's eigenvalues at
+each amplitude and their spread, each fit's R^2 per coordinate, a bootstrap interval of the largest modulus, and
+the fitted fixed point x0 + (I - J)^-1 (c - x0) with its residual |P(x*) - x*| walked.
 """
 
 from __future__ import annotations
@@ -57,6 +65,9 @@ SETTLE_STRIDES = 8  # strides walked from the plan's touchdown state before Newt
 NEWTON_TOL = 1e-8  # [rad, rad/s] inf-norm of P(x) - x at the fixed point
 NEWTON_ITERATIONS = 8
 TOLERANCE = 1e-12  # MuJoCo's solver tolerance for the stride map (SimOptions.tolerance)
+REGRESSION_SCALES = (1.0, 4.0)  # [-] the fits' perturbation amplitudes, in units of STEPS
+REGRESSION_SAMPLES = 4  # strides per coordinate and amplitude
+BOOTSTRAP = 400  # resamples of the bootstrap interval of the largest modulus
 MINIMAL = ("pitch", "left_hip", "left_knee", "right_hip", "right_knee")
 
 
@@ -242,3 +253,104 @@ def floquet_multipliers(gait: GaitResult, scale: float = 1.0, progress=None, **w
     mult, mult_fine = _multipliers(J), _multipliers(J_fine)
     return FloquetResult(mult, mult_fine, multiplier_spread(mult, mult_fine), J, x, residual, residuals, steps,
                          P.coordinates, stop)
+
+
+@dataclass
+class MapFit:
+    """The least-squares affine fit P(x0 + d) = intercept + jacobian d over ``samples`` strides with
+    perturbations d uniform in +-``scale`` * STEPS; ``r2`` per output coordinate and ``r2_all`` of all of them in
+    units of their steps, ``modulus_ci`` the bootstrap
+    95 % interval of the largest multiplier modulus, ``falls`` the perturbed strides that fell (left out)."""
+
+    scale: float
+    jacobian: np.ndarray
+    intercept: np.ndarray
+    multipliers: np.ndarray
+    r2: np.ndarray
+    r2_all: float
+    modulus_ci: tuple[float, float]
+    samples: int
+    falls: int
+
+    @property
+    def max_modulus(self) -> float:
+        return float(np.abs(self.multipliers).max())
+
+
+def fit_map(P, x0: np.ndarray, steps: np.ndarray, samples: int, rng: np.random.Generator,
+            bootstrap: int = BOOTSTRAP, scale: float = 1.0) -> MapFit:
+    """Fit ``P`` about ``x0`` by least squares over ``samples`` random perturbations uniform in +-``steps``.
+
+    A perturbed stride that falls (:class:`SimulationError`) is counted and left out. Raises
+    :class:`SimulationError` if fewer strides than unknowns per row (len(x0) + 1) are left."""
+    n = len(x0)
+    D, Y, falls = [], [], 0
+    for u in rng.uniform(-1.0, 1.0, (samples, n)):
+        try:
+            Y.append(P(x0 + u * steps))
+        except SimulationError:
+            falls += 1
+            continue
+        D.append(u)
+    if len(D) < n + 1:
+        raise SimulationError(f"only {len(D)} of {samples} perturbed strides walked; the fit needs {n + 1}")
+    U, Y = np.array(D), np.array(Y)
+    A = np.hstack([np.ones((len(U), 1)), U])
+
+    def solve(rows):
+        coef = np.linalg.lstsq(A[rows], Y[rows], rcond=None)[0]
+        return coef[0], coef[1:].T / steps[None, :]  # the slope per unit of x, not of u
+
+    c, J = solve(np.arange(len(U)))
+    res = Y - (c + (U * steps) @ J.T)
+    tot = ((Y - Y.mean(axis=0)) ** 2).sum(axis=0)
+    r2 = 1.0 - (res ** 2).sum(axis=0) / np.where(tot > 0, tot, np.inf)
+    # all coordinates together, each in units of its step: a coordinate the section barely moves (a multiplier
+    # near 0) has a small response and a low R^2 of its own without the fit being poor
+    r2_all = 1.0 - ((res / steps) ** 2).sum() / (((Y - Y.mean(axis=0)) / steps) ** 2).sum()
+    boot = [np.abs(np.linalg.eigvals(solve(rng.integers(0, len(U), len(U)))[1])).max() for _ in range(bootstrap)]
+    ci = (float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))) if bootstrap else (np.nan, np.nan)
+    return MapFit(scale, J, c, _multipliers(J), r2, float(r2_all), ci, len(U), falls)
+
+
+@dataclass
+class RegressionResult:
+    """The stride map fitted at each amplitude of ``fits`` about the settled section state ``x0``; ``spread``
+    between the first two fits' multipliers; the first fit's fixed point and its walked residual."""
+
+    fits: list
+    spread: float
+    x0: np.ndarray
+    residual_x0: float  # |P(x0) - x0|_inf, walked
+    fixed_point: np.ndarray
+    residual: float  # |P(x*) - x*|_inf at the first fit's fixed point, walked (nan if that stride fell)
+    coordinates: tuple[str, ...]
+    fixed_point_stop: str = ""  # "" or why the stride from the fitted fixed point did not return
+
+
+def regression_multipliers(gait: GaitResult, scales=REGRESSION_SCALES, samples: int = REGRESSION_SAMPLES,
+                           seed: int = 0, progress=None, **walker_options) -> RegressionResult:
+    """Floquet multipliers of the closed loop walking ``gait`` from least-squares fits of its stride map (see the
+    module docstring): ``samples`` strides per coordinate at each amplitude of ``scales`` (units of STEPS),
+    perturbations drawn with ``seed``. ``walker_options`` go to :class:`~.run.Walker`. Raises
+    :class:`SimulationError` if the settling walk or the stride from x0 falls."""
+    walker, log = settled_walk(gait, **walker_options)
+    P = StrideMap(walker, log.mid_stance[-1])
+    x0 = P.state(log.mid_stance[-1])
+    r0 = float(np.abs(P(x0) - x0).max())
+    rng = np.random.default_rng(seed)
+    fits = []
+    for s in scales:
+        fits.append(fit_map(P, x0, P.steps(s), samples * len(x0), rng, scale=s))
+        if progress:
+            f = fits[-1]
+            progress(f"  fit at {s:g} x STEPS: max |mu| {f.max_modulus:.3f} (95 % {f.modulus_ci[0]:.3f}-"
+                     f"{f.modulus_ci[1]:.3f}), R^2 {f.r2_all:.3f} (worst coordinate {f.r2.min():.3f}), {f.falls} falls")
+    spread = multiplier_spread(fits[0].multipliers, fits[1].multipliers) if len(fits) > 1 else float("nan")
+    f = fits[0]
+    x_star = x0 + np.linalg.solve(np.eye(len(x0)) - f.jacobian, f.intercept - x0)
+    try:
+        residual, stop = float(np.abs(P(x_star) - x_star).max()), ""
+    except SimulationError as exc:
+        residual, stop = float("nan"), str(exc)
+    return RegressionResult(fits, spread, x0, r0, x_star, residual, P.coordinates, stop)
