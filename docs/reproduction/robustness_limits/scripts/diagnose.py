@@ -50,6 +50,7 @@ VARIANTS = {
     "wheeltorque2": {"torque_scale": {"wheel": 2.0}},
     "jointtorque2": {"torque_scale": {"left_hip": 2.0, "left_knee": 2.0, "right_hip": 2.0, "right_knee": 2.0}},
     "mu1.5": {"options": SimOptions(mu=1.5)},
+    "mu3": {"options": SimOptions(mu=3.0)},
     "slip10": {"fall_slip": 0.010},
     "slip20": {"fall_slip": 0.020},
     "nofootfalls": {"foot_falls": False},
