@@ -249,3 +249,30 @@ def test_the_report_tables_the_fitted_multipliers_with_their_interval_fit_and_fa
     assert "1.000 (1.00), 1.000 (1.00)" in text and "(3 perturbed strides fell)" in text
     assert "a = 1, 4" in text and "6 strides per coordinate" in text
     assert "fell (slip) in half step 3 |" in text
+
+
+def test_per_case_floquet_records_are_resumable_and_a_fall_is_a_record(tmp_path):
+    """The Floquet runs of every case (``_per_case``, behind floquet_cases and floquet_fit_cases) write one record per
+    case and controller, a fall as its error, and a re-run computes only the cases not yet in the file."""
+    from ernie_rws.errors import SimulationError
+    from ernie_rws.simulate.robustness_report import _per_case
+
+    class _Gait:
+        class config:
+            robot, has_wheel = "wheel", True
+
+    calls = []
+
+    def compute(gait, progress=None, wheel_mode=None):
+        calls.append(wheel_mode)
+        if wheel_mode == "balance":
+            raise SimulationError("fell (slip) in half step 3")
+        return {"max_modulus": 0.5}
+
+    path = tmp_path / "f.json"
+    _per_case({"w": _Gait()}, path, "test", compute, dict, progress=lambda *_: None)
+    records = json.loads(path.read_text())
+    assert records == {"w | wheel_plan": {"max_modulus": 0.5}, "w | wheel_balance": {"error": "fell (slip) in half step 3"}}
+    _per_case({"w": _Gait(), "w2": _Gait()}, path, "test", compute, dict, progress=lambda *_: None)
+    assert len(calls) == 4 and set(json.loads(path.read_text())) == {"w | wheel_plan", "w | wheel_balance",
+                                                                     "w2 | wheel_plan", "w2 | wheel_balance"}

@@ -37,45 +37,33 @@ def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Pa
     """Floquet multipliers (``stability.floquet_multipliers``) of every case of ``gaits`` into ``out/floquet.json``."""
     from .stability import floquet_multipliers
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "floquet.json"
-    done = json.loads(path.read_text()) if path.exists() else {}
-    for case in build_cases(gaits, SweepPlan()):
-        key = TrialStore.case_key(case.label, case.controller)
-        if key in done:
-            continue
-        progress(f"Floquet: {key}")
-        try:
-            f = floquet_multipliers(case.gait, progress=progress, **case.walker_options())
-        except Exception as exc:  # a fall is a result here: recorded, not raised
-            done[key] = {"error": str(exc)}
-        else:
-            done[key] = floquet_record(f)
-        path.write_text(json.dumps(done, indent=1))
-    return path
+    return _per_case(gaits, Path(out) / "floquet.json", "Floquet", floquet_multipliers, floquet_record, progress)
 
 
 def floquet_fit_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
     """Floquet multipliers from least-squares fits of the stride map (``stability.regression_multipliers``) of every
-    case of ``gaits`` into ``out/floquet_fit.json`` (resumable per case; a fall is recorded, not raised)."""
+    case of ``gaits`` into ``out/floquet_fit.json``."""
     from .stability import regression_multipliers
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / FIT_FILE
+    return _per_case(gaits, Path(out) / FIT_FILE, "Floquet (fit)", regression_multipliers, fit_record, progress)
+
+
+def _per_case(gaits, path: Path, what: str, compute, record, progress) -> Path:
+    """``record(compute(gait, **walker options))`` of every case into the JSON file ``path``, resumable per case (a
+    case already in the file is skipped); a fall is recorded as ``{"error": ...}``, not raised."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     done = json.loads(path.read_text()) if path.exists() else {}
     for case in build_cases(gaits, SweepPlan()):
         key = TrialStore.case_key(case.label, case.controller)
         if key in done:
             continue
-        progress(f"Floquet (fit): {key}")
+        progress(f"{what}: {key}")
         try:
-            r = regression_multipliers(case.gait, progress=progress, **case.walker_options())
+            result = compute(case.gait, progress=progress, **case.walker_options())
         except Exception as exc:  # a fall is a result here: recorded, not raised
             done[key] = {"error": str(exc)}
         else:
-            done[key] = fit_record(r)
+            done[key] = record(result)
         path.write_text(json.dumps(done, indent=1))
     return path
 
