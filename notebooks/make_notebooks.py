@@ -141,7 +141,7 @@ NOTEBOOKS = {
                  "    r = regression_multipliers(gait)\n"
                  "    for fit in r.fits:\n"
                  "        print(f'fit at {fit.scale:g} x steps: max |multiplier| {fit.max_modulus:.3f} '\n"
-                 "              f'(95 % {fit.modulus_ci[0]:.3f}-{fit.modulus_ci[1]:.3f}), min R^2 {fit.r2.min():.3f}')"),
+                 "              f'(95 % {fit.modulus_ci[0]:.3f}-{fit.modulus_ci[1]:.3f}), R^2 {fit.r2_all:.3f}')"),
     ],
 }
 
