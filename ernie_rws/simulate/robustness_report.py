@@ -68,14 +68,22 @@ def _per_case(gaits, path: Path, what: str, compute, record, progress) -> Path:
     return path
 
 
+def _pairs(multipliers) -> list[list[float]]:
+    """Complex multipliers as JSON: [real, imaginary] pairs."""
+    return [[float(z.real), float(z.imag)] for z in multipliers]
+
+
+def _listed(pairs) -> str:
+    """The multipliers of modulus above 0.05, from their [real, imaginary] pairs, for a table cell."""
+    mult = [complex(a, b) for a, b in pairs]
+    return ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
+
+
 def fit_record(r) -> dict:
     """A ``stability.RegressionResult`` as the JSON record of ``floquet_fit.json``."""
     from .stability import BOOTSTRAP
 
-    def z(m):
-        return [[float(a.real), float(a.imag)] for a in m]
-
-    return {"fits": [{"scale": f.scale, "multipliers": z(f.multipliers), "max_modulus": f.max_modulus,
+    return {"fits": [{"scale": f.scale, "multipliers": _pairs(f.multipliers), "max_modulus": f.max_modulus,
                       "modulus_ci": list(f.modulus_ci), "r2": list(map(float, f.r2)), "r2_all": f.r2_all, "samples": f.samples,
                       "falls": f.falls} for f in r.fits],
             "spread": r.spread, "residual_x0": r.residual_x0, "residual": r.residual,
@@ -86,8 +94,7 @@ def floquet_record(f) -> dict:
     """A ``stability.FloquetResult`` as the JSON record of ``floquet.json``."""
     from .stability import NEWTON_TOL, STEP_RATIO
 
-    return {"multipliers": [[z.real, z.imag] for z in f.multipliers],
-            "multipliers_fine": [[z.real, z.imag] for z in f.multipliers_fine],
+    return {"multipliers": _pairs(f.multipliers), "multipliers_fine": _pairs(f.multipliers_fine),
             "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
             "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL, "converged": f.converged,
             "newton_stop": f.newton_stop,
@@ -243,8 +250,7 @@ def _floquet_section(out: Path) -> list[str]:
         if "error" in f:
             L.append(f"| {key} | n/a | n/a | n/a | n/a | {f['error']} |")
             continue
-        mult = [complex(a, b) for a, b in f["multipliers"]]
-        big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
+        big = _listed(f["multipliers"])
         stop = f" (Newton: {f['newton_stop']})" if f.get("newton_stop") and f["newton_stop"] != "converged" else ""
         L.append(f"| {key} | {f['max_modulus']:.3f} | {f['max_modulus_fine']:.3f} | {f['spread']:.3f} | {f['residual']:.1e}{stop} | {big} |")
     _plot_floquet(fl, out / FLOQUET_FIGURE)
@@ -264,8 +270,8 @@ def _floquet_fit_section(out: Path) -> list[str]:
          ("The stride map fitted by least squares, P(x0 + d) = c + J d, over random perturbations d uniform in "
           "+-a h (h the steps above; a = " + ", ".join(f"{a:g}" for a in scales) + "; "
           f"{(first['fits'][0]['samples'] + first['fits'][0]['falls']) // max(len(first['coordinates']), 1)} strides per coordinate and amplitude) about the "
-          "section state after 8 strides, x0 (`stability.regression_multipliers`). Where P jumps at the impacts the jumps "
-          "are noise to the fit, not a quotient. The multipliers are J's eigenvalues; the interval is the bootstrap 95 % "
+          "section state after 8 strides, x0 (`stability.regression_multipliers`). Where P jumps, the jumps are scatter "
+          "about the fitted plane, not a quotient of the step. The multipliers are J's eigenvalues; the interval is the bootstrap 95 % "
           "interval of the largest modulus; R^2 is of all coordinates in units of their steps (in brackets the worst "
           "coordinate's: one the section barely moves has a small response and a low R^2 of its own); spread as above, between the two amplitudes; "
           "the residuals |P(x) - x| (inf-norm) are walked at x0 and at the first fit's fixed point x0 + (I - J)^-1 (c - x0)."), "",
@@ -280,9 +286,8 @@ def _floquet_fit_section(out: Path) -> list[str]:
             continue
         mods = " | ".join(f"{g['max_modulus']:.3f} ({g['modulus_ci'][0]:.3f}-{g['modulus_ci'][1]:.3f})" for g in f["fits"])
         r2 = ", ".join(f"{g['r2_all']:.3f} ({min(g['r2']):.2f})" for g in f["fits"])
-        mult = [complex(a, b) for a, b in f["fits"][0]["multipliers"]]
-        big = ", ".join(f"{z.real:.3f}{z.imag:+.3f}i" if abs(z.imag) > 1e-6 else f"{z.real:.3f}" for z in mult if abs(z) > 0.05)
-        star = f"{f['residual']:.1e}" if f["residual"] == f["residual"] else f"n/a ({f['fixed_point_stop']})"
+        big = _listed(f["fits"][0]["multipliers"])
+        star = f"n/a ({f['fixed_point_stop']})" if math.isnan(f["residual"]) else f"{f['residual']:.1e}"
         falls = sum(g["falls"] for g in f["fits"])
         fell = f" ({falls} perturbed strides fell)" if falls else ""
         L.append(f"| {name} | {mods} | {f['spread']:.3f} | {r2} | {f['residual_x0']:.1e}, {star} | {big}{fell} |")

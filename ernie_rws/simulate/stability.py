@@ -42,8 +42,8 @@ gait studies do with measured strides: P(x0 + d) = c + J d by least squares over
 ``REGRESSION_SCALES`` times ``STEPS`` (``REGRESSION_SAMPLES`` strides per coordinate and amplitude) about the
 settled section state x0. For a smooth map J tends to dP/dx as the amplitude shrinks; where P jumps, the jumps
 enter as noise that the fit averages out rather than divides by the step. The result gives J's eigenvalues at
-each amplitude and their spread, each fit's R^2 per coordinate, a bootstrap interval of the largest modulus, and
-the fitted fixed point x0 + (I - J)^-1 (c - x0) with its residual |P(x*) - x*| walked.
+each amplitude and their spread, each fit's R^2 (of all coordinates and of each), a bootstrap interval of the
+largest modulus, and the fitted fixed point x0 + (I - J)^-1 (c - x0) with its residual |P(x*) - x*| walked.
 """
 
 from __future__ import annotations
