@@ -337,7 +337,8 @@ def build_deduplicated(tr: Transcription) -> Deduplicated:
         elif grp.name == "complementarity_slip":  # (slip - eps, -slip - eps), four rows per waypoint each
             drop += [*range(grp.start, grp.start + 4), *range(grp.start + n // 2, grp.start + n // 2 + 4)]
     rows = np.setdiff1d(np.arange(tr.lbg.size), drop)
-    return Deduplicated({**tr.nlp, "g": tr.nlp["g"][rows.tolist()]}, tr.lbx, tr.ubx, tr.lbg[rows], tr.ubg[rows])
+    nlp = {k: tr.nlp[k] for k in ("x", "p", "f")}  # not the full NLP's derivative functions
+    return Deduplicated({**nlp, "g": tr.nlp["g"][rows.tolist()]}, tr.lbx, tr.ubx, tr.lbg[rows], tr.ubg[rows])
 
 
 # -- measuring ------------------------------------------------------------------------------

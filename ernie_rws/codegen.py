@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import atexit
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -71,8 +72,28 @@ def enabled() -> bool:
 
 
 def nlp_function(nlp: dict) -> ca.Function:
-    """The NLP as one function (x, p) -> (f, g): what is serialized, hashed and compiled."""
+    """The NLP as one function (x, p) -> (f, g)."""
     return ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
+
+
+DERIVATIVES = ("grad_f", "jac_g", "hess_lag")  # nlpsol's options for the NLP's own derivative functions
+LIBRARY_FUNCTIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")
+
+
+def nlp_functions(nlp: dict | ca.Function) -> dict[str, ca.Function]:
+    """What is serialized, hashed and compiled: the NLP function (``nlp``) and, where the NLP dict
+    carries them (``nlp["derivatives"]``, :mod:`~ernie_rws.transcription.assembly`), its derivative
+    functions, which ``casadi.nlpsol`` then takes instead of differentiating the NLP itself."""
+    if isinstance(nlp, ca.Function):
+        return {"nlp": nlp}
+    if "nlp" in nlp and isinstance(nlp["nlp"], ca.Function):
+        return dict(nlp)
+    return {"nlp": nlp_function(nlp), **{k: nlp["derivatives"][k] for k in DERIVATIVES if k in nlp.get("derivatives", {})}}
+
+
+def derivative_options(nlp: dict | ca.Function) -> dict[str, ca.Function]:
+    """The nlpsol options that hand IPOPT the NLP's own derivative functions (none for a bare NLP)."""
+    return {k: F for k, F in nlp_functions(nlp).items() if k != "nlp"}
 
 
 def wait_for_compiler() -> bool:
@@ -82,9 +103,8 @@ def wait_for_compiler() -> bool:
 
 
 def library_key(nlp: dict | ca.Function) -> str:
-    """Hash of the NLP (serialized), the CasADi version and the compiler flags."""
-    F = nlp if isinstance(nlp, ca.Function) else nlp_function(nlp)
-    text = F.serialize() + "|" + ca.__version__ + "|" + " ".join(CFLAGS)
+    """Hash of the NLP and its derivative functions (serialized), the CasADi version and the compiler flags."""
+    text = "|".join(F.serialize() for F in nlp_functions(nlp).values()) + "|" + ca.__version__ + "|" + " ".join(CFLAGS)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -98,11 +118,26 @@ def cached_library(nlp: dict | ca.Function) -> str | None:
     return str(path) if path.exists() else None
 
 
+def generate_source(nlp: dict | ca.Function, folder: Path, name: str = "nlp.c") -> Path:
+    """Write the C of ``nlp``'s library into ``folder``: the NLP function and what ``casadi.nlpsol`` loads
+    from a library (:data:`LIBRARY_FUNCTIONS`), the derivatives the NLP carries or else nlpsol's own."""
+    functions = nlp_functions(nlp)
+    solver = ca.nlpsol("nlp", "ipopt", functions["nlp"],
+                       {"print_time": False, "ipopt.print_level": 0, **derivative_options(functions)})
+    gen = ca.CodeGenerator(name, {"with_header": False})
+    gen.add(functions["nlp"])
+    for fn in LIBRARY_FUNCTIONS:
+        gen.add(solver.get_function(fn))
+    gen.generate(str(folder) + os.sep)
+    return Path(folder) / name
+
+
 def compiled_library(nlp: dict | ca.Function) -> str:
-    """Path of the compiled library of ``nlp`` (a dict with ``x``, ``p``, ``f``, ``g``, or the function
-    of :func:`nlp_function`), generated and compiled here if the cache does not hold it."""
-    F = nlp if isinstance(nlp, ca.Function) else nlp_function(nlp)
-    key = library_key(F)
+    """Path of the compiled library of ``nlp`` (a dict with ``x``, ``p``, ``f``, ``g`` and optionally
+    ``derivatives``, or the functions of :func:`nlp_functions`), generated and compiled here if the cache
+    does not hold it."""
+    functions = nlp_functions(nlp)
+    key = library_key(functions)
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     path = library_path(key)
@@ -115,15 +150,9 @@ def compiled_library(nlp: dict | ca.Function) -> str:
         if cc is None:
             raise CompileError("no C compiler found (CC, cc, gcc, clang)")
         with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
-            solver = ca.nlpsol("nlp", "ipopt", F, {"print_time": False, "ipopt.print_level": 0})
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)  # generate_dependencies writes into the working directory
-                solver.generate_dependencies("nlp.c")
-            finally:
-                os.chdir(cwd)
+            source = generate_source(functions, Path(tmp))
             out = Path(tmp) / "nlp.so"
-            proc = subprocess.run([cc, *CFLAGS, str(Path(tmp) / "nlp.c"), "-o", str(out), "-lm"],
+            proc = subprocess.run([cc, *CFLAGS, str(source), "-o", str(out), "-lm"],
                                   capture_output=True, text=True, check=False)
             if proc.returncode != 0:
                 raise CompileError(f"{cc} failed on the generated NLP code:\n{proc.stderr[-2000:]}")
@@ -133,17 +162,17 @@ def compiled_library(nlp: dict | ca.Function) -> str:
 
 def compile_in_background(nlp: dict | ca.Function) -> subprocess.Popen:
     """Compile the library of ``nlp`` in a separate process (``python -m ernie_rws.codegen FILE``), so that
-    the caller can solve on the virtual machine meanwhile; the NLP travels serialized. The child exits
+    the caller can solve on the virtual machine meanwhile; the NLP's functions travel serialized. The child exits
     when its parent dies (:func:`~ernie_rws.processes.die_with_parent`); a half-built library never
     reaches the cache (atomic rename)."""
-    F = nlp if isinstance(nlp, ca.Function) else nlp_function(nlp)
+    functions = nlp_functions(nlp)
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=folder, prefix=".nlp-", suffix=".casadi")
+    fd, name = tempfile.mkstemp(dir=folder, prefix=".nlp-", suffix=".json")
     with os.fdopen(fd, "w") as fh:
-        fh.write(F.serialize())
+        json.dump({k: F.serialize() for k, F in functions.items()}, fh)
     env = {**os.environ, "ERNIE_RWS_CACHE": str(folder), "ERNIE_RWS_PARENT": str(os.getpid())}
-    with open(folder / f"nlp_{library_key(F)}.log", "w") as log:  # the compiler's complaints, if any
+    with open(folder / f"nlp_{library_key(functions)}.log", "w") as log:  # the compiler's complaints, if any
         proc = subprocess.Popen([sys.executable, "-m", "ernie_rws.codegen", name], env=env,
                                 stdout=subprocess.DEVNULL, stderr=log)
     _BACKGROUND.append(proc)  # kept (and reaped) here, never garbage-collected while running
@@ -164,13 +193,13 @@ def finish_background() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Compile the serialized NLP function in the file ``argv[0]`` into the cache, then delete the file."""
+    """Compile the serialized NLP functions in the file ``argv[0]`` into the cache, then delete the file."""
     path = Path((sys.argv[1:] if argv is None else argv)[0])
     if "ERNIE_RWS_PARENT" in os.environ:
         die_with_parent(int(os.environ["ERNIE_RWS_PARENT"]))
     try:
-        F = ca.Function.deserialize(path.read_text())
-        print(compiled_library(F))
+        functions = {k: ca.Function.deserialize(text) for k, text in json.loads(path.read_text()).items()}
+        print(compiled_library(functions))
     finally:
         path.unlink(missing_ok=True)
     return 0

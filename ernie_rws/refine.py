@@ -59,6 +59,8 @@ class HybridSolver:
         if feasible not in self._solvers:
             opts = _ipopt_options(self.config, **(FEASIBLE_OPTIONS if feasible else REFINE_OPTIONS))
             source = self.library if self.library is not None else codegen.nlp_function(self.transcription.nlp)
+            if self.library is None:
+                opts.update(codegen.derivative_options(self.transcription.nlp))
             self._solvers[feasible] = ca.nlpsol("ernie_hybrid", "ipopt", source, opts)
         return self._solvers[feasible]
 

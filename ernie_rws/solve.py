@@ -146,9 +146,11 @@ class GaitSolver:
             if self.library is not None:
                 solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self.library, opts)
             else:
-                opts.update(self._shared)  # the MX graph itself (not expanded): the compiled library's iterates
+                if not self._shared:  # the NLP's assembled derivative functions (the compiled library's)
+                    self._shared.update(codegen.derivative_options(self.transcription.nlp))
+                opts.update(self._shared)  # the MX graphs themselves (not expanded): the compiled library's iterates
                 solver = ca.nlpsol(f"ernie_{kind}", "ipopt", codegen.nlp_function(self.transcription.nlp), opts)
-                if not self._shared:  # share the first instance's derivative functions with the others
+                if not self._shared:  # an NLP without them: share the first instance's derivative functions with the others
                     self._shared.update({opt: solver.get_function(name) for opt, name in (
                         ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
             self._solvers[kind] = solver

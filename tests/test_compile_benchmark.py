@@ -1,5 +1,5 @@
-"""benchmarks/compile.py's ``inner`` variant (only the per-waypoint SX functions compiled, loaded as
-CasADi externals) evaluates the same NLP as the SX functions on the virtual machine."""
+"""benchmarks/compile.py's two derivative paths: the libraries of the assembled derivatives (the
+package's) and of nlpsol's AD of the whole MX graph hold what IPOPT loads and give the same values."""
 
 from __future__ import annotations
 
@@ -20,34 +20,29 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import compile as bench  # noqa: E402
 
 
-@pytest.mark.slow  # a benchmark's variant, not the package's path: 28 s (a compile), kept out of the fast tier
+@pytest.mark.slow  # the AD library alone takes about 30 s of one core to compile; the assembled one is in the
+# fast tier through tests/test_solver.py (compiled and VM iterates alike)
 @pytest.mark.skipif(codegen.compiler() is None, reason="needs a C compiler")
-def test_inner_library_gives_the_vm_values_and_derivatives(tmp_path):
-    cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=5)
-    row = bench.inner_library(cfg, tmp_path, "-O0")
+def test_both_libraries_load_in_ipopt_and_agree(tmp_path):
+    cfg = ProblemConfig(robot="wheel", added_mass=10.0, speed=0.18, N=4)
     robot = model_of(cfg)
-    vm = problem.build_transcription(cfg, robot, build_dynamics(robot, None))
-    with bench.externals(row["library"]):
-        ext = problem.build_transcription(cfg, robot, build_dynamics(robot, None))
+    tr = problem.build_transcription(cfg, robot, build_dynamics(robot, None))
+    assert "derivatives" not in bench.bare(tr.nlp) and set(bench.bare(tr.nlp)) == {"x", "p", "f", "g"}
     rng = np.random.default_rng(0)
-    x = rng.uniform(0.2, 0.8, vm.nlp["x"].shape[0])
-    p = vm.parameters(1e-3)
-    lam = rng.standard_normal(vm.nlp["g"].shape[0])
-    values = []
-    for tr in (vm, ext):
-        X, P, f, g = tr.nlp["x"], tr.nlp["p"], tr.nlp["f"], tr.nlp["g"]
-        lagrangian = f + ca.dot(ca.DM(lam), g)
-        F = ca.Function("check", [X, P], [f, g, ca.jacobian(g, X), ca.hessian(lagrangian, X)[0]])
-        values.append([np.asarray(ca.densify(v)) for v in F(x, p)])
-    for a, b in zip(*values):
-        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(a)))
-    assert any(np.max(np.abs(v)) > 0 for v in values[0][2:])  # the derivatives are not trivially zero
-
-
-def test_externals_restores_the_sx_functions(tmp_path):
-    before = {name: getattr(problem, name) for name in bench.INNER}
-    with pytest.raises(RuntimeError), bench.externals(str(tmp_path / "missing.so")):
-        cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=5)
-        robot = model_of(cfg)
-        problem.build_transcription(cfg, robot, build_dynamics(robot, None))
-    assert {name: getattr(problem, name) for name in bench.INNER} == before
+    x = np.clip(rng.uniform(-1.0, 1.0, tr.lbx.shape[0]), tr.lbx, tr.ubx)
+    p, lam = tr.parameters(1e-2), rng.standard_normal(tr.lbg.shape[0])
+    values = {}
+    for path, nlp in (("assembled", tr.nlp), ("AD", bench.bare(tr.nlp))):
+        folder = tmp_path / path
+        folder.mkdir()
+        source = codegen.generate_source(nlp, folder)
+        lib = folder / "nlp.so"
+        bench._compile_seconds(codegen.compiler(), source, ("-O0", "-fPIC", "-shared"), lib)
+        solver = ca.nlpsol(path, "ipopt", str(lib), {"print_time": False, "ipopt.print_level": 0})
+        values[path] = [np.asarray(ca.densify(v)) for v in (
+            *solver.get_function("nlp_jac_g")(x, p), solver.get_function("nlp_hess_l")(x, p, 0.5, lam),
+            *solver.get_function("nlp_grad_f")(x, p))]
+    for a, b in zip(values["assembled"], values["AD"]):
+        assert a.shape == b.shape
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b)))
+    assert np.max(np.abs(values["assembled"][1])) > 0.0

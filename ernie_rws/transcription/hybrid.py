@@ -48,6 +48,7 @@ from ..dynamics.functions import build_mass_dynamics
 from ..errors import ConfigError
 from ..model import GRAVITY, LEG_LENGTH, ErnieModel
 from . import constraints as C
+from .assembly import Assembly
 from .energy import WHEEL_JOINT_NAME, motor_constants, motor_reductions, split_power
 from .problem import DERIVATIVE_OPTIONS, H_SCALE, LAM_SCALE, NLP, OBJECTIVE_SCALE, PARAMETERS, SLACK_SCALE, U_SCALE, stack_groups
 
@@ -286,27 +287,30 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     v_plus = X[n * L.block : n * L.block + L.nv]
     impulse = IMPULSE_SCALE * X[n * L.block + L.nv : n * L.block + L.nv + 2]
     h = H_SCALE * X[-1]
-    Pt = point_function(config, robot, dyn, L).map(n)(w=W, c=p[3:])
+    asm = Assembly(X, p)  # the maps, and the chain rule through them for the NLP's derivatives
+    Pt = asm.map(point_function(config, robot, dyn, L), n, w=W, c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
-    g, groups, lbg, ubg = stack_groups(_phase(config, L, W, h, Pt) + _impact(config, robot, dyn, L, W, v_plus, impulse, p)
+    g, groups, lbg, ubg = stack_groups(_phase(config, L, W, h, Pt, asm) + _impact(config, robot, dyn, L, W, v_plus, impulse, p, asm)
                                        + _progress(config, d_s, N * h, p))
     E = h / 6.0 * ca.mtimes(Pt["power"], ca.DM(simpson_weights(N, config.mesh_grading)))  # Simpson's rule [J]
     mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
     cet = E / (mass * GRAVITY * d_s)
-    functions = {"g": ca.Function("g", [X, p], [g]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet]),
-                 "energy": ca.Function("energy", [X, p], [E])}
+    f = OBJECTIVE_SCALE * cet
+    nlp = {**asm.nlp(f, g), "derivatives": asm.derivatives(f, g)}
+    g_real, cet_real, E_real = asm.real(g, cet, E)
+    functions = {"g": ca.Function("g", [X, p], [g_real]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet_real]),
+                 "energy": ca.Function("energy", [X, p], [E_real])}
     lbx, ubx = _bounds(config, robot, L)
-    return HybridTranscription(config, robot, dyn, _mode(config), L, {"x": X, "p": p, "f": OBJECTIVE_SCALE * cet, "g": g},
-                               lbx, ubx, lbg, ubg, groups, functions)
+    return HybridTranscription(config, robot, dyn, _mode(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)
 
 
-def _phase(config: ProblemConfig, L: HybridLayout, W, h, Pt) -> list:
+def _phase(config: ProblemConfig, L: HybridLayout, W, h, Pt, asm: Assembly) -> list:
     """The single-support phase: collocation, pinned-stance dynamics, contact force (6)-(7), swing
     clearance (11) and touchdown, Table I's limb angles, the energy split."""
     N = config.N
     fractions, times = mesh(N, config.mesh_grading)
-    defects = interval_function(L).map(N)(w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h * ca.DM(fractions).T)["defect"]
+    defects = asm.map(interval_function(L), N, w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h * ca.DM(fractions).T)["defect"]
     clearance = C.clearance(times, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(2 * N + 1)
     parts = [
         ("collocation", defects, 0.0, 0.0),
@@ -322,10 +326,11 @@ def _phase(config: ProblemConfig, L: HybridLayout, W, h, Pt) -> list:
     return parts + ([("energy_split", Pt["slack"], 0.0, np.inf)] if L.ns else [])
 
 
-def _impact(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: HybridLayout, W, v_plus, impulse, p) -> list:
+def _impact(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: HybridLayout, W, v_plus, impulse, p, asm: Assembly) -> list:
     """The rigid, perfectly plastic touchdown, then the leg swap into periodicity (but x_h and the wheel angle)."""
     q_end, v_end = W[L.q, -1], W[L.v, -1]
-    imp = impact_function(config, robot, dyn)(q=q_end, v_minus=v_end, v_plus=v_plus, Lambda=impulse, m=p[PARAMETERS.index("added_mass")])
+    imp = asm.map(impact_function(config, robot, dyn), 1, q=q_end, v_minus=v_end, v_plus=v_plus, Lambda=impulse,
+                  m=p[PARAMETERS.index("added_mass")])
     P = robot.swap_legs()
     skip = {robot.index("x_h")} | ({robot.index("wheel")} if robot.has_wheel else set())
     keep = [j for j in range(L.nv) if j not in skip]

@@ -29,6 +29,7 @@ from ..dynamics import Dynamics
 from ..dynamics.functions import build_mass_dynamics
 from ..model import GRAVITY, LEG_LENGTH, ErnieModel
 from . import constraints as C
+from .assembly import Assembly
 from .energy import WHEEL_JOINT_NAME, eta_blend, motor_constants, motor_rates, motor_reductions
 
 # variable scales: physical = scale * decision variable
@@ -281,6 +282,14 @@ def interval_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L
                        list(out.keys()), DERIVATIVE_OPTIONS)
 
 
+def slip_of_blocks(dyn: Dynamics, L: Layout) -> ca.Function:
+    """:func:`slip_function` of a waypoint's block w and its predecessor's configuration q_prev, the
+    feet computed here (what the NLP maps: its inputs are then affine in the decision vector)."""
+    q_prev, w, h = ca.SX.sym("q_prev", L.nv), ca.SX.sym("w", L.block), ca.SX.sym("h")
+    out = slip_function(L)(dyn.foot_position(q_prev), dyn.foot_position(w[L.q]), w, h)
+    return ca.Function("slip", [q_prev, w, h], [out], ["q_prev", "w", "h"], ["slip"], DERIVATIVE_OPTIONS)
+
+
 def slip_function(L: Layout) -> ca.Function:
     """eq. (10)'s products at one waypoint: each foot's displacement rate times its normal force."""
     feet_prev, feet, w, h = ca.SX.sym("feet_prev", 4), ca.SX.sym("feet", 4), ca.SX.sym("w", L.block), ca.SX.sym("h")
@@ -407,14 +416,14 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     p = ca.MX.sym("p", len(PARAMETERS))
     W = ca.reshape(X[:-1], L.block, N)
     h = H_SCALE * X[-1]
-    P = waypoint_function(config, robot, dyn, L).map(N)(w=W, mu=p[PARAMETERS.index("mu")])
-    Iv = interval_function(config, robot, dyn, L).map(N - 1)(w_prev=W[:, :-1], w=W[:, 1:], h=h, delta=p[2], c=p[3:])
+    asm = Assembly(X, p)  # the maps, and the chain rule through them for the NLP's derivatives
+    P = asm.map(waypoint_function(config, robot, dyn, L), N, w=W, mu=p[PARAMETERS.index("mu")])
+    Iv = asm.map(interval_function(config, robot, dyn, L), N - 1, w_prev=W[:, :-1], w=W[:, 1:], h=h, delta=p[2], c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
-    # predecessor of waypoint 1: waypoint N-1 through the leg swap, shifted back by d_s
-    pp = P["feet"][:, N - 2]
-    feet_prev = ca.horzcat(ca.vertcat(pp[2] - d_s, pp[3], pp[0] - d_s, pp[1]), P["feet"][:, :-1])
-    slip = slip_function(L).map(N)(feet_prev, P["feet"], W, h)
+    # predecessor of waypoint 1: waypoint N-1 through the leg swap, shifted back by d_s (its feet swap)
+    q_before = ca.DM(robot.swap_legs()) @ W[L.q, N - 2] - d_s * ca.DM(np.eye(L.nv)[:, ix])
+    slip = asm.map(slip_of_blocks(dyn, L), N, q_prev=ca.horzcat(q_before, W[L.q, :-1]), w=W, h=h)["slip"]
     grid = _Grid(config, robot, L, W, h, p[0], p[1], P, Iv, slip, d_s)
 
     parts = [part for builder in GROUPS for part in builder(grid)]
@@ -424,11 +433,13 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
     cet = E / (mass * GRAVITY * d_s)
     residual = ca.vertcat(ca.vec(P["comp_height"]), ca.vec(P["comp_knee"]), ca.fabs(ca.vec(slip)))
+    f = OBJECTIVE_SCALE * cet
+    nlp = {**asm.nlp(f, g), "derivatives": asm.derivatives(f, g)}
+    g_real, cet_real, residual_real = asm.real(g, cet, ca.mmax(residual))
     functions = {
-        "g": ca.Function("g", [X, p], [g]),
-        "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet]),
-        "complementarity": ca.Function("complementarity", [X, p], [ca.mmax(residual)]),
+        "g": ca.Function("g", [X, p], [g_real]),
+        "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet_real]),
+        "complementarity": ca.Function("complementarity", [X, p], [residual_real]),
     }
     lbx, ubx = _bounds(config, robot, L)
-    return Transcription(config, robot, dyn, mode_of(config), L, {"x": X, "p": p, "f": OBJECTIVE_SCALE * cet, "g": g},
-                         lbx, ubx, lbg, ubg, groups, functions)
+    return Transcription(config, robot, dyn, mode_of(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)
