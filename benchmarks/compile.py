@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def fmt(row, col):
         value = row.get(col, "")
-        return f"{value:.5f}" if col.startswith("c_et") and isinstance(value, float) else f"{value:.2f}" if isinstance(value, float) else value
+        return f"{value:.7f}" if col.startswith("c_et") and isinstance(value, float) else f"{value:.2f}" if isinstance(value, float) else value
 
     print(markdown_table(cols, [[fmt(r, c) for c in cols] for r in rows]))
     return 0

@@ -5,7 +5,7 @@ constraints, their gradient and Jacobian, the Hessian of the Lagrangian) for ``c
 "ipopt", path)``. The library is generated and compiled on first use and cached under
 ``ERNIE_RWS_CACHE`` (default ``$XDG_CACHE_HOME/ernie-rws``, else ``~/.cache/ernie-rws``), keyed by a
 hash of the serialized NLP (so any change of the formulation, the robot or the configuration gives
-another library), the CasADi version and the compiler flags; every process (sweep workers included)
+another library), the code that assembles its derivatives, the CasADi version and the compiler flags; every process (sweep workers included)
 loads it from there. A lock file keeps two processes from compiling the same library at once.
 
 A solver whose library is not cached yet compiles it in a background process
@@ -102,9 +102,19 @@ def wait_for_compiler() -> bool:
     return os.environ.get("ERNIE_RWS_COMPILE", "1") == "wait"
 
 
+# the assembled derivative functions follow from the NLP's graph (its mapped functions, their inputs, the
+# glue) by the code of transcription/assembly.py: a library's key holds that code's hash, not their
+# serialization (10-20 MB of text for N = 60, 0.3 s of a one-off solve)
+_ASSEMBLY = Path(__file__).resolve().parent / "transcription" / "assembly.py"
+
+
 def library_key(nlp: dict | ca.Function) -> str:
-    """Hash of the NLP and its derivative functions (serialized), the CasADi version and the compiler flags."""
-    text = "|".join(F.serialize() for F in nlp_functions(nlp).values()) + "|" + ca.__version__ + "|" + " ".join(CFLAGS)
+    """Hash of the NLP (serialized), of the code that assembles its derivatives (if it carries them),
+    the CasADi version and the compiler flags."""
+    functions = nlp_functions(nlp)
+    text = functions["nlp"].serialize() + "|" + ca.__version__ + "|" + " ".join(CFLAGS)
+    if len(functions) > 1:
+        text += "|assembled " + ",".join(sorted(functions)) + " " + hashlib.sha256(_ASSEMBLY.read_bytes()).hexdigest()
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 

@@ -107,3 +107,18 @@ def test_assembly_of_a_small_nlp_matches_its_hand_derivatives():
     H[0, :] += 0.5 * pv * c
     H[:, 0] += 0.5 * pv * c
     assert np.allclose(_dense(D["hess_lag"](xv, pv, 0.5, lam)), np.triu(H), atol=1e-14)
+
+
+def test_the_library_key_tells_assembled_from_bare_and_one_structure_from_another():
+    from ernie_rws import codegen
+
+    keys = []
+    for robot_kind in ("point-mass", "point-mass", "wheel"):
+        cfg = ProblemConfig(robot=robot_kind, added_mass=10.0, speed=0.18, N=5)
+        robot = model_of(cfg)
+        tr = problem.build_transcription(cfg, robot, build_dynamics(robot, None))
+        keys.append(codegen.library_key(tr.nlp))
+    assert keys[0] == keys[1] != keys[2]  # rebuilt: the same library; another structure: another
+    bare = {k: tr.nlp[k] for k in ("x", "p", "f", "g")}
+    assert codegen.library_key(bare) != keys[2]  # nlpsol's own derivatives: another library
+    assert set(codegen.derivative_options(tr.nlp)) == {"grad_f", "jac_g", "hess_lag"} and not codegen.derivative_options(bare)
