@@ -12,8 +12,11 @@ A solver whose library is not cached yet compiles it in a background process
 (:func:`compile_in_background`) and evaluates the same functions on CasADi's virtual machine until it
 is there (``ERNIE_RWS_COMPILE=wait`` waits instead). Where no C compiler is found (``CC``, else
 ``cc``/``gcc``/``clang``), or with ``ERNIE_RWS_COMPILE=0``, the virtual machine is used throughout (one
-line on stderr says so). Both give the same iterates; on the virtual machine the NLP functions are 1.9-2.6 times
-slower and a cold solve 1.2-2.6 times (`benchmarks/compile.py`, N = 60, 2026-12-20).
+line on stderr says so). Both give the same iterates; on the virtual machine the NLP functions are 4.8-8.1 times
+slower and a cold solve 1.4-2.6 times (`benchmarks/compile.py`, N = 60, 2026-12-24).
+
+The library holds the NLP, its objective and constraints, and the derivatives the NLP carries
+(:mod:`~ernie_rws.transcription.assembly`; an NLP without them gets nlpsol's own), :func:`generate_source`.
 """
 
 from __future__ import annotations
