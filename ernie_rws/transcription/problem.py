@@ -7,9 +7,10 @@ torques in 0.3 N m, forces in 100 N, h in 10 ms). The NLP's parameters are the c
 relaxation eps, the fixed normalized speed or step length, and the eta-blend width, so one built
 NLP serves a whole homotopy and a whole sweep along speed or step length.
 
-The NLP is a CasADi MX graph over two small SX functions, one of a waypoint and one of an interval,
-mapped over the grid: its derivatives and its generated C code stay the size of one waypoint
-(:mod:`ernie_rws.codegen`). Each constraint group has its own builder below, in the
+The NLP is a CasADi MX graph over small SX functions (of a waypoint, of an interval, of a waypoint's
+slip), mapped over the grid; its Jacobian and Hessian are assembled from theirs
+(:mod:`~ernie_rws.transcription.assembly`), so its derivatives and its generated C code stay the size of
+one waypoint (:mod:`ernie_rws.codegen`). Each constraint group has its own builder below, in the
 order of the constraint vector.
 
 Leg 1 (the stance leg of the half step) is the left leg. Waypoint 1 is just after the transfer of
@@ -40,9 +41,10 @@ S_SCALE = 1.0  # [W] energy-split slack
 MOMENTUM_SCALE = 1.0 / 0.015  # eq. (4) is in N m s; divide by a typical h to get N m
 SLACK_SCALE = 0.1  # the split's constraint s - u w >= 0 in units of 10 W
 OBJECTIVE_SCALE = 10.0  # c_et is of order 0.1
-# the per-waypoint functions' derivatives: reverse mode only, and forward-over-reverse off for the
-# Hessian, so CasADi takes their Jacobians by reverse sweeps; measured (benchmarks/compile.py): the
-# generated C of the wheel's N = 60 NLP shrinks from 14.6 MB to 10.8 MB and compiles 2.3x faster
+# the per-waypoint functions' derivatives where CasADi differentiates the MX graph itself (nlpsol's
+# nlp_grad, for the parameters' multipliers; benchmarks/compile.py's AD path): reverse mode only, and
+# forward-over-reverse off for the Hessian; measured when the package took all its derivatives so: the
+# generated C of the wheel's N = 60 NLP shrank from 14.6 MB to 10.8 MB and compiled 2.3x faster
 DERIVATIVE_OPTIONS = {"enable_forward": False, "reverse_options": {"enable_forward": False}}
 # the NLP's parameter vector: the homotopy's and the sweep's values, then configuration constants kept
 # out of the compiled code so that one library serves every mass, friction and motor of a structure
