@@ -52,8 +52,11 @@ class _Term:
 class Assembly:
     """Mapped SX functions of an NLP and the chain rule through them (see the module's docstring)."""
 
-    def __init__(self, x: ca.MX, p: ca.MX):
+    def __init__(self, x: ca.MX, p: ca.MX, options: dict | None = None):
+        """``options``: of the mapped functions, for where CasADi differentiates the NLP's graph itself
+        (nlpsol's ``nlp_grad``, an NLP built on this one such as the elastic problem)."""
         self.x, self.p = x, p
+        self.options = dict(options or {})
         self.terms: list[_Term] = []
 
     # -- building ----------------------------------------------------------------------------
@@ -80,7 +83,7 @@ class Assembly:
         z = ca.SX.sym("z", Z.shape[0])
         args = ca.vertsplit(z, np.cumsum([0] + [F.size1_in(i) for i in range(F.n_in())]).tolist())
         outs = F.call(args)
-        flat = ca.Function(F.name(), [z], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])])
+        flat = ca.Function(F.name(), [z], [ca.vertcat(*[ca.vec(ca.densify(o)) for o in outs])], self.options)
         y = ca.MX.sym(f"y_{F.name()}_{len(self.terms)}", flat.size1_out(0) * M)
         term = _Term(flat, M, Z, self._affine(F.name(), Z), y, ca.vec(flat.map(M)(Z)))
         self.terms.append(term)

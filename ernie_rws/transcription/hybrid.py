@@ -287,7 +287,7 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     v_plus = X[n * L.block : n * L.block + L.nv]
     impulse = IMPULSE_SCALE * X[n * L.block + L.nv : n * L.block + L.nv + 2]
     h = H_SCALE * X[-1]
-    asm = Assembly(X, p)  # the maps, and the chain rule through them for the NLP's derivatives
+    asm = Assembly(X, p, DERIVATIVE_OPTIONS)  # the maps, and the chain rule through them for the NLP's derivatives
     Pt = asm.map(point_function(config, robot, dyn, L), n, w=W, c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]

@@ -418,7 +418,7 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     p = ca.MX.sym("p", len(PARAMETERS))
     W = ca.reshape(X[:-1], L.block, N)
     h = H_SCALE * X[-1]
-    asm = Assembly(X, p)  # the maps, and the chain rule through them for the NLP's derivatives
+    asm = Assembly(X, p, DERIVATIVE_OPTIONS)  # the maps, and the chain rule through them for the NLP's derivatives
     P = asm.map(waypoint_function(config, robot, dyn, L), N, w=W, mu=p[PARAMETERS.index("mu")])
     Iv = asm.map(interval_function(config, robot, dyn, L), N - 1, w_prev=W[:, :-1], w=W[:, 1:], h=h, delta=p[2], c=p[3:])
     ix = robot.index("x_h")
