@@ -123,8 +123,7 @@ class Assembly:
         """``grad_f``, ``jac_g`` and ``hess_lag`` of the NLP f(x), g(x) (built on the placeholders),
         with the signatures of the functions ``casadi.nlpsol`` generates."""
         x, p = self.x, self.p
-        ys = [t.y for t in self.terms]
-        y = ca.vertcat(*ys)
+        y = ca.vertcat(*[t.y for t in self.terms])
         Jy = self._jacobian_y()
         sigma, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
         V = ca.vertcat(x, y)
@@ -140,7 +139,7 @@ class Assembly:
         H = ca.jacobian(dL, V, {"symmetric": True})
         Hxx, Hxy, Hyy = H[:nx, :nx], H[:nx, nx:], H[nx:, nx:]
         hess = Hxx + ca.mtimes(Hxy, Jy)
-        hess = hess + hess.T - Hxx
+        hess = hess + hess.T - Hxx  # L_xx + L_xy J_y + (L_xy J_y)
         if Hyy.nnz():
             hess = hess + ca.mtimes(Jy.T, ca.mtimes(Hyy, Jy))
         mu = dL[nx:]
