@@ -6,8 +6,8 @@ PYTHON ?= python3
 # The packages install with uv (from PyPI, into the venv): on a fresh clone here the test install took
 # 15 s against pip's 82 s (both from empty caches, wall). --compile-bytecode, and compileall for the
 # package itself: a process then reads bytecode instead of compiling the sources (casadi.py is 2 MB),
-# also where PYTHONDONTWRITEBYTECODE keeps Python from caching it (this machine): the imports of a
-# one-off solve (casadi, numpy, pinocchio) took 0.59-0.71 s of CPU without, 0.22-0.25 s with (2026-12-24).
+# also where PYTHONDONTWRITEBYTECODE keeps Python from caching it (this machine): `import casadi, numpy,
+# pinocchio` took 0.59-0.71 s of CPU without, 0.22-0.25 s with (two runs each, 2026-12-24).
 UV := $(VENV)/bin/uv pip install -q --compile-bytecode --python $(PY)
 
 $(PY):

@@ -19,8 +19,8 @@ sparse matrices with constant ones. The values are the same as AD's, up to round
 
 Usage: ``asm = Assembly(x, p)``; ``out = asm.map(F, M, name=input, ...)`` in place of
 ``F.map(M)(name=input, ...)`` (inputs of one column are repeated); build f and g from ``out``; then
-``asm.nlp(f, g)`` gives the NLP dict (x, p, f, g with the maps in place) and ``asm.derivatives(f, g)``
-the functions ``grad_f``, ``jac_g``, ``hess_lag`` that ``casadi.nlpsol`` takes as options.
+``asm.nlp(f, g)`` gives the NLP dict: x, p, f, g with the maps in place, and ``derivatives``, the
+functions ``grad_f``, ``jac_g``, ``hess_lag`` that ``casadi.nlpsol`` takes as options.
 """
 
 from __future__ import annotations
@@ -43,10 +43,6 @@ class _Term:
     @property
     def ny(self) -> int:
         return self.flat.size1_out(0)
-
-    @property
-    def nz(self) -> int:
-        return self.flat.size1_in(0)
 
 
 class Assembly:
@@ -105,8 +101,10 @@ class Assembly:
         return ca.substitute(list(exprs), [t.y for t in self.terms], [t.real for t in self.terms])
 
     def nlp(self, f: ca.MX, g: ca.MX) -> dict:
+        """The NLP dict of f and g (built on the placeholders): x, p, f, g with the maps in place, and
+        ``derivatives`` (:meth:`derivatives`)."""
         f_real, g_real = self.real(f, g)
-        return {"x": self.x, "p": self.p, "f": f_real, "g": g_real}
+        return {"x": self.x, "p": self.p, "f": f_real, "g": g_real, "derivatives": self.derivatives(f, g)}
 
     # -- derivatives -------------------------------------------------------------------------
     def _jacobian_y(self) -> ca.MX:
@@ -139,7 +137,7 @@ class Assembly:
         H = ca.jacobian(dL, V, {"symmetric": True})
         Hxx, Hxy, Hyy = H[:nx, :nx], H[:nx, nx:], H[nx:, nx:]
         hess = Hxx + ca.mtimes(Hxy, Jy)
-        hess = hess + hess.T - Hxx  # L_xx + L_xy J_y + (L_xy J_y)
+        hess = hess + hess.T - Hxx  # L_xx + L_xy J_y + its transpose
         if Hyy.nnz():
             hess = hess + ca.mtimes(Jy.T, ca.mtimes(Hyy, Jy))
         mu = dL[nx:]

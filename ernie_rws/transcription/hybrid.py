@@ -297,9 +297,9 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
     cet = E / (mass * GRAVITY * d_s)
     f = OBJECTIVE_SCALE * cet
-    nlp = {**asm.nlp(f, g), "derivatives": asm.derivatives(f, g)}
-    g_real, cet_real, E_real = asm.real(g, cet, E)
-    functions = {"g": ca.Function("g", [X, p], [g_real]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet_real]),
+    nlp = asm.nlp(f, g)
+    cet_real, E_real = asm.real(cet, E)
+    functions = {"g": ca.Function("g", [X, p], [nlp["g"]]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet_real]),
                  "energy": ca.Function("energy", [X, p], [E_real])}
     lbx, ubx = _bounds(config, robot, L)
     return HybridTranscription(config, robot, dyn, _mode(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)

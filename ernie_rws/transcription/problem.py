@@ -436,10 +436,10 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     cet = E / (mass * GRAVITY * d_s)
     residual = ca.vertcat(ca.vec(P["comp_height"]), ca.vec(P["comp_knee"]), ca.fabs(ca.vec(slip)))
     f = OBJECTIVE_SCALE * cet
-    nlp = {**asm.nlp(f, g), "derivatives": asm.derivatives(f, g)}
-    g_real, cet_real, residual_real = asm.real(g, cet, ca.mmax(residual))
+    nlp = asm.nlp(f, g)
+    cet_real, residual_real = asm.real(cet, ca.mmax(residual))
     functions = {
-        "g": ca.Function("g", [X, p], [g_real]),
+        "g": ca.Function("g", [X, p], [nlp["g"]]),
         "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet_real]),
         "complementarity": ca.Function("complementarity", [X, p], [residual_real]),
     }
