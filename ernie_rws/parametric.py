@@ -65,8 +65,6 @@ RADIUS_PROBE = 1.5  # r_1 / r of wheel_radius_derivative's second NLP (any ratio
 # re-solved c_et agree with the optimum's to ~1e-10 relative (IPOPT's tol 1e-8, scaled), so a step of
 # 1e-3 keeps the noise at ~1e-7 of the derivative while the truncation error, O(step^2), stays below 1e-5
 FD_STEP = 1e-3
-_LAGRANGIAN_P: dict[int, ca.Function] = {}  # d(f + lam_g^T g)/dp of each transcription (by id)
-_CONSTRAINT_PRODUCT: dict[int, ca.Function] = {}  # lam_g^T g of each transcription (by id)
 
 
 @dataclass(frozen=True)
@@ -117,22 +115,22 @@ def default_parameters(config: ProblemConfig) -> tuple[str, ...]:
 
 def lagrangian_gradient(solver: GaitSolver) -> ca.Function:
     """(x, p, lam_g) -> d(f + lam_g^T g)/dp of ``solver``'s NLP (built on first use)."""
-    tr = solver.transcription
-    if id(tr) not in _LAGRANGIAN_P:
+    tr = solver.transcription  # kept with it: a cache by id() served a later transcription of another size
+    if "lagrangian_p" not in tr.functions:
         x, p, f, g = (tr.nlp[k] for k in ("x", "p", "f", "g"))
         lam_g = ca.MX.sym("lam_g", g.shape[0])
-        _LAGRANGIAN_P[id(tr)] = ca.Function("lagrangian_p", [x, p, lam_g], [ca.gradient(f + ca.dot(lam_g, g), p)])
-    return _LAGRANGIAN_P[id(tr)]
+        tr.functions["lagrangian_p"] = ca.Function("lagrangian_p", [x, p, lam_g], [ca.gradient(f + ca.dot(lam_g, g), p)])
+    return tr.functions["lagrangian_p"]
 
 
 def constraint_product(solver: GaitSolver) -> ca.Function:
     """(x, p, lam_g) -> lam_g^T g of ``solver``'s NLP (built on first use)."""
     tr = solver.transcription
-    if id(tr) not in _CONSTRAINT_PRODUCT:
+    if "constraint_product" not in tr.functions:
         x, p, g = (tr.nlp[k] for k in ("x", "p", "g"))
         lam_g = ca.MX.sym("lam_g", g.shape[0])
-        _CONSTRAINT_PRODUCT[id(tr)] = ca.Function("constraint_product", [x, p, lam_g], [ca.dot(lam_g, g)])
-    return _CONSTRAINT_PRODUCT[id(tr)]
+        tr.functions["constraint_product"] = ca.Function("constraint_product", [x, p, lam_g], [ca.dot(lam_g, g)])
+    return tr.functions["constraint_product"]
 
 
 def wheel_radius_derivative(result: GaitResult, solver: GaitSolver, x, p) -> float:

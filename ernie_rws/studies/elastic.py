@@ -36,7 +36,6 @@ VIOLATION_TOL = 1e-4
 ELASTIC_IPOPT = {"mu_strategy": "adaptive", "mu_init": 1e-6, "warm_start_init_point": "yes", "bound_push": 1e-9,
                  "bound_frac": 1e-9, "slack_bound_push": 1e-9, "slack_bound_frac": 1e-9, "nlp_scaling_method": "none",
                  "max_iter": 1000, "max_cpu_time": 300.0}  # [s] CPU time per verdict
-_ELASTIC: dict[tuple[int, bool], ca.Function] = {}  # the elastic IPOPT instance of each transcription (by id), compiled or not
 FEASIBLE_START = "Feasible_Start"  # the status of a verdict whose start already met the constraints: nothing solved
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", FEASIBLE_START)
 
@@ -104,12 +103,13 @@ def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = No
     """
     compiled = codegen.enabled() if compiled is None else compiled
     tr = solver.transcription
-    if (id(tr), compiled) not in _ELASTIC:
+    name = f"elastic_solver_{'compiled' if compiled else 'vm'}"  # kept with the transcription (not by id(), reused)
+    if name not in tr.functions:
         nlp = elastic_nlp(solver)
         opts = {"ipopt": {**solver.config.ipopt_options(), **ELASTIC_IPOPT}, "print_time": False}
         source = codegen.compiled_library(nlp) if compiled else nlp
-        _ELASTIC[id(tr), compiled] = ca.nlpsol("ernie_elastic", "ipopt", source, opts)
-    return _ELASTIC[id(tr), compiled]
+        tr.functions[name] = ca.nlpsol("ernie_elastic", "ipopt", source, opts)
+    return tr.functions[name]
 
 
 def _solve_elastic(solver: GaitSolver | HybridSolver, x0: np.ndarray, p: np.ndarray, compiled: bool | None,
