@@ -32,7 +32,6 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
-from filelock import FileLock
 
 from .errors import CompileError
 from .files import cache_dir
@@ -156,6 +155,8 @@ def compiled_library(nlp: dict | ca.Function) -> str:
     path = library_path(key)
     if path.exists():
         return str(path)
+    from filelock import FileLock  # here: a solve that loads its library never takes the lock (26 ms of import)
+
     with FileLock(str(folder / f"nlp_{key}.lock")):
         if path.exists():  # another process compiled it while we waited
             return str(path)

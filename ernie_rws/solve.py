@@ -22,17 +22,22 @@ log eps.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import tempfile
 import time
+import zipfile
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from . import codegen
+from . import codegen, version
 from .config import FINAL_EPS_MARGIN, RATE_RULES, ProblemConfig
-from .dynamics import Dynamics, build_dynamics
+from .dynamics import Dynamics, available_backends, build_dynamics
 from .errors import ConfigError, SolveError
+from .files import cache_dir
 from .model import GRAVITY, ErnieModel, model_of
 from .result import GaitResult
 from .robot import FOOT_FRAMES
@@ -115,18 +120,34 @@ class GaitSolver:
     graph (the same iterates, its functions about 2x slower): without a C compiler, and while the library of a new
     structure compiles in the background (each stage starts on the library as soon as it is there).
     The IPOPT instances (one per kind of stage) are created on first use.
+
+    A solver whose library the cache holds is restored without building the NLP's graph
+    (:func:`build_solver`): ``numeric`` is then the transcription without it
+    (:meth:`~ernie_rws.transcription.problem.Transcription.from_numeric_state`), and ``transcription``
+    (or ``dyn``) builds the graph on first use, for what needs more than a solve.
     """
 
     config: ProblemConfig
     robot: ErnieModel
-    dyn: Dynamics
-    transcription: Transcription
+    numeric: Transcription  # what a solve evaluates: the transcription, with or without its graph
     build_seconds: float = 0.0
     library: str | None = None  # the compiled NLP library, None on the virtual machine
     compiling: object = field(default=None, repr=False)  # the background compilation (subprocess.Popen), if any
+    backend: str | None = None  # of the dynamics (None: the first available)
     _cache_key: tuple = field(default=(), repr=False)
     _solvers: dict = field(default_factory=dict, repr=False)
     _shared: dict = field(default_factory=dict, repr=False)  # derivative functions shared by the VM instances
+
+    @property
+    def transcription(self) -> Transcription:
+        """The transcription with its graph (built here if the solver was restored without it)."""
+        if self.numeric.nlp is None:
+            self.numeric = build_transcription(self.config, self.robot, build_dynamics(self.robot, self.backend))
+        return self.numeric
+
+    @property
+    def dyn(self) -> Dynamics:
+        return self.transcription.dyn
 
     # -- IPOPT instances -------------------------------------------------------------------
     def adopt_library(self) -> bool:
@@ -174,7 +195,7 @@ class GaitSolver:
             raise ConfigError("config", f"{cfg.robot} (key {cfg.key()})",
                               "a configuration of this solver's problem structure (differing only in speed, "
                               "step length or complementarity_tol); use solve_gait for another")
-        tr = self.transcription
+        tr = self.numeric
         if seed is None:
             guess = pendulum_seed(cfg, self.robot)
         elif isinstance(seed, GaitResult):
@@ -200,7 +221,7 @@ class GaitSolver:
         return result
 
     def _fits(self, duals) -> bool:
-        tr = self.transcription
+        tr = self.numeric
         return duals is not None and len(duals[0]) == len(tr.lbx) and len(duals[1]) == len(tr.lbg)
 
     def _run(self, cfg: ProblemConfig, start: str, stages, x, duals, records: list, progress):
@@ -268,7 +289,7 @@ class GaitSolver:
 
         Returns the stage record, the new x, IPOPT's new duals.
         """
-        tr = self.transcription
+        tr = self.numeric
         p = tr.parameters(eps, cfg, delta)
         args = {"x0": x, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
         if kind in ("warm", "final"):
@@ -302,7 +323,7 @@ class GaitSolver:
         return plan
 
     def _result(self, cfg, x, p, success, status, iterations, seconds, stages, seed_label, duals) -> GaitResult:
-        tr, robot = self.transcription, self.robot
+        tr, robot = self.numeric, self.robot
         x = tr.project(x)
         z = tr.unpack(x)
         t = np.arange(cfg.N) * z["h"]
@@ -345,6 +366,46 @@ def structure_key(config: ProblemConfig) -> tuple:
     return tuple(sorted((k, repr(v)) for k, v in d.items()))
 
 
+def numeric_key(config: ProblemConfig, robot: ErnieModel, backend: str | None = None) -> str:
+    """What fixes a transcription without building it: the structure, the robot's URDF, the dynamics
+    backend, the package's source (:data:`~ernie_rws.version.SOURCE_HASH`) and the CasADi and Pinocchio
+    versions; hashed."""
+    import pinocchio
+
+    text = "|".join([repr(structure_key(config)), robot.description.text, backend or available_backends()[0],
+                     version.SOURCE_HASH, ca.__version__, pinocchio.__version__])
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _numeric_path(key: str):
+    return cache_dir() / f"transcription_{key}.npz"
+
+
+def store_numeric(key: str, tr: Transcription) -> None:
+    """Keep ``tr`` without its graph (:meth:`~ernie_rws.transcription.problem.Transcription.numeric_state`)
+    and its library's key in the cache, for :func:`restore_numeric` (an atomic write)."""
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".transcription-", suffix=".npz")
+    with os.fdopen(fd, "wb") as fh:
+        np.savez(fh, library=np.array(codegen.library_key(tr.nlp)), **tr.numeric_state())
+    os.replace(tmp, _numeric_path(key))
+
+
+def restore_numeric(key: str, config: ProblemConfig, robot: ErnieModel) -> tuple[Transcription, str] | None:
+    """The transcription of ``key`` without its graph and its compiled library's path, if the cache holds
+    both (else None: the caller builds the graph)."""
+    try:
+        with np.load(_numeric_path(key), allow_pickle=False) as state:
+            library = codegen.library_path(str(state["library"]))
+            if not library.exists():
+                return None
+            g = ca.external("nlp_g", str(library))
+            return Transcription.from_numeric_state(config, robot, state, g), str(library)
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile):  # absent, or half written by a killed process
+        return None
+
+
 _SOLVERS: dict[tuple, GaitSolver] = {}
 _MAX_CACHED = 6
 
@@ -367,7 +428,8 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
     virtual machine; None: compiled where a C compiler is found (``ERNIE_RWS_COMPILE=0`` turns it off).
     ``wait``: when the cache lacks the library, compile it before returning; otherwise (the default,
     unless ``ERNIE_RWS_COMPILE=wait``) compile it in a background process and solve on the virtual
-    machine until it is there - the same iterates either way.
+    machine until it is there - the same iterates either way. A structure whose library the cache holds
+    is restored without building its graph (:func:`restore_numeric`; the graph, if asked for, is built then).
     """
     if compiled is None:
         compiled = codegen.enabled()
@@ -378,14 +440,20 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
         return _SOLVERS[key, compiled]
     t0 = time.perf_counter()
     robot = model_of(config)
-    dyn = build_dynamics(robot, backend)
-    tr = build_transcription(config, robot, dyn)
-    library = compiling = None
-    if compiled:
-        library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
-        if library is None:
-            compiling = codegen.compile_in_background(tr.nlp)
-    solver = GaitSolver(config, robot, dyn, tr, 0.0, library, compiling, key)
+    stored = numeric_key(config, robot, backend)
+    restored = restore_numeric(stored, config, robot) if compiled else None
+    if restored is not None:
+        tr, library = restored
+        compiling = None
+    else:
+        tr = build_transcription(config, robot, build_dynamics(robot, backend))
+        library = compiling = None
+        if compiled:
+            library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
+            if library is None:
+                compiling = codegen.compile_in_background(tr.nlp)
+            store_numeric(stored, tr)
+    solver = GaitSolver(config, robot, tr, 0.0, library, compiling, backend, key)
     for kind in ("cold", "warm", "final"):  # on the VM the first builds the derivatives, the others reuse them
         solver.nlpsol(kind)
     solver.build_seconds = time.perf_counter() - t0

@@ -103,3 +103,24 @@ def test_a_new_structure_solves_while_its_library_compiles_and_both_paths_give_t
     waited = build_solver(cfg, compiled=True, wait=True)
     assert waited.library == solver.library and waited.compiling is None
     assert sorted(tmp_path.glob("*.so")) == libraries
+    # ... and restores its transcription without building the graph: the same iterates as the library's
+    assert waited.numeric.nlp is None
+    again = waited.solve(cfg)
+    assert [s["iterations"] for s in again.stages] == [s["iterations"] for s in second.stages]
+    np.testing.assert_array_equal(again.q, second.q)
+    assert again.cost_of_transport == second.cost_of_transport and again.violations == second.violations
+    # the graph, built when asked for, is the library's: g agrees at the optimum
+    x, p = waited.numeric.pack(again.q, again.v, again.u, again.lam, again.t[1]), waited.numeric.parameters(1e-6)
+    g_library = np.asarray(waited.numeric.functions["g"](x, p)).ravel()
+    assert waited.transcription.nlp is not None and waited.numeric is waited.transcription
+    np.testing.assert_allclose(np.asarray(waited.transcription.functions["g"](x, p)).ravel(), g_library, rtol=0, atol=1e-12)
+    # no restore from a state whose library is gone, nor from another source of the package
+    monkeypatch.setattr(solve_module, "_SOLVERS", {})
+    monkeypatch.setattr(solve_module.version, "SOURCE_HASH", "another checkout")
+    assert build_solver(cfg, compiled=True, wait=True).numeric.nlp is not None
+    monkeypatch.setattr(solve_module, "_SOLVERS", {})
+    for path in tmp_path.glob("*.so"):
+        path.unlink()
+    rebuilt = build_solver(cfg, compiled=False)
+    assert rebuilt.library is None and rebuilt.numeric.nlp is not None
+    assert solve_module.restore_numeric(solve_module.numeric_key(cfg, rebuilt.robot), cfg, rebuilt.robot) is None
