@@ -1,7 +1,8 @@
 """Benchmark: what the compiled NLP library costs to build, and what it saves in a solve, per structure.
 
 Per problem structure (the base biped, the 10 kg point mass and the 10 kg wheel at v* = 0.18, N = 60;
-``--hybrid`` the hybrid transcription's) and per way of taking the NLP's derivatives:
+``--hybrid`` the hybrid transcription's; ``--elastic`` also each one's elastic problem, that of the
+feasibility verdicts, :mod:`ernie_rws.studies.elastic`) and per way of taking the NLP's derivatives:
 
 - ``assembled`` (the package's): the constraint Jacobian and the Lagrangian's Hessian assembled by the
   chain rule from the SX Jacobian and Hessian of each mapped function
@@ -15,7 +16,7 @@ it prints ``C MB`` (the library's generated C, :func:`ernie_rws.codegen.generate
 CasADi's virtual machine) with ``fn ... s`` the part of it in the NLP's functions (the rest is IPOPT,
 mostly MUMPS), the solves' ``iterations`` and ``c_et``.
 
-    python benchmarks/compile.py [--N 60] [--cases wheel] [--levels O1] [--hybrid] [--no-solve]
+    python benchmarks/compile.py [--N 60] [--cases wheel] [--levels O1] [--hybrid] [--elastic] [--no-solve]
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import casadi as ca
 
@@ -36,6 +38,7 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
 from ernie_rws.refine import hybrid_config
 from ernie_rws.solve import model_of
+from ernie_rws.studies.elastic import elastic_nlp
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.transcription import hybrid, problem
 
@@ -77,8 +80,9 @@ def _solve(cfg: ProblemConfig, path: str, library: str | None) -> tuple[float, f
     return seconds, functions, result.iterations, result.cost_of_transport if result.success else float("nan")
 
 
-def bench(name: str, N: int, solve: bool, levels, workdir: Path, form: str = "contact-implicit") -> list[dict]:
-    """The rows of one case: one per derivative path."""
+def bench(name: str, N: int, solve: bool, levels, workdir: Path, form: str = "contact-implicit",
+          elastic: bool = False) -> list[dict]:
+    """The rows of one case: one per derivative path (and with ``elastic`` one per path of its elastic problem)."""
     cfg = ProblemConfig(speed=0.18, N=N, **CASES[name])
     if form == "hybrid":
         cfg = hybrid_config(cfg, N=N)
@@ -104,6 +108,20 @@ def bench(name: str, N: int, solve: bool, levels, workdir: Path, form: str = "co
             row["iterations VM"], row["c_et VM"] = it, cet
         rows.append(row)
         print(row, file=sys.stderr, flush=True)
+    if elastic:  # the feasibility verdicts' problem (studies/elastic.py) on this transcription: sizes and compiles
+        nlp = elastic_nlp(SimpleNamespace(transcription=tr))
+        for path in PATHS:
+            folder = workdir / f"{name}-{form}-elastic-{path}"
+            folder.mkdir()
+            row = {"case": name, "form": f"{form} elastic", "N": N, "derivatives": path}
+            t0 = time.perf_counter()
+            source = codegen.generate_source(nlp if path == "assembled" else bare(nlp), folder)
+            row["gen s"], row["C MB"] = time.perf_counter() - t0, source.stat().st_size / 1e6
+            for level in levels:
+                row[f"cc {level} s"] = _compile_seconds(codegen.compiler(), source, (level, "-fPIC", "-shared"),
+                                                        folder / f"library{level}.so")
+            rows.append(row)
+            print(row, file=sys.stderr, flush=True)
     return rows
 
 
@@ -113,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--no-solve", action="store_true", help="sizes and compile times only")
     ap.add_argument("--hybrid", action="store_true", help="the hybrid transcription's libraries too (sizes and compiles)")
+    ap.add_argument("--elastic", action="store_true", help="each form's elastic problem too (sizes and compiles)")
     ap.add_argument("--levels", nargs="*", default=["O1"], help="optimisation levels of the compiles: O0 Og O1 ...")
     args = ap.parse_args(argv)
     levels = [f"-{lv.lstrip('-')}" for lv in args.levels]
@@ -123,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.cases:
             for form in ("contact-implicit", "hybrid") if args.hybrid else ("contact-implicit",):
-                rows.extend(bench(name, args.N, not args.no_solve, levels, Path(tmp), form))
+                rows.extend(bench(name, args.N, not args.no_solve, levels, Path(tmp), form, args.elastic))
     cols = ["case", "form", "N", "derivatives", "C MB", "gen s", *[f"cc {lv} s" for lv in levels]]
     if not args.no_solve:
         cols += [*[f"solve {lv} s" for lv in levels], *[f"fn {lv} s" for lv in levels], "solve VM s", "fn VM s",
@@ -131,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average {os.getloadavg()[0]:.2f}, CPU affinity {sorted(os.sched_getaffinity(0))}, CasADi {ca.__version__}, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print("(C MB of the library; gen: CasADi's generation, wall s; cc: the compiler's CPU s; solve: one cold solve's CPU s, "
-          "fn: of it in the NLP's functions; the hybrid form's libraries are not solved here)")
+          "fn: of it in the NLP's functions; the hybrid form's libraries and the elastic problems are not solved here)")
 
     def fmt(row, col):
         value = row.get(col, "")

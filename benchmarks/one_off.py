@@ -9,8 +9,9 @@ one-off) ``--rounds`` times in each of two arms, interleaved so that the machine
   dynamics and the graph (as every process did before) and then loads the same library.
 
 Both arms use one cache folder, warmed by a first, untimed run (the library compiled there). Per run
-it prints the wall time and the user CPU time of the process and IPOPT's share (the solve's own
-seconds, from the ``--json`` summary); then the medians, and the import time of the command's modules
+it prints the wall time and the user CPU time of the process and the solve's own seconds (IPOPT's
+stages, from the ``--json`` summary); then the medians, with that of the wall time outside the solve
+(imports, build or restore, output: what the restore changes, and less noisy than the solve), and the import time of the command's modules
 from ``python -X importtime -c "import ernie_rws.cli, ernie_rws.solve"`` (cumulative, top level).
 
     python benchmarks/one_off.py [--rounds 5] [--keep-cache]
@@ -90,8 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     for arm, rs in runs.items():
         rows.append([arm, " ".join(f"{r['wall']:.2f}" for r in rs), f"{statistics.median(r['wall'] for r in rs):.2f}",
                      f"{statistics.median(r['user'] for r in rs):.2f}", f"{statistics.median(r['solve'] for r in rs):.2f}",
+                     f"{statistics.median(r['wall'] - r['solve'] for r in rs):.2f}",
                      " ".join(sorted({f"{r['c_et']:.7f}" for r in rs})), " ".join(sorted({str(r["rc"]) for r in rs}))])
-    print(markdown_table(["arm", "wall s (each run)", "wall s median", "user CPU s median", "solve s median", "c_et", "exit"], rows))
+    print(markdown_table(["arm", "wall s (each run)", "wall s median", "user CPU s median", "solve s median",
+                        "outside the solve s median", "c_et", "exit"], rows))
     print(f"\nimports (`python -X importtime -c \"import ernie_rws.cli, ernie_rws.solve\"`, top-level cumulative): "
           f"{' '.join(f'{s:.3f}' for s in imports)} s")
     return 0 if all(r["rc"] == 0 for rs in runs.values() for r in rs) else 1

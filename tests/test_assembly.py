@@ -122,3 +122,43 @@ def test_the_library_key_tells_assembled_from_bare_and_one_structure_from_anothe
     bare = {k: tr.nlp[k] for k in ("x", "p", "f", "g")}
     assert codegen.library_key(bare) != keys[2]  # nlpsol's own derivatives: another library
     assert set(codegen.derivative_options(tr.nlp)) == {"grad_f", "jac_g", "hess_lag"} and not codegen.derivative_options(bare)
+
+
+@pytest.mark.parametrize("form", sorted(BUILDERS))
+def test_the_elastic_problem_s_derivatives_equal_automatic_differentiation_and_stay_finite_at_a_zero_step(form):
+    """The elastic problem's gradient, Jacobian and Hessian (from the gait NLP's constraint derivatives) equal
+    nlpsol's AD of its graph; at d_s = 0, where c_et = E / (m g d_s) is singular, its Hessian is finite (it
+    never evaluates the objective)."""
+    from types import SimpleNamespace
+
+    from ernie_rws.studies.elastic import elastic_nlp
+
+    cfg = ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=0.5, speed=0.18, N=5)
+    robot = model_of(cfg)
+    tr = BUILDERS[form](cfg, robot, build_dynamics(robot, None))
+    nlp = elastic_nlp(SimpleNamespace(transcription=tr))
+    ad = ca.nlpsol("ad", "ipopt", {k: nlp[k] for k in ("x", "p", "f", "g")}, {"print_time": False, "ipopt.print_level": 0})
+    n = tr.lbg.shape[0]
+    rng = np.random.default_rng(5)
+    x = np.clip(rng.uniform(-1.0, 1.0, tr.lbx.shape[0]), tr.lbx, tr.ubx)
+    x[-1] = 0.5 * (tr.lbx[-1] + tr.ubx[-1])
+    p = np.asarray(tr.parameters(1e-2) if form == "contact-implicit" else tr.parameters(), dtype=float)
+    lam_g = rng.standard_normal(n)
+    X = np.concatenate([x, rng.uniform(0.0, 1.0, 2 * n)])
+    for key, name in AD.items():
+        args = (X, p) if key != "hess_lag" else (X, p, 0.7, lam_g)
+        mine, theirs = nlp["derivatives"][key](*args), ad.get_function(name)(*args)
+        mine = mine if isinstance(mine, (list, tuple)) else [mine]
+        theirs = theirs if isinstance(theirs, (list, tuple)) else [theirs]
+        for a, b in zip(mine, theirs):
+            a, b = _dense(a), _dense(b)
+            assert a.shape == b.shape
+            assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), (key, np.max(np.abs(a - b)))
+    if form == "contact-implicit":
+        ix = robot.index("x_h")
+        X0 = X.copy()
+        X0[(cfg.N - 1) * tr.block + ix] = X0[ix]  # d_s = 0
+        assert not np.isfinite(float(tr.functions["cost_of_transport"](X0[: len(x)], p)))
+        assert np.all(np.isfinite(_dense(nlp["derivatives"]["hess_lag"](X0, p, 0.0, lam_g))))
+        gait_hessian = _dense(tr.nlp["derivatives"]["hess_lag"](X0[: len(x)], p, 0.0, lam_g))
+        assert not np.all(np.isfinite(gait_hessian))  # what the constraint-only Hessian avoids

@@ -46,3 +46,13 @@ def test_both_libraries_load_in_ipopt_and_agree(tmp_path):
         assert a.shape == b.shape
         assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b)))
     assert np.max(np.abs(values["assembled"][1])) > 0.0
+
+
+@pytest.mark.slow  # four compiles, two of them of AD's larger C
+@pytest.mark.skipif(codegen.compiler() is None, reason="needs a C compiler")
+def test_the_benchmark_s_elastic_rows_show_the_assembled_elastic_library_smaller_than_ad_s(tmp_path):
+    rows = bench.bench("point-mass", 6, False, ["-O0"], tmp_path, elastic=True)
+    elastic = {r["derivatives"]: r for r in rows if r["form"] == "contact-implicit elastic"}
+    assert set(elastic) == {"assembled", "AD"}
+    assert 0.0 < elastic["assembled"]["C MB"] < elastic["AD"]["C MB"]
+    assert all(r["cc -O0 s"] > 0.0 for r in rows)

@@ -87,12 +87,38 @@ class ElasticVerdict:
 
 
 def elastic_nlp(solver: GaitSolver | HybridSolver) -> dict:
-    """The elastic problem of ``solver``'s transcription: x, then s+ and s- (one each per row of g)."""
+    """The elastic problem of ``solver``'s transcription: x, then s+ and s- (one each per row of g).
+
+    Its ``derivatives`` come from the gait NLP's assembled constraint derivatives
+    (:meth:`~ernie_rws.transcription.assembly.Assembly.constraint_derivatives`): the gradient is
+    (0, 1, 1), the Jacobian (J_g, -I, I), the Hessian that of lam' g padded with zeros (f is linear).
+    A transcription without an assembly leaves them to nlpsol's AD of the graph."""
     tr = solver.transcription
     x, p, g = tr.nlp["x"], tr.nlp["p"], tr.nlp["g"]
     n = g.shape[0]
     sp, sm = ca.MX.sym("s_plus", n), ca.MX.sym("s_minus", n)
-    return {"x": ca.vertcat(x, sp, sm), "p": p, "f": ca.sum1(sp + sm), "g": g - sp + sm}
+    nlp = {"x": ca.vertcat(x, sp, sm), "p": p, "f": ca.sum1(sp + sm), "g": g - sp + sm}
+    if "assembly" in tr.nlp:
+        nlp["derivatives"] = _elastic_derivatives(tr.nlp["assembly"].constraint_derivatives(), x.shape[0], n, p.shape[0])
+    return nlp
+
+
+def _elastic_derivatives(gait: dict[str, ca.Function], nx: int, n: int, n_p: int) -> dict[str, ca.Function]:
+    """``grad_f``, ``jac_g`` and ``hess_lag`` of the elastic problem (signatures as nlpsol's) from the gait
+    NLP's constraint derivatives ``gait`` (``jac_g``, ``hess_lag`` of lam' g alone)."""
+    X, p = ca.MX.sym("x", nx + 2 * n), ca.MX.sym("p", n_p)
+    x, sp, sm = X[:nx], X[nx : nx + n], X[nx + n :]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n)
+    g, J = gait["jac_g"](x, p)
+    eye = ca.DM(ca.Sparsity.diag(n), 1.0)
+    H = gait["hess_lag"](x, p, 0.0, lam_g)
+    grad = ca.DM(np.concatenate([np.zeros(nx), np.ones(2 * n)]))
+    return {
+        "grad_f": ca.Function("nlp_grad_f", [X, p], [ca.sum1(sp + sm), grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [X, p], [g - sp + sm, ca.horzcat(J, -eye, eye)], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("nlp_hess_l", [X, p, lam_f, lam_g], [ca.diagcat(H, ca.MX(2 * n, 2 * n))],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+    }
 
 
 def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = None) -> ca.Function:
@@ -107,8 +133,11 @@ def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = No
     if name not in tr.functions:
         nlp = elastic_nlp(solver)
         opts = {"ipopt": {**solver.config.ipopt_options(), **ELASTIC_IPOPT}, "print_time": False}
-        source = codegen.compiled_library(nlp) if compiled else nlp
-        tr.functions[name] = ca.nlpsol("ernie_elastic", "ipopt", source, opts)
+        if compiled:
+            tr.functions[name] = ca.nlpsol("ernie_elastic", "ipopt", codegen.compiled_library(nlp), opts)
+        else:
+            opts.update(codegen.derivative_options(nlp))
+            tr.functions[name] = ca.nlpsol("ernie_elastic", "ipopt", codegen.nlp_function(nlp), opts)
     return tr.functions[name]
 
 

@@ -20,7 +20,8 @@ sparse matrices with constant ones. The values are the same as AD's, up to round
 Usage: ``asm = Assembly(x, p)``; ``out = asm.map(F, M, name=input, ...)`` in place of
 ``F.map(M)(name=input, ...)`` (inputs of one column are repeated); build f and g from ``out``; then
 ``asm.nlp(f, g)`` gives the NLP dict: x, p, f, g with the maps in place, and ``derivatives``, the
-functions ``grad_f``, ``jac_g``, ``hess_lag`` that ``casadi.nlpsol`` takes as options.
+functions ``grad_f``, ``jac_g``, ``hess_lag`` that ``casadi.nlpsol`` takes as options
+(:mod:`ernie_rws.codegen` compiles them into the NLP's library).
 """
 
 from __future__ import annotations
@@ -101,10 +102,18 @@ class Assembly:
         return ca.substitute(list(exprs), [t.y for t in self.terms], [t.real for t in self.terms])
 
     def nlp(self, f: ca.MX, g: ca.MX) -> dict:
-        """The NLP dict of f and g (built on the placeholders): x, p, f, g with the maps in place, and
-        ``derivatives`` (:meth:`derivatives`)."""
+        """The NLP dict of f and g (built on the placeholders): x, p, f, g with the maps in place,
+        ``derivatives`` (:meth:`derivatives`) and ``assembly``, this object (for
+        :meth:`constraint_derivatives`, of an NLP built on this one's constraints)."""
         f_real, g_real = self.real(f, g)
-        return {"x": self.x, "p": self.p, "f": f_real, "g": g_real, "derivatives": self.derivatives(f, g)}
+        self._g = g
+        return {"x": self.x, "p": self.p, "f": f_real, "g": g_real, "derivatives": self.derivatives(f, g), "assembly": self}
+
+    def constraint_derivatives(self) -> dict[str, ca.Function]:
+        """:meth:`derivatives` of the constraints of :meth:`nlp` alone, with a zero objective: ``jac_g``, and
+        ``hess_lag`` the Hessian of lam_g' g only. An objective with a singular point (c_et's 1/d_s at
+        d_s = 0) would make ``hess_lag`` NaN there even at lam_f = 0; this one never evaluates it."""
+        return self.derivatives(ca.MX(1, 1), self._g)
 
     # -- derivatives -------------------------------------------------------------------------
     def _jacobian_y(self) -> ca.MX:
