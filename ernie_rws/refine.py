@@ -29,7 +29,7 @@ from .errors import ConfigError, SolveError
 from .model import GRAVITY, ErnieModel, model_of
 from .result import GaitResult
 from .robot import FOOT_FRAMES
-from .solve import STAGE_OPTIONS, SUCCESS, _ipopt_options, structure_key
+from .solve import STAGE_OPTIONS, SUCCESS, _ipopt_options, numeric_key, restore_numeric, store_numeric, structure_key
 from .transcription import CONTACT_NAMES
 from .transcription.energy import motor_constants, motor_power
 from .transcription.hybrid import STANCE, SWING, HybridTranscription, build_hybrid_transcription, mesh, simpson_weights
@@ -43,14 +43,25 @@ FEASIBLE_OPTIONS = {**REFINE_OPTIONS, "mu_init": 1e-6, "bound_push": 1e-9, "boun
 
 @dataclass
 class HybridSolver:
-    """A built hybrid NLP and its IPOPT instance (compiled library, or CasADi's virtual machine)."""
+    """A built hybrid NLP and its IPOPT instance (compiled library, or CasADi's virtual machine).
+
+    Restored from the cache without its graph when the cache holds its library, as the contact-implicit
+    :class:`~ernie_rws.solve.GaitSolver` is: ``numeric`` is what a solve evaluates, ``transcription``
+    builds the graph on first use."""
 
     config: ProblemConfig
     robot: ErnieModel
-    transcription: HybridTranscription
+    numeric: HybridTranscription
     library: str | None
     compiling: object = None
     _solvers: dict = dataclasses.field(default_factory=dict)  # feasible start (bool) -> IPOPT instance
+
+    @property
+    def transcription(self) -> HybridTranscription:
+        """The transcription with its graph (built here if the solver was restored without it)."""
+        if self.numeric.nlp is None:
+            self.numeric = build_hybrid_transcription(self.config, self.robot, build_dynamics(self.robot))
+        return self.numeric
 
     def nlpsol(self, feasible: bool = False) -> ca.Function:
         if self.library is None and self.compiling is not None and self.compiling.poll() is not None:
@@ -77,6 +88,11 @@ def build_hybrid_solver(config: ProblemConfig, wait: bool | None = None) -> Hybr
     if key in _SOLVERS:
         return _SOLVERS[key]
     robot = model_of(config)
+    stored = numeric_key(config, robot)
+    restored = restore_numeric(stored, config, robot, HybridTranscription) if codegen.enabled() else None
+    if restored is not None:
+        _SOLVERS[key] = HybridSolver(config, robot, *restored)
+        return _SOLVERS[key]
     tr = build_hybrid_transcription(config, robot, build_dynamics(robot))
     library = compiling = None
     if codegen.enabled():
@@ -84,6 +100,7 @@ def build_hybrid_solver(config: ProblemConfig, wait: bool | None = None) -> Hybr
         library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
         if library is None:
             compiling = codegen.compile_in_background(tr.nlp)
+        store_numeric(stored, tr)
     _SOLVERS[key] = HybridSolver(config, robot, tr, library, compiling)
     return _SOLVERS[key]
 
@@ -161,7 +178,7 @@ def solve_hybrid(config: ProblemConfig, seed: GaitResult, *, raise_on_failure: b
     ``feasible``: the seed is a feasible point of this problem (an ordering's bound), started with a
     small barrier (:data:`FEASIBLE_OPTIONS`) so that the solve ends no dearer than it."""
     solver = build_hybrid_solver(config, wait=wait)
-    tr, robot = solver.transcription, solver.robot
+    tr, robot = solver.numeric, solver.robot
     z = hybrid_seed(seed, config, robot)
     x0 = np.clip(tr.pack(z["q"], z["v"], z["a"], z["u"], z["lam"], z["h"], z["v_plus"], z["impulse"]), tr.lbx, tr.ubx)
     p = tr.parameters(config)

@@ -44,7 +44,7 @@ from .robot import FOOT_FRAMES
 from .seed import COLD, FEASIBLE, NEIGHBOUR, Seed, pendulum_seed, seed_from_result
 from .transcription import CONTACT_NAMES, Transcription, build_transcription, gait_energy
 from .transcription.energy import motor_constants
-from .transcription.problem import mode_of
+from .transcription.problem import NLP, mode_of
 
 FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (energy="blend" only)
 PLANS = {  # eps of the homotopy stages before the final one, by start
@@ -381,8 +381,8 @@ def _numeric_path(key: str):
     return cache_dir() / f"transcription_{key}.npz"
 
 
-def store_numeric(key: str, tr: Transcription) -> None:
-    """Keep ``tr`` without its graph (:meth:`~ernie_rws.transcription.problem.Transcription.numeric_state`)
+def store_numeric(key: str, tr: NLP) -> None:
+    """Keep the transcription ``tr`` without its graph (:meth:`~ernie_rws.transcription.problem.NLP.numeric_state`)
     and its library's key in the cache, for :func:`restore_numeric` (an atomic write)."""
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
@@ -392,16 +392,16 @@ def store_numeric(key: str, tr: Transcription) -> None:
     os.replace(tmp, _numeric_path(key))
 
 
-def restore_numeric(key: str, config: ProblemConfig, robot: ErnieModel) -> tuple[Transcription, str] | None:
-    """The transcription of ``key`` without its graph and its compiled library's path, if the cache holds
-    both (else None: the caller builds the graph)."""
+def restore_numeric(key: str, config: ProblemConfig, robot: ErnieModel, kind: type[NLP] = Transcription) -> tuple[NLP, str] | None:
+    """The transcription (a ``kind``) of ``key`` without its graph and its compiled library's path, if the
+    cache holds both (else None: the caller builds the graph)."""
     try:
         with np.load(_numeric_path(key), allow_pickle=False) as state:
             library = codegen.library_path(str(state["library"]))
             if not library.exists():
                 return None
             g = ca.external("nlp_g", str(library))
-            return Transcription.from_numeric_state(config, robot, state, g), str(library)
+            return kind.from_numeric_state(config, robot, state, g), str(library)
     except (OSError, ValueError, KeyError, zipfile.BadZipFile):  # absent, or half written by a killed process
         return None
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ernie_rws import codegen
 from ernie_rws.errors import ConfigError
 from ernie_rws.integrate import _Plant, integrate_gait
 from ernie_rws.model import build_model
@@ -169,3 +170,27 @@ def test_a_refined_gait_walks_in_mujoco_near_its_plan():
     assert abs(m.cost_of_transport_sim / hybrid.cost_of_transport - 1) < 0.08
     assert m.feedback_effort_mid_stance < 0.05
     assert c.feedback_effort_mid_stance > 5 * m.feedback_effort_mid_stance
+
+
+@pytest.mark.skipif(codegen.compiler() is None, reason="no C compiler on this machine")
+def test_a_hybrid_solver_whose_library_is_cached_is_restored_without_its_graph_and_solves_alike(point_mass_gait, monkeypatch,
+                                                                                               tmp_path):
+    """A new process's hybrid solver (the in-process cache cleared) finds its library and its transcription in the
+    cache, builds no graph, and solves from the same seed to the same iterates as the solver that compiled it."""
+    from ernie_rws import refine
+
+    monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path))
+    monkeypatch.setenv("ERNIE_RWS_COMPILE", "wait")
+    monkeypatch.setattr(refine, "_SOLVERS", {})
+    cfg = hybrid_config(point_mass_gait.config, 4)
+    built = refine.build_hybrid_solver(cfg)
+    assert built.library is not None and built.numeric.nlp is not None
+    first = refine.solve_hybrid(cfg, point_mass_gait)
+    monkeypatch.setattr(refine, "_SOLVERS", {})
+    restored = refine.build_hybrid_solver(cfg)
+    assert restored.library == built.library and restored.numeric.nlp is None
+    again = refine.solve_hybrid(cfg, point_mass_gait)
+    assert again.iterations == first.iterations and again.status == first.status
+    np.testing.assert_array_equal(again.q, first.q)
+    assert again.cost_of_transport == first.cost_of_transport and again.violations == first.violations
+    assert restored.transcription.nlp is not None  # the graph, when asked for

@@ -95,33 +95,40 @@ def test_swing_clearance_bounds_follow_the_switch():
     assert np.all(off.lbg[g_off.start : g_off.stop] == 0.0)
 
 
+@pytest.mark.parametrize("form", ["contact-implicit", "hybrid"])
 @pytest.mark.parametrize("robot", ["base", "wheel"])
-def test_a_transcription_restored_without_its_graph_evaluates_like_the_built_one(robot):
-    """What a solve on a cached library needs (bounds, groups, layout, packing, c_et, the complementarity
-    residual, the violations) survives numeric_state -> from_numeric_state; the graph does not."""
+def test_a_transcription_restored_without_its_graph_evaluates_like_the_built_one(robot, form):
+    """What a solve on a cached library needs (bounds, groups, layout, unpacking, the numeric functions, the
+    violations) survives numeric_state -> from_numeric_state; the graph does not."""
     import io
 
-    from ernie_rws.transcription import Transcription
+    from ernie_rws.refine import hybrid_config
+    from ernie_rws.transcription.hybrid import build_hybrid_transcription
 
-    cfg, model, tr = _build(robot=robot, speed=0.2)
+    cfg = ProblemConfig(N=10, robot=robot, speed=0.2)
+    if form == "hybrid":
+        cfg = hybrid_config(cfg, 6)
+    model = build_model(robot_description(cfg.robot, cfg.added_mass, cfg.wheel_radius))
+    tr = (build_transcription if form == "contact-implicit" else build_hybrid_transcription)(cfg, model, build_dynamics(model))
     buffer = io.BytesIO()
     np.savez(buffer, **tr.numeric_state())  # as the solver keeps it in the cache
     buffer.seek(0)
     with np.load(buffer, allow_pickle=False) as state:
-        back = Transcription.from_numeric_state(cfg, model, state, tr.functions["g"])
+        back = type(tr).from_numeric_state(cfg, model, state, tr.functions["g"])
     assert back.nlp is None and back.dyn is None and back.mode == tr.mode == "speed"
-    assert back.layout == tr.layout and back.groups == tr.groups
+    assert back.layout == tr.layout and back.groups == tr.groups and set(back.functions) == set(tr.functions)
     for name in ("lbx", "ubx", "lbg", "ubg"):
         np.testing.assert_array_equal(getattr(back, name), getattr(tr, name))
     rng = np.random.default_rng(3)
-    x = rng.uniform(-1.0, 1.0, len(tr.lbx))
-    x[-1] = 1.5  # h = 15 ms, d_s != 0
-    p = tr.parameters(1e-3)
-    for name in ("cost_of_transport", "complementarity"):
+    x = rng.uniform(0.1, 1.0, len(tr.lbx))
+    p = tr.parameters(1e-3) if form == "contact-implicit" else tr.parameters()
+    for name in tr.NUMERIC_FUNCTIONS:
         assert float(back.functions[name](x, p)) == float(tr.functions[name](x, p))
     assert back.violations(x, p) == tr.violations(x, p)
     z = tr.unpack(x)
-    for k in ("q", "v", "u", "lam", "s"):
-        np.testing.assert_array_equal(back.unpack(x)[k], z[k])
-    np.testing.assert_array_equal(back.pack(z["q"], z["v"], z["u"], z["lam"], z["h"]), tr.pack(z["q"], z["v"], z["u"], z["lam"], z["h"]))
-    np.testing.assert_array_equal(back.project(x), tr.project(x))
+    for k, value in back.unpack(x).items():
+        np.testing.assert_array_equal(value, z[k])
+    if form == "contact-implicit":
+        np.testing.assert_array_equal(back.pack(z["q"], z["v"], z["u"], z["lam"], z["h"]),
+                                      tr.pack(z["q"], z["v"], z["u"], z["lam"], z["h"]))
+        np.testing.assert_array_equal(back.project(x), tr.project(x))

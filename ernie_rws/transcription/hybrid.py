@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -110,6 +111,9 @@ class HybridLayout:
 @dataclass
 class HybridTranscription(NLP):
     """The hybrid NLP of one problem structure, with bounds and (un)packing (``layout``: a :class:`HybridLayout`)."""
+
+    LAYOUT: ClassVar[type] = HybridLayout
+    NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ("cost_of_transport", "energy")
 
     @property
     def points(self) -> int:

@@ -19,9 +19,11 @@ support; waypoint N equals waypoint 1 with the legs swapped (periodicity).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -47,8 +49,6 @@ OBJECTIVE_SCALE = 10.0  # c_et is of order 0.1
 # forward-over-reverse off for the Hessian; measured when the package took all its derivatives so: the
 # generated C of the wheel's N = 60 NLP shrank from 14.6 MB to 10.8 MB and compiled 2.3x faster
 DERIVATIVE_OPTIONS = {"enable_forward": False, "reverse_options": {"enable_forward": False}}
-# the functions of x and p besides g that a solve evaluates (Transcription.numeric_state)
-NUMERIC_FUNCTIONS = ("cost_of_transport", "complementarity")
 # the NLP's parameter vector: the homotopy's and the sweep's values, then configuration constants kept
 # out of the compiled code so that one library serves every mass, friction and motor of a structure
 PARAMETERS = ("eps", "target", "eta_band", "added_mass", "mu", "ra_over_kt2", "eta_pos", "eta_neg_limbs", "eta_neg_wheel")
@@ -132,10 +132,39 @@ class NLP:
         out["variable_bounds"] = float(np.maximum(np.maximum(self.lbx - xv, xv - self.ubx), 0.0).max())
         return out
 
+    # without the graph ------------------------------------------------------------------
+    LAYOUT: ClassVar[type] = object  # the layout's dataclass (a subclass's)
+    NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ()  # the functions of x and p besides g that a solve evaluates
+
+    def numeric_state(self) -> dict[str, np.ndarray]:
+        """What a solve needs of this NLP but its graph, as arrays (one of them JSON, as bytes): the
+        bounds, the constraint groups, the layout, the mode and the serialized :data:`NUMERIC_FUNCTIONS`.
+        With its compiled library (which holds ``g``) it is the transcription that
+        :meth:`from_numeric_state` restores without building the graph (``ernie_rws.solve``)."""
+        meta = {"mode": self.mode, "layout": dataclasses.asdict(self.layout),
+                "groups": [[grp.name, grp.start, grp.stop] for grp in self.groups],
+                "functions": {name: self.functions[name].serialize() for name in self.NUMERIC_FUNCTIONS}}
+        text = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+        return {"lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg, "meta": text}
+
+    @classmethod
+    def from_numeric_state(cls, config: ProblemConfig, robot: ErnieModel, state, g: ca.Function):
+        """The NLP of :meth:`numeric_state`, with ``g`` (x, p) -> g (the compiled library's): no graph
+        (``nlp`` and ``dyn`` are None), so it serves a solve on that library, nothing else."""
+        meta = json.loads(np.asarray(state["meta"], dtype=np.uint8).tobytes().decode())
+        layout = cls.LAYOUT(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["layout"].items()})
+        functions = {"g": g, **{name: ca.Function.deserialize(text) for name, text in meta["functions"].items()}}
+        return cls(config, robot, None, meta["mode"], layout, None,
+                   *(np.asarray(state[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg")),
+                   [Group(*grp) for grp in meta["groups"]], functions)
+
 
 @dataclass
 class Transcription(NLP):
     """The contact-implicit NLP of one problem structure, with bounds, parameters and (un)packing."""
+
+    LAYOUT: ClassVar[type] = Layout
+    NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ("cost_of_transport", "complementarity")
 
     # layout ------------------------------------------------------------------------------
     @property
@@ -191,30 +220,6 @@ class Transcription(NLP):
         for sl in (L.v, L.u, L.lam, L.s):
             blocks[:, sl] = np.clip(blocks[:, sl], lb[:, sl], ub[:, sl])
         return np.concatenate([blocks.ravel(), x[-1:]])
-
-    # without the graph ------------------------------------------------------------------
-    def numeric_state(self) -> dict[str, np.ndarray]:
-        """What a solve needs of this transcription but its graph, as arrays (one of them JSON, as bytes): the
-        bounds, the constraint groups, the layout, the mode and the serialized :data:`NUMERIC_FUNCTIONS`.
-        With its compiled library (which holds ``g``) it is the transcription that
-        :meth:`from_numeric_state` restores without building the graph (``ernie_rws.solve``)."""
-        L = self.layout
-        meta = {"mode": self.mode, "layout": [L.nv, L.nu, L.nl, L.ns, list(L.slack_motors)],
-                "groups": [[grp.name, grp.start, grp.stop] for grp in self.groups],
-                "functions": {name: self.functions[name].serialize() for name in NUMERIC_FUNCTIONS}}
-        text = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-        return {"lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg, "meta": text}
-
-    @classmethod
-    def from_numeric_state(cls, config: ProblemConfig, robot: ErnieModel, state, g: ca.Function) -> Transcription:
-        """The transcription of :meth:`numeric_state`, with ``g`` (x, p) -> g (the compiled library's):
-        no graph (``nlp`` and ``dyn`` are None), so it serves a solve on that library, nothing else."""
-        meta = json.loads(np.asarray(state["meta"], dtype=np.uint8).tobytes().decode())
-        nv, nu, nl, ns, motors = meta["layout"]
-        functions = {"g": g, **{name: ca.Function.deserialize(text) for name, text in meta["functions"].items()}}
-        return cls(config, robot, None, meta["mode"], Layout(nv, nu, nl, ns, tuple(motors)), None,
-                   *(np.asarray(state[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg")),
-                   [Group(*grp) for grp in meta["groups"]], functions)
 
     def parameters(self, eps: float, config: ProblemConfig | None = None, delta: float | None = None) -> np.ndarray:
         """NLP parameters (:data:`PARAMETERS`): relaxation eps, the fixed speed or step length, the
