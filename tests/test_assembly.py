@@ -22,6 +22,20 @@ def _dense(value) -> np.ndarray:
     return np.asarray(ca.densify(ca.DM(value)))
 
 
+def _assert_equal_to_ad(derivatives: dict, ad: ca.Function, x, p, lam_g) -> None:
+    """The NLP's own ``derivatives`` equal those nlpsol ``ad`` generates by AD, at (x, p) and lam_g, to 1e-12."""
+    for key, name in AD.items():
+        args = (x, p) if key != "hess_lag" else (x, p, 0.7, lam_g)
+        mine, theirs = derivatives[key](*args), ad.get_function(name)(*args)
+        mine = mine if isinstance(mine, (list, tuple)) else [mine]
+        theirs = theirs if isinstance(theirs, (list, tuple)) else [theirs]
+        for a, b in zip(mine, theirs):
+            a, b = _dense(a), _dense(b)
+            assert a.shape == b.shape
+            assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), (key, np.max(np.abs(a - b)))
+        assert np.max(np.abs(_dense(theirs[-1]))) > 0.0  # the derivative is not trivially zero
+
+
 @pytest.mark.parametrize("form", sorted(BUILDERS))
 @pytest.mark.parametrize("robot_kind", ROBOTS)
 def test_assembled_derivatives_equal_automatic_differentiation(form, robot_kind):
@@ -35,17 +49,7 @@ def test_assembled_derivatives_equal_automatic_differentiation(form, robot_kind)
     x[-1] = 0.5 * (tr.lbx[-1] + tr.ubx[-1])
     p = np.asarray(tr.parameters(1e-2) if form == "contact-implicit" else tr.parameters(), dtype=float)
     p[2] = max(p[2], 0.5)  # a blend width that is not 0
-    lam_g = rng.standard_normal(tr.lbg.shape[0])
-    for key, name in AD.items():
-        args = (x, p) if key != "hess_lag" else (x, p, 0.7, lam_g)
-        mine, theirs = tr.nlp["derivatives"][key](*args), ad.get_function(name)(*args)
-        mine = mine if isinstance(mine, (list, tuple)) else [mine]
-        theirs = theirs if isinstance(theirs, (list, tuple)) else [theirs]
-        for a, b in zip(mine, theirs):
-            a, b = _dense(a), _dense(b)
-            assert a.shape == b.shape
-            assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), (key, np.max(np.abs(a - b)))
-        assert np.max(np.abs(_dense(theirs[-1]))) > 0.0  # the derivative is not trivially zero
+    _assert_equal_to_ad(tr.nlp["derivatives"], ad, x, p, rng.standard_normal(tr.lbg.shape[0]))
     # (AD's structural nonzeros outside the assembled pattern are zeros: the values above agree) and the
     # assembled pattern has hardly more: no dense blocks in IPOPT's KKT matrix
     for key in ("jac_g", "hess_lag"):
@@ -145,15 +149,7 @@ def test_the_elastic_problem_s_derivatives_equal_automatic_differentiation_and_s
     p = np.asarray(tr.parameters(1e-2) if form == "contact-implicit" else tr.parameters(), dtype=float)
     lam_g = rng.standard_normal(n)
     X = np.concatenate([x, rng.uniform(0.0, 1.0, 2 * n)])
-    for key, name in AD.items():
-        args = (X, p) if key != "hess_lag" else (X, p, 0.7, lam_g)
-        mine, theirs = nlp["derivatives"][key](*args), ad.get_function(name)(*args)
-        mine = mine if isinstance(mine, (list, tuple)) else [mine]
-        theirs = theirs if isinstance(theirs, (list, tuple)) else [theirs]
-        for a, b in zip(mine, theirs):
-            a, b = _dense(a), _dense(b)
-            assert a.shape == b.shape
-            assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), (key, np.max(np.abs(a - b)))
+    _assert_equal_to_ad(nlp["derivatives"], ad, X, p, lam_g)
     if form == "contact-implicit":
         ix = robot.index("x_h")
         X0 = X.copy()
