@@ -105,18 +105,20 @@ def wait_for_compiler() -> bool:
 
 
 # the assembled derivative functions follow from the NLP's graph (its mapped functions, their inputs, the
-# glue) by the code of transcription/assembly.py: a library's key holds that code's hash, not their
-# serialization (10-20 MB of text for N = 60, 0.3 s of a one-off solve)
-_ASSEMBLY = Path(__file__).resolve().parent / "transcription" / "assembly.py"
+# glue) by the code of transcription/assembly.py, and the elastic problem's from those by studies/elastic.py:
+# a library's key holds that code's hash, not their serialization (10-20 MB of text for N = 60, 0.3 s)
+_PACKAGE = Path(__file__).resolve().parent
+DERIVATIVE_CODE = (_PACKAGE / "transcription" / "assembly.py", _PACKAGE / "studies" / "elastic.py")
 
 
 def library_key(nlp: dict | ca.Function) -> str:
-    """Hash of the NLP (serialized), of the code that assembles its derivatives (if it carries them),
-    the CasADi version and the compiler flags."""
+    """Hash of the NLP (serialized), of the code that assembles its derivatives (:data:`DERIVATIVE_CODE`, if it
+    carries them), the CasADi version and the compiler flags."""
     functions = nlp_functions(nlp)
     text = functions["nlp"].serialize() + "|" + ca.__version__ + "|" + " ".join(CFLAGS)
     if len(functions) > 1:
-        text += "|assembled " + ",".join(sorted(functions)) + " " + hashlib.sha256(_ASSEMBLY.read_bytes()).hexdigest()
+        code = b"".join(path.read_bytes() for path in DERIVATIVE_CODE)
+        text += "|assembled " + ",".join(sorted(functions)) + " " + hashlib.sha256(code).hexdigest()
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 

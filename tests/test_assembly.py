@@ -113,7 +113,7 @@ def test_assembly_of_a_small_nlp_matches_its_hand_derivatives():
     assert np.allclose(_dense(D["hess_lag"](xv, pv, 0.5, lam)), np.triu(H), atol=1e-14)
 
 
-def test_the_library_key_tells_assembled_from_bare_and_one_structure_from_another():
+def test_the_library_key_tells_assembled_from_bare_and_one_structure_from_another(monkeypatch, tmp_path):
     from ernie_rws import codegen
 
     keys = []
@@ -124,8 +124,14 @@ def test_the_library_key_tells_assembled_from_bare_and_one_structure_from_anothe
         keys.append(codegen.library_key(tr.nlp))
     assert keys[0] == keys[1] != keys[2]  # rebuilt: the same library; another structure: another
     bare = {k: tr.nlp[k] for k in ("x", "p", "f", "g")}
-    assert codegen.library_key(bare) != keys[2]  # nlpsol's own derivatives: another library
+    bare_key = codegen.library_key(bare)
+    assert bare_key != keys[2]  # nlpsol's own derivatives: another library
     assert set(codegen.derivative_options(tr.nlp)) == {"grad_f", "jac_g", "hess_lag"} and not codegen.derivative_options(bare)
+    # other code assembling the derivatives (the assembly's or the elastic problem's): another library
+    edited = tmp_path / "elastic.py"
+    edited.write_bytes(codegen.DERIVATIVE_CODE[1].read_bytes() + b"\n# edited\n")
+    monkeypatch.setattr(codegen, "DERIVATIVE_CODE", (codegen.DERIVATIVE_CODE[0], edited))
+    assert codegen.library_key(tr.nlp) != keys[2] and codegen.library_key(bare) == bare_key  # (AD's: no such code)
 
 
 @pytest.mark.parametrize("form", sorted(BUILDERS))
