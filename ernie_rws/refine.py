@@ -29,7 +29,7 @@ from .errors import ConfigError, SolveError
 from .model import GRAVITY, ErnieModel, model_of
 from .result import GaitResult
 from .robot import FOOT_FRAMES
-from .solve import STAGE_OPTIONS, SUCCESS, _ipopt_options, numeric_key, restore_numeric, store_numeric, structure_key
+from .solve import STAGE_OPTIONS, SUCCESS, _ipopt_options, structure_key, transcription_and_library
 from .transcription import CONTACT_NAMES
 from .transcription.energy import motor_constants, motor_power
 from .transcription.hybrid import STANCE, SWING, HybridTranscription, build_hybrid_transcription, mesh, simpson_weights
@@ -88,19 +88,10 @@ def build_hybrid_solver(config: ProblemConfig, wait: bool | None = None) -> Hybr
     if key in _SOLVERS:
         return _SOLVERS[key]
     robot = model_of(config)
-    stored = numeric_key(config, robot)
-    restored = restore_numeric(stored, config, robot, HybridTranscription) if codegen.enabled() else None
-    if restored is not None:
-        _SOLVERS[key] = HybridSolver(config, robot, *restored)
-        return _SOLVERS[key]
-    tr = build_hybrid_transcription(config, robot, build_dynamics(robot))
-    library = compiling = None
-    if codegen.enabled():
-        wait = codegen.wait_for_compiler() if wait is None else wait
-        library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
-        if library is None:
-            compiling = codegen.compile_in_background(tr.nlp)
-        store_numeric(stored, tr)
+    wait = codegen.wait_for_compiler() if wait is None else wait
+    tr, library, compiling = transcription_and_library(
+        config, robot, lambda: build_hybrid_transcription(config, robot, build_dynamics(robot)), HybridTranscription,
+        codegen.enabled(), wait)
     _SOLVERS[key] = HybridSolver(config, robot, tr, library, compiling)
     return _SOLVERS[key]
 

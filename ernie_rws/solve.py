@@ -406,6 +406,27 @@ def restore_numeric(key: str, config: ProblemConfig, robot: ErnieModel, kind: ty
         return None
 
 
+def transcription_and_library(config: ProblemConfig, robot: ErnieModel, build, kind: type[NLP], compiled: bool, wait: bool,
+                              backend: str | None = None) -> tuple[NLP, str | None, object]:
+    """``config``'s transcription (a ``kind``), its compiled library and the library's background compilation.
+
+    ``compiled``: restored without its graph where the cache holds it with its library
+    (:func:`restore_numeric`); else built by ``build()``, its library taken from the cache, compiled here
+    (``wait``) or in a background process, and the transcription stored for the next process. Otherwise
+    built, for the virtual machine (no library)."""
+    if not compiled:
+        return build(), None, None
+    key = numeric_key(config, robot, backend)
+    restored = restore_numeric(key, config, robot, kind)
+    if restored is not None:
+        return (*restored, None)
+    tr = build()
+    library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
+    compiling = codegen.compile_in_background(tr.nlp) if library is None else None
+    store_numeric(key, tr)
+    return tr, library, compiling
+
+
 _SOLVERS: dict[tuple, GaitSolver] = {}
 _MAX_CACHED = 6
 
@@ -440,19 +461,9 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
         return _SOLVERS[key, compiled]
     t0 = time.perf_counter()
     robot = model_of(config)
-    stored = numeric_key(config, robot, backend)
-    restored = restore_numeric(stored, config, robot) if compiled else None
-    if restored is not None:
-        tr, library = restored
-        compiling = None
-    else:
-        tr = build_transcription(config, robot, build_dynamics(robot, backend))
-        library = compiling = None
-        if compiled:
-            library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
-            if library is None:
-                compiling = codegen.compile_in_background(tr.nlp)
-            store_numeric(stored, tr)
+    tr, library, compiling = transcription_and_library(
+        config, robot, lambda: build_transcription(config, robot, build_dynamics(robot, backend)), Transcription,
+        compiled, wait, backend)
     solver = GaitSolver(config, robot, tr, 0.0, library, compiling, backend, key)
     for kind in ("cold", "warm", "final"):  # on the VM the first builds the derivatives, the others reuse them
         solver.nlpsol(kind)

@@ -108,7 +108,7 @@ class Group:
 class NLP:
     """What every transcription's NLP has: its CasADi graph (``nlp``: x, p, f, g), bounds, named
     constraint groups and numeric functions. A transcription restored without its graph
-    (:meth:`Transcription.from_numeric_state`) has ``dyn`` and ``nlp`` None."""
+    (:meth:`from_numeric_state`) has ``dyn`` and ``nlp`` None."""
 
     config: ProblemConfig
     robot: ErnieModel
