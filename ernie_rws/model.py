@@ -26,6 +26,17 @@ GRAVITY = 9.81  # [m/s^2] Pinocchio's default, used throughout
 LEG_LENGTH = 0.72  # [m] thigh + shank
 
 
+def cost_of_transport(energy: float, mass: float, distance: float) -> float:
+    """The specific cost of transport c_et = E / (m g d) [-]: energy E [J] spent by a robot of total mass
+    m [kg] to travel d [m] (the paper's eq. for c_et; d is the step length d_s for one half step)."""
+    return energy / (mass * GRAVITY * distance)
+
+
+def froude_speed(distance: float, duration: float) -> float:
+    """The normalized speed v* = d / (T sqrt(g l)) [-] of distance d [m] covered in T [s]."""
+    return distance / (duration * (GRAVITY * LEG_LENGTH) ** 0.5)
+
+
 def planar_root_joint() -> pin.JointModelComposite:
     """Planar floating base at the hip: x forward (PX), z up (PZ), pitch about y (RY)."""
     root = pin.JointModelComposite(3)

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..model import GRAVITY, LEG_LENGTH
+from ..model import cost_of_transport, froude_speed
 from ..result import GaitResult
 from ..transcription.energy import motor_constants, motor_power, motor_rates
 from .run import Walker, WalkLog
@@ -113,7 +113,7 @@ def plan_cost_of_transport_rate_v(gait: GaitResult) -> float:
     from ..model import build_model
 
     energy = float(_plan_interval_energy(gait, build_model(gait.urdf), "backward-euler").sum())
-    return energy / (gait.total_mass * GRAVITY * gait.step_length)
+    return cost_of_transport(energy, gait.total_mass, gait.step_length)
 
 
 def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasurement:
@@ -125,10 +125,10 @@ def measure(walker: Walker, log: WalkLog, settle: int | None = None) -> SimMeasu
     if steps:
         dist = sum(s.x1 - s.x0 for s in steps)
         dur = sum(s.t1 - s.t0 for s in steps)
-        speed = dist / dur / math.sqrt(GRAVITY * LEG_LENGTH)
+        speed = froude_speed(dist, dur)
         energy = sum(float(s.energy.sum()) for s in steps)
         energy_edge = sum(float(s.energy_edge.sum()) for s in steps)
-        cet = energy / (walker.sim.total_mass * GRAVITY * dist)
+        cet = cost_of_transport(energy, walker.sim.total_mass, dist)
         t_from = steps[0].t0
     else:
         speed = cet = energy = energy_edge = float("nan")

@@ -33,7 +33,7 @@ import numpy as np
 from lxml import etree
 
 from ..errors import ConfigError
-from ..model import BASE_COORDINATES, ErnieModel, build_model
+from ..model import BASE_COORDINATES, GRAVITY, ErnieModel, build_model
 from ..robot import FOOT_FRAMES, WHEEL_JOINT, RobotDescription
 
 ROOT_JOINTS = (("x_h", mujoco.mjtJoint.mjJNT_SLIDE, (1.0, 0.0, 0.0)),
@@ -192,7 +192,7 @@ def build_mujoco(robot: ErnieModel | RobotDescription | str, options: SimOptions
     spec.option.impratio = options.impratio
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if options.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{options.integrator.upper()}")
-    spec.option.gravity = [0.0, 0.0, -9.81]  # GRAVITY of ernie_rws.model
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.option.tolerance = options.tolerance
 
     torso = spec.body("torso")
