@@ -2,7 +2,7 @@
 
 Per problem structure (the base biped, the 10 kg point mass and the 10 kg wheel at v* = 0.18, N = 60;
 ``--hybrid`` the hybrid transcription's; ``--elastic`` also each one's elastic problem, that of the
-feasibility verdicts, :mod:`ernie_rws.studies.elastic`) and per way of taking the NLP's derivatives:
+feasibility verdicts, :mod:`ernie_rws.solve.elastic`) and per way of taking the NLP's derivatives:
 
 - ``assembled`` (the package's): the constraint Jacobian and the Lagrangian's Hessian assembled by the
   chain rule from the SX Jacobian and Hessian of each mapped function
@@ -33,12 +33,12 @@ from types import SimpleNamespace
 import casadi as ca
 
 from ernie_rws import codegen
-from ernie_rws import solve as solve_module
 from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
-from ernie_rws.refine import hybrid_config
-from ernie_rws.solve import model_of
-from ernie_rws.studies.elastic import elastic_nlp
+from ernie_rws.model import model_of
+from ernie_rws.solve import hybrid_config
+from ernie_rws.solve import solver as solve_module
+from ernie_rws.solve.elastic import elastic_nlp
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.transcription import hybrid, problem
 

@@ -19,9 +19,8 @@ from pathlib import Path
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.integrate import integrate_gait
-from ernie_rws.refine import refine_gait
 from ernie_rws.result import cached_gait
-from ernie_rws.solve import solve_gait
+from ernie_rws.solve import refine_gait, solve_gait
 from ernie_rws.studies.markdown import markdown_table
 
 CASES = {

@@ -32,8 +32,8 @@ import time
 from pathlib import Path
 
 from ernie_rws.config import RATE_RULES
+from ernie_rws.solve.elastic import CONVERGED
 from ernie_rws.studies.binding import limit_bindings
-from ernie_rws.studies.elastic import CONVERGED
 from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, pooled, run_hybrid_limits, run_limits, stored_limits
 from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.paper import REGENS

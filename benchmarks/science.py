@@ -29,13 +29,13 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.model import GRAVITY
 from ernie_rws.parametric import finite_difference, parametric_sensitivities
 from ernie_rws.result import GaitResult, load_gait, save_gait
-from ernie_rws.seed import FEASIBLE
 from ernie_rws.solve import build_solver, solve_gait
 from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import NAMES as RELAXATION_NAMES
 from ernie_rws.studies.relaxations import relaxation_seed, relaxed
-from ernie_rws.studies.seeds import idle_wheel_seed
+from ernie_rws.studies.seed_labels import idle_wheel_seed
 from ernie_rws.studies.wheel_energy import energy_breakdown, wheel_rate_peak, wheel_rule_gap
+from ernie_rws.transcription.seeds import FEASIBLE
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "reproduction" / "science.md"

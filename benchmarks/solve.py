@@ -31,10 +31,10 @@ import sys
 import tempfile
 import time
 
-from ernie_rws import solve as solve_module
 from ernie_rws.config import ProblemConfig
 from ernie_rws.result import load_gait, save_gait
 from ernie_rws.solve import build_solver
+from ernie_rws.solve import solver as solve_module
 
 CASES = {
     "base": ProblemConfig(robot="base", speed=0.18),

@@ -267,8 +267,9 @@ def hybrid_design(design: GaitResult, point_mass: GaitResult | None = None, inte
     wheel's hybrid optimum with the wheel dropped, the cheaper converged kept (the last attempt if neither
     converged). The design itself is not re-optimised on the hybrid transcription: ``parametric`` differentiates
     the contact-implicit NLP only. ``wait``: as :func:`~ernie_rws.refine.solve_hybrid`'s."""
-    from .refine import DEFAULT_INTERVALS, hybrid_config, solve_hybrid
+    from .solve import hybrid_config, solve_hybrid
     from .studies.refinement import as_robot
+    from .transcription.hybrid import DEFAULT_INTERVALS
 
     n = DEFAULT_INTERVALS if intervals is None else intervals
     wheel = solve_hybrid(hybrid_config(design.config, n), design, wait=wait)

@@ -10,6 +10,7 @@ import hashlib
 import json
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from enum import Enum
 
 from .errors import ConfigError
 from .robot import BODY_MASS, LEG_MASS, ROBOT_KINDS, RPM, WHEEL, WHEEL_RADIUS, WHEEL_RATE_MAX, WHEEL_TORQUE_MAX
@@ -27,7 +28,17 @@ KEY_EXEMPT_DEFAULTS: dict[str, object] = {"wheel_reduction": None, "transcriptio
                                            "rotor_inertia": 0.0}
 # "contact-implicit": the paper's (N waypoints, backward Euler); "hybrid": a collocated single-support
 # phase and a rigid impact (N Hermite-Simpson intervals; ernie_rws.transcription.hybrid)
-TRANSCRIPTIONS = ("contact-implicit", "hybrid")
+
+
+class TranscriptionKind(str, Enum):
+    """The transcriptions of the gait problem (``ProblemConfig.transcription`` holds the value; the classes
+    are registered in :data:`ernie_rws.transcription.REGISTRY`)."""
+
+    CONTACT_IMPLICIT = "contact-implicit"  # the paper's: N waypoints, backward Euler, complementarity relaxed
+    HYBRID = "hybrid"  # physically consistent: collocated single support, a rigid impact
+
+
+TRANSCRIPTIONS = tuple(kind.value for kind in TranscriptionKind)
 
 FINAL_EPS_MARGIN = 0.9  # the last homotopy stage at 0.9 complementarity_tol, so that IPOPT's own tolerance keeps the residual <= tol
 DEFAULT_IPOPT: tuple[tuple[str, object], ...] = (

@@ -134,7 +134,7 @@ def integrate_gait(result: GaitResult, amplification: bool = False) -> Integrati
     robot = build_model(load_description(result.urdf))
     plant = _Plant(robot)
     nv, q, v, u, t = robot.nv, result.q, result.v, result.u, result.t
-    hybrid = result.config.transcription == "hybrid"
+    hybrid = result.impact is not None  # a plan with an impact map: collocated, torques piecewise linear
     last = len(t) - 1 if hybrid else len(t) - 2  # contact-implicit: waypoint N - 1, before the touchdown interval
     if hybrid:
         pieces = [(t[k], t[k + 2], _quadratic(t[k], t[k + 2], u[k], u[k + 1], u[k + 2])) for k in range(0, len(t) - 2, 2)]
@@ -175,7 +175,7 @@ def plan_inconsistency(result: GaitResult, samples: int = 400, window: tuple[flo
     robot = build_model(load_description(result.urdf))
     plant = _Plant(robot)
     t, T = result.t, result.duration
-    hybrid = result.config.transcription == "hybrid"
+    hybrid = result.impact is not None  # a plan with an impact map: collocated, torques piecewise linear
     spline = CubicSpline(t, result.q, axis=0)
     t_u = t if hybrid else np.concatenate([[0.0], t[1:] - result.h / 2])
     u_src = result.u if hybrid else np.vstack([result.u[1], result.u[1:]])

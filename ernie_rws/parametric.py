@@ -48,9 +48,10 @@ from .errors import ConfigError
 from .model import GRAVITY
 from .result import GaitResult
 from .solve import GaitSolver, build_solver
+from .transcription import ContactImplicitTranscription, transcription_class
+from .transcription.base import OBJECTIVE_SCALE, U_SCALE
+from .transcription.base import PARAMETERS as NLP_PARAMETERS
 from .transcription.energy import WHEEL_JOINT_NAME, motor_reductions
-from .transcription.problem import OBJECTIVE_SCALE, U_SCALE
-from .transcription.problem import PARAMETERS as NLP_PARAMETERS
 
 PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2")  # the design parameters, in this order
 # the wheel's gear ratio with the wheel's joint-side limits following its motor (whose own torque and speed stay):
@@ -103,7 +104,7 @@ def _check_parameter(config: ProblemConfig, parameter: str) -> None:
                           f"{[p for p in PARAMETERS if p != 'wheel_reduction']} (only a wheel has a wheel motor and a radius)")
     if parameter == "added_mass" and config.robot == "base":
         raise ConfigError("parameter", parameter, "a parameter of a point-mass or wheel robot (the base biped adds no mass)")
-    if config.transcription != "contact-implicit":
+    if transcription_class(config) is not ContactImplicitTranscription:
         raise ConfigError("config.transcription", config.transcription, "'contact-implicit' (the hybrid NLP is not covered)")
 
 

@@ -19,6 +19,7 @@ from .config import ProblemConfig
 from .errors import GaitFileError
 from .files import atomic_write
 from .model import GRAVITY, LEG_LENGTH
+from .transcription import transcription_class
 
 FORMAT = "ernie-rws-gait"
 FORMAT_VERSION = 1
@@ -36,7 +37,7 @@ class GaitResult:
     ``energy_by_rule``: E [J] under each rate rule of eq. (14) ("trapezoid", "backward-euler").
     ``duals``: IPOPT's multipliers (bounds, constraints) at the last iterate, for warm starts.
 
-    A gait of the hybrid transcription (``config.transcription == "hybrid"``) holds its 2 N + 1
+    A gait of the hybrid transcription (``config.transcription`` "hybrid") holds its 2 N + 1
     collocation points (knots and midpoints, spacing h / 2: ``h`` is that spacing), the last one just
     before the touchdown; ``impact`` holds the rest of its solution: ``v_plus`` (nv) the velocity after
     the impact [m/s, rad/s], ``impulse`` (2) the touchdown impulse (x, z) [N s], ``a`` (2 N + 1, nv) the
@@ -154,9 +155,9 @@ class GaitResult:
         verdict = "OPTIMAL" if self.is_optimal() else "NOT CONVERGED (not an optimum)"
         rules = self.cost_of_transport_by_rule()
         other = "".join(f", {rule} {c:.5f}" for rule, c in rules.items() if rule != self.config.rate_rule)
-        energy_model = (f"{self.config.rate_rule} rates, {self.config.energy} energy{other}; smoothed eta {s['cost_of_transport_smooth']:.5f}"
-                        if self.config.transcription == "contact-implicit" else
-                        f"hybrid transcription, {self.config.N} Hermite-Simpson intervals: Simpson's rule along the collocation polynomials")
+        energy_model = transcription_class(self.config).describe(self.config)
+        if rules:  # a transcription with rate rules books the energy under both, and under the smoothed eta
+            energy_model += f"{other}; smoothed eta {s['cost_of_transport_smooth']:.5f}"
         lines = [
             f"{verdict}: {s['status']} after {s['iterations']} IPOPT iterations in {s['solve_time_s']:.1f} s",
             f"  robot {s['robot']} (+{s['added_mass']:g} kg), total mass {s['total_mass']:.1f} kg, seed {s['seed'] or 'built-in'}",
@@ -275,7 +276,7 @@ def load_gait(path: str | Path) -> GaitResult:
             if not np.all(np.isfinite(arrays[k])):
                 raise GaitFileError(path, f"array {k!r} holds NaN or inf")
         config = ProblemConfig.from_dict(meta["config"])
-        points = 2 * config.N + 1 if config.transcription == "hybrid" else config.N
+        points = transcription_class(config).point_count(config)
         if points != N:
             raise GaitFileError(path, f"{N} points in the arrays but N={config.N} in the configuration "
                                       f"({config.transcription}: {points} points)")

@@ -9,7 +9,7 @@ import pytest
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
-from ernie_rws.solve import model_of
+from ernie_rws.model import model_of
 from ernie_rws.transcription import hybrid, problem
 from ernie_rws.transcription.assembly import Assembly
 
@@ -141,7 +141,7 @@ def test_the_elastic_problem_s_derivatives_equal_automatic_differentiation_and_s
     never evaluates the objective)."""
     from types import SimpleNamespace
 
-    from ernie_rws.studies.elastic import elastic_nlp
+    from ernie_rws.solve.elastic import elastic_nlp
 
     cfg = ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=0.5, speed=0.18, N=5)
     robot = model_of(cfg)

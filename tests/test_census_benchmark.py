@@ -76,7 +76,7 @@ def test_the_hybrid_census_solves_one_seed_per_distinct_optimum_resumes_and_repo
     variants = list(zip(*(bench.by_case(True, r)["optimal"] for r in rules), strict=True))
     wheels = [i.config for v in variants[1:] for i in v]
     pm = [i.config for i in variants[0]]
-    from ernie_rws.refine import hybrid_config
+    from ernie_rws.solve import hybrid_config
     from ernie_rws.studies.refinement import refine_search
 
     target = hybrid_config(pm[0], 4)

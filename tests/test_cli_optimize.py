@@ -38,7 +38,7 @@ def test_optimize_prints_json_summary_and_saves(tmp_path, capsys, point_mass_gai
 def test_failed_solve_exits_nonzero_and_marks_the_file(tmp_path, capsys, monkeypatch):
     """A solve that does not converge exits 1, writes the last iterate marked unsuccessful, prints no optimum."""
     import ernie_rws.config as config
-    import ernie_rws.solve as solve
+    import ernie_rws.solve.solver as solve
 
     monkeypatch.setattr(config, "DEFAULT_IPOPT", config.DEFAULT_IPOPT + (("max_iter", 2),))
     monkeypatch.setattr(solve, "_SOLVERS", {})  # the crippled solver must not outlive this test in the cache
@@ -75,7 +75,7 @@ def test_the_demo_saves_an_optimal_gait_and_its_playback_and_caches_its_library(
     """The README's main command (``make demo`` runs ``ernie-rws demo --out out``) from an empty cache: an
     optimal 10 kg wheel gait at v* 0.18, its gait file and its self-contained playback page, and the
     compiled library left in the cache for the next run."""
-    import ernie_rws.solve as solve
+    import ernie_rws.solve.solver as solve
 
     monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(solve, "_SOLVERS", {})

@@ -128,7 +128,7 @@ def test_a_design_and_its_point_mass_are_re_solved_on_the_hybrid_transcription(w
     wheel's hybrid optimum with the wheel dropped, the cheaper kept; both physically consistent gaits of the same
     robots and problems as the contact-implicit ones."""
     from ernie_rws.codesign import hybrid_design
-    from ernie_rws.refine import hybrid_config, solve_hybrid
+    from ernie_rws.solve import hybrid_config, solve_hybrid
 
     wheel, pm = hybrid_design(wheel_gait, point_mass_gait, 10)
     for hybrid, source in ((wheel, wheel_gait), (pm, point_mass_gait)):

@@ -13,7 +13,7 @@ import pytest
 from ernie_rws import codegen
 from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
-from ernie_rws.solve import model_of
+from ernie_rws.model import model_of
 from ernie_rws.transcription import problem
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))

@@ -37,7 +37,7 @@ def test_bad_problem_input_is_refused_naming_the_field(fields, names):
 
 def test_bad_input_fails_before_any_solve(monkeypatch):
     """The CLI refuses conflicting options without building a solver."""
-    import ernie_rws.solve as solve
+    import ernie_rws.solve.solver as solve
 
     monkeypatch.setattr(solve, "build_solver", lambda *a, **k: pytest.fail("a solver was built"))
     from ernie_rws.cli import main

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ernie_rws.config import ProblemConfig
-from ernie_rws.studies.elastic import elastic_verdict
+from ernie_rws.solve.elastic import elastic_verdict
 
 N = 20  # waypoints: the fast tier's grid; a verdict takes seconds on the virtual machine
 
@@ -73,8 +73,8 @@ def test_the_hybrid_elastic_verdict_meets_the_constraints_near_an_optimum_and_re
     d_s/l 1.89 (beyond the grid's longest half step) it converges with a violation far above tolerance. A verdict
     without a gait to start from is refused, naming the seed."""
     from ernie_rws.errors import ConfigError
-    from ernie_rws.refine import hybrid_config, solve_hybrid
-    from ernie_rws.studies.elastic import hybrid_elastic_verdict
+    from ernie_rws.solve import hybrid_config, solve_hybrid
+    from ernie_rws.solve.elastic import hybrid_elastic_verdict
 
     from conftest import solved
 
@@ -95,7 +95,7 @@ def test_a_start_that_meets_the_constraints_is_its_own_elastic_optimum_under_eit
     """A converged gait meets its constraints, so its elastic verdict is feasible with nothing solved (IPOPT started
     there can wander off to a worse elastic local optimum: measured at N = 60); the rate rule enters only the energy,
     so the trapezoid optimum meets the w_i = v_i problem's constraints too. A start that does not meet them is solved."""
-    from ernie_rws.studies.elastic import FEASIBLE_START
+    from ernie_rws.solve.elastic import FEASIBLE_START
 
     from conftest import solved
 

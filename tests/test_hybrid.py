@@ -10,8 +10,8 @@ from ernie_rws import codegen
 from ernie_rws.errors import ConfigError
 from ernie_rws.integrate import _Plant, integrate_gait
 from ernie_rws.model import build_model
-from ernie_rws.refine import hybrid_config, refine_gait
 from ernie_rws.robot import load_description
+from ernie_rws.solve import hybrid_config, refine_gait
 from ernie_rws.transcription.constraints import clearance
 
 N_H = 10  # the smallest grid that shows each property here
@@ -96,11 +96,11 @@ def test_a_distorted_plan_fails_the_integration_check(refined):
 @pytest.mark.parametrize("field, value", [("knee_flex", 0.0), ("energy", "blend")])
 def test_what_the_hybrid_transcription_does_not_model_is_refused(point_mass_gait, field, value):
     """A straight-knee (hardstop) gait and the eta blend are refused, naming the field."""
-    from ernie_rws.refine import build_hybrid_solver
+    from ernie_rws.solve import build_solver
 
     cfg = hybrid_config(point_mass_gait.config, N_H, **{field: value})
     with pytest.raises(ConfigError, match=field):
-        build_hybrid_solver(cfg)
+        build_solver(cfg)
 
 
 def test_hybrid_gait_file_round_trip(refined, tmp_path):
@@ -177,17 +177,17 @@ def test_a_hybrid_solver_whose_library_is_cached_is_restored_without_its_graph_a
                                                                                                tmp_path):
     """A new process's hybrid solver (the in-process cache cleared) finds its library and its transcription in the
     cache, builds no graph, and solves from the same seed to the same iterates as the solver that compiled it."""
-    from ernie_rws import refine
+    from ernie_rws.solve import solver as refine
 
     monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path))
     monkeypatch.setenv("ERNIE_RWS_COMPILE", "wait")
     monkeypatch.setattr(refine, "_SOLVERS", {})
     cfg = hybrid_config(point_mass_gait.config, 4)
-    built = refine.build_hybrid_solver(cfg)
+    built = refine.build_solver(cfg)
     assert built.library is not None and built.numeric.nlp is not None
     first = refine.solve_hybrid(cfg, point_mass_gait)
     monkeypatch.setattr(refine, "_SOLVERS", {})
-    restored = refine.build_hybrid_solver(cfg)
+    restored = refine.build_solver(cfg)
     assert restored.library == built.library and restored.numeric.nlp is None
     again = refine.solve_hybrid(cfg, point_mass_gait)
     assert again.iterations == first.iterations and again.status == first.status

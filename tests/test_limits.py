@@ -63,7 +63,7 @@ def test_one_gear_ratio_changes_the_nlp_energy_by_the_wheel_resistive_term():
     """The NLP's c_et of one fixed trajectory with a torque on the wheel drops, under wheel_reduction 91, by
     exactly h sum u_w^2 R_a/k_t^2 (1/45.5^2 - 1/91^2) / (m g d_s), and matches gait_energy both ways."""
     from ernie_rws.dynamics import build_dynamics
-    from ernie_rws.studies.seeds import wheel_seeds
+    from ernie_rws.studies.seed_labels import wheel_seeds
     from ernie_rws.transcription import build_transcription
 
     robot = _wheel_robot()
@@ -216,7 +216,7 @@ class ThresholdElastic:
         self.calls: dict[float, list[str]] = {}
 
     def __call__(self, config, seed=None, label="built-in"):
-        from ernie_rws.studies.elastic import ElasticVerdict
+        from ernie_rws.solve.elastic import ElasticVerdict
 
         self.calls.setdefault(config.step_length, []).append(label)
         base = label.split(":")[0]
@@ -325,7 +325,7 @@ def test_hybrid_trial_seeds_are_the_nearest_hybrid_optimum_the_contact_implicit_
     mass's hybrid optimum with the wheel idling."""
     import dataclasses
 
-    from ernie_rws.refine import hybrid_config
+    from ernie_rws.solve import hybrid_config
     from ernie_rws.studies.limits import HybridSeeds, step_config
 
     calls = []
@@ -377,7 +377,7 @@ def test_a_real_hybrid_bisection_decides_each_trial_by_the_elastic_verdict_and_r
     bracket [1, 1.25] to 0.25: d_s/l 1 is solved (seeded by the contact-implicit optimum there); a trial refused
     is refused by every seed's converged elastic optimum above tolerance; the solved trials' optima are hybrid
     gaits within the constraints; the bisection replays from the store with nothing solved."""
-    from ernie_rws.studies.elastic import VIOLATION_TOL
+    from ernie_rws.solve.elastic import VIOLATION_TOL
     from ernie_rws.studies.limits import INFEASIBLE, SOLVED, LimitCase, LimitPlan, run_hybrid_limits
     from ernie_rws.studies.paper import point_mass
 
@@ -415,7 +415,7 @@ class RuleElastic(ThresholdElastic):
     seeds end in elastic local optima above tolerance beyond 1.3 (the disagreeing bisections of issue 20)."""
 
     def __call__(self, config, seed=None, label="built-in"):
-        from ernie_rws.studies.elastic import ElasticVerdict
+        from ernie_rws.solve.elastic import ElasticVerdict
 
         self.calls.setdefault((config.rate_rule, config.step_length), []).append(label)
         reach = 1.63 if config.rate_rule == "backward-euler" or label.startswith("sibling") else 1.3

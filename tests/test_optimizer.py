@@ -143,14 +143,15 @@ def test_unconverged_solve_is_reported_as_such():
 def test_stage_cpu_time_cap_ends_a_solve_as_not_converged():
     """Every IPOPT stage carries the CPU-time cap and the wall-time hang guard (a configuration's own
     limit wins); a capped solve is a failure, its last iterate kept."""
-    from ernie_rws import solve as _solve
+    from ernie_rws.solve import solver as _solve
+    from ernie_rws.transcription.base import StageKind
 
     for extra in _solve.STAGE_OPTIONS.values():
         opts = _solve._ipopt_options(case("base"), **extra)
         assert opts["ipopt.max_cpu_time"] == _solve.STAGE_CPU_TIME
         assert opts["ipopt.max_wall_time"] == _solve.STAGE_WALL_TIME > _solve.STAGE_CPU_TIME
     cfg = case("base").replace(ipopt=(("max_cpu_time", 0.05),))
-    assert _solve._ipopt_options(cfg, **_solve.STAGE_OPTIONS["cold"])["ipopt.max_cpu_time"] == 0.05
+    assert _solve._ipopt_options(cfg, **_solve.STAGE_OPTIONS[StageKind.COLD])["ipopt.max_cpu_time"] == 0.05
     r = _solve.solve_gait(cfg)
     assert not r.success and not r.is_optimal()
     assert "CpuTime" in r.status, r.status
@@ -160,7 +161,7 @@ def test_stage_cpu_time_cap_ends_a_solve_as_not_converged():
 def test_wheel_can_always_match_its_point_mass(point_mass_gait):
     """Seeded with the point-mass optimum and an idle wheel, the wheel biped costs no more than the point mass."""
     from ernie_rws.solve import solve_gait
-    from ernie_rws.studies.seeds import idle_wheel_seed
+    from ernie_rws.studies.seed_labels import idle_wheel_seed
 
     cfg = case("wheel")
     seed = idle_wheel_seed(point_mass_gait, cfg)

@@ -11,7 +11,7 @@ from test_report import claims_rows
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
-from ernie_rws.refine import solve_hybrid
+from ernie_rws.solve import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
 from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
 from ernie_rws.studies.readback import reduction_percent, study_points
@@ -301,7 +301,7 @@ def test_the_hybrid_census_refines_each_stored_optimum_with_the_real_solver_and_
     """refine_search on real optima: the point mass's hybrid search gets its own optimum and the wheel's with the
     wheel dropped, both converge to physically consistent gaits that reload from the store, and a re-run solves
     nothing."""
-    from ernie_rws.refine import hybrid_config
+    from ernie_rws.solve import hybrid_config
     from ernie_rws.studies.optima import search_summary
     from ernie_rws.studies.refinement import refine_search
 

@@ -9,7 +9,6 @@ import pytest
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
-from ernie_rws.seed import FEASIBLE
 from ernie_rws.solve import solve_gait
 from ernie_rws.studies import ResultStore
 from ernie_rws.studies.convergence import time_step_bounds
@@ -27,6 +26,7 @@ from ernie_rws.studies.relaxations import (
     relaxed_value,
 )
 from ernie_rws.studies.time_step import fig7_studies, hmax_pairs, hmax_rows, on_bound, relaxed_chains, relaxed_neighbour_pass
+from ernie_rws.transcription.seeds import FEASIBLE
 
 from _fake_solve import make_config, make_result
 

@@ -16,11 +16,10 @@ from ernie_rws.errors import ConfigError, RobotDescriptionError
 from ernie_rws.integrate import plan_inconsistency
 from ernie_rws.model import model_of
 from ernie_rws.parametric import finite_difference, parametric_sensitivities, wheel_resistive_energy
-from ernie_rws.refine import refine_gait
 from ernie_rws.robot import load_description, robot_description, with_motors
 from ernie_rws.simulate.measure import simulate_gait
 from ernie_rws.simulate.model import build_mujoco
-from ernie_rws.solve import solve_gait
+from ernie_rws.solve import refine_gait, solve_gait
 
 from problems import case
 

@@ -14,15 +14,15 @@ from ernie_rws.cli import main
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError, StoreError
 from ernie_rws.model import model_of
-from ernie_rws.seed import pendulum_seed
 from ernie_rws.studies.figures import plot_search_histograms, plot_wheel_strategies
 from ernie_rws.studies.headline import headline_search_configs, run_headline_search
 from ernie_rws.studies.optima import TRAJECTORY_TOLERANCE, cluster_optima, search_summary, trajectory_distance
 from ernie_rws.studies.report import search_section, wheel_strategy_table
 from ernie_rws.studies.search import run_search
-from ernie_rws.studies.seeds import search_seeds
+from ernie_rws.studies.seed_labels import search_seeds
 from ernie_rws.studies.store import ResultStore
 from ernie_rws.studies.strategy import IDLE, KICK, OTHER, REVERSED, wheel_strategy
+from ernie_rws.transcription.seeds import pendulum_seed
 
 CONFIG = ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=0.18, N=20)
 K = 3

@@ -9,9 +9,9 @@ from ernie_rws import codegen
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError
 from ernie_rws.model import GRAVITY
-from ernie_rws.seed import COLD, NEIGHBOUR
 from ernie_rws.solve import build_solver
-from ernie_rws.studies.seeds import wheel_seeds
+from ernie_rws.studies.seed_labels import wheel_seeds
+from ernie_rws.transcription.seeds import COLD, NEIGHBOUR
 
 from conftest import solved
 from problems import case
@@ -59,7 +59,7 @@ def test_warm_start_from_the_neighbouring_speed_pays(wheel_gait):
 
 def test_the_seed_says_which_plan_runs(wheel_gait):
     """A neighbouring optimum starts near the end of the homotopy; a constructed seed (a wheel kick) runs it all."""
-    from ernie_rws.seed import seed_from_result
+    from ernie_rws.transcription.seeds import seed_from_result
 
     solver = build_solver(case("wheel"))
     neighbour = seed_from_result(wheel_gait, case("wheel"), solver.robot)
@@ -83,7 +83,8 @@ def test_a_new_structure_solves_while_its_library_compiles_and_both_paths_give_t
     the next solve uses the library: the same iterations, c_et and path. A solver built later, waiting for
     its library (``wait=True``), loads the cached one instead of compiling again. One compile serves the
     three (each costs about 20 s of one core)."""
-    from ernie_rws import solve as solve_module
+    from ernie_rws.solve import cache
+    from ernie_rws.solve import solver as solve_module
 
     monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path))
     cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=15)
@@ -116,11 +117,11 @@ def test_a_new_structure_solves_while_its_library_compiles_and_both_paths_give_t
     np.testing.assert_allclose(np.asarray(waited.transcription.functions["g"](x, p)).ravel(), g_library, rtol=0, atol=1e-12)
     # no restore from a state whose library is gone, nor from another source of the package
     monkeypatch.setattr(solve_module, "_SOLVERS", {})
-    monkeypatch.setattr(solve_module.version, "SOURCE_HASH", "another checkout")
+    monkeypatch.setattr(cache.version, "SOURCE_HASH", "another checkout")
     assert build_solver(cfg, compiled=True, wait=True).numeric.nlp is not None
     monkeypatch.setattr(solve_module, "_SOLVERS", {})
     for path in tmp_path.glob("*.so"):
         path.unlink()
     rebuilt = build_solver(cfg, compiled=False)
     assert rebuilt.library is None and rebuilt.numeric.nlp is not None
-    assert solve_module.restore_numeric(solve_module.numeric_key(cfg, rebuilt.robot), cfg, rebuilt.robot) is None
+    assert cache.restore_numeric(cache.numeric_key(cfg, rebuilt.robot), cfg, rebuilt.robot, type(rebuilt.numeric)) is None

@@ -12,7 +12,7 @@ from ernie_rws.dynamics import build_dynamics
 from ernie_rws.model import build_model
 from ernie_rws.robot import robot_description
 from ernie_rws.transcription import CONTACT_NAMES, build_transcription, clearance
-from ernie_rws.transcription.problem import H_SCALE, U_SCALE
+from ernie_rws.transcription.base import H_SCALE, U_SCALE
 
 GROUPS = {"dynamics_position", "dynamics_momentum", "friction_cone", "min_normal_force", "foot_height", "swing_clearance",
           "complementarity_height", "complementarity_knee", "complementarity_slip", "thigh_angle", "shank_angle",
@@ -102,7 +102,7 @@ def test_a_transcription_restored_without_its_graph_evaluates_like_the_built_one
     violations) survives numeric_state -> from_numeric_state; the graph does not."""
     import io
 
-    from ernie_rws.refine import hybrid_config
+    from ernie_rws.solve import hybrid_config
     from ernie_rws.transcription.hybrid import build_hybrid_transcription
 
     cfg = ProblemConfig(N=10, robot=robot, speed=0.2)

@@ -6,7 +6,9 @@ import pytest
 from test_optimizer import _assert_passes_independent_check
 
 from ernie_rws.config import ProblemConfig
-from ernie_rws.solve import PLANS, build_solver
+from ernie_rws.solve import build_solver
+from ernie_rws.transcription import ContactImplicitTranscription
+from ernie_rws.transcription.seeds import Start
 
 CONFIG = ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=0.18, N=20)
 
@@ -26,7 +28,7 @@ def test_warm_start_at_eps_1e4_beats_the_plan_it_replaced(runs):
     stage, and needs under 0.6 of the iterations of the former plan (eps 1e-5; measured 41 against 101 here, 57-80
     against 70-97 at N = 60) and under half those of a cold solve, reaching the same optimum, which passes the
     independent check (verify.py)."""
-    assert PLANS["dual"] == (1e-4,)
+    assert ContactImplicitTranscription.HOMOTOPY[Start.DUAL] == (1e-4,)
     new, old, cold = runs["new"], runs["old"], runs["cold"]
     assert new.is_optimal() and old.is_optimal() and cold.is_optimal()
     assert [s["eps"] for s in new.stages] == [1e-4, 0.9 * CONFIG.complementarity_tol]

@@ -6,11 +6,11 @@ import json
 import sys
 
 from .. import codegen
-from ..config import ENERGY_MODELS, MOTOR_ROTOR_INERTIA, RATE_RULES, TRANSCRIPTIONS, ProblemConfig
+from ..config import ENERGY_MODELS, MOTOR_ROTOR_INERTIA, RATE_RULES, TRANSCRIPTIONS, ProblemConfig, TranscriptionKind
 from ..result import load_gait, save_gait
 from ..robot import ROBOT_KINDS
 
-DEFAULT_INTERVALS = 20  # ernie_rws.refine.DEFAULT_INTERVALS (not imported here: the CLI starts without the solver)
+DEFAULT_INTERVALS = 20  # ernie_rws.transcription.hybrid.DEFAULT_INTERVALS (not imported here: the CLI starts without the solver)
 
 _DEFAULT = ProblemConfig()  # the CLI's defaults are the configuration's
 
@@ -60,8 +60,14 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def _progress(st) -> None:
+    print(f"  stage eps={st.eps:.0e}: {st.status}, {st.iterations} iterations, {st.seconds:.1f} s, c_et {st.cost_of_transport:.5f}",
+          file=sys.stderr, flush=True)
+
+
 def run(args) -> int:
-    from ..solve import solve_gait
+    from ..solve import hybrid_config, solve_gait
+    from ..transcription import transcription_class
 
     overrides = {}
     if args.speed is not None or args.step_length is not None:
@@ -72,21 +78,14 @@ def run(args) -> int:
     seed = load_gait(args.seed) if args.seed else None
     print(f"optimizing: {config.robot}, speed {config.speed}, step length {config.step_length}, knee flexion >= {config.knee_flex:g} deg, "
           f"clearance {'on' if config.clearance else 'off'}, N = {config.N}", file=sys.stderr, flush=True)
-    if args.transcription == "hybrid" and seed is not None:
-        result = None  # refine the given gait directly
-    else:
-        result = solve_gait(config, seed, progress=lambda st: print(
-            f"  stage eps={st.eps:.0e}: {st.status}, {st.iterations} iterations, {st.seconds:.1f} s, c_et {st.cost_of_transport:.5f}",
-            file=sys.stderr, flush=True))
-    if args.transcription == "hybrid":
-        from ..refine import hybrid_config, solve_hybrid
-
-        source = seed if result is None else result
-        if result is not None:
-            print(f"contact-implicit optimum: {'OPTIMAL' if result.is_optimal() else 'NOT CONVERGED'}, c_et {result.cost_of_transport:.5f}; "
-                  f"refining on {args.intervals} Hermite-Simpson intervals", file=sys.stderr, flush=True)
+    target = config
+    if TranscriptionKind(args.transcription) is TranscriptionKind.HYBRID:
         target = hybrid_config(config, args.intervals)
-        result = solve_hybrid(target, source)
+    if seed is None and not transcription_class(target).BUILT_IN_SEED:  # seeded by the contact-implicit optimum
+        seed = solve_gait(config, progress=_progress)
+        print(f"contact-implicit optimum: {'OPTIMAL' if seed.is_optimal() else 'NOT CONVERGED'}, c_et {seed.cost_of_transport:.5f}; "
+              f"refining on {args.intervals} Hermite-Simpson intervals", file=sys.stderr, flush=True)
+    result = solve_gait(target, seed, progress=_progress)
     print(result)
     if args.out:
         path = save_gait(result, args.out)

@@ -20,7 +20,7 @@ The modules, each importing only those before it in this list (``python tools/ch
 from ..files import atomic_write
 from .execution import ChainError, RunReport, run_chains
 from .records import attempt_record
-from .seeds import SeedKind, seed_label
+from .seed_labels import SeedKind, seed_label
 from .store import ResultStore
 
 __all__ = ["ChainError", "ResultStore", "RunReport", "SeedKind", "atomic_write", "attempt_record", "run_chains",

@@ -18,24 +18,12 @@ from ..result import GaitResult
 from ..robot import WHEEL
 from ..solve import build_solver, solve_gait
 from ..transcription import CONTACT_NAMES
+from ..transcription.base import GROUP_NAMES
 from .continuation import Solve
 
 if TYPE_CHECKING:  # limits imports the elastic verdict, which names its groups from here
     from .limits import FeasibilityLimit
 
-# readable names of the constraint groups of g (Transcription.groups), equalities marked
-GROUP_NAMES = {
-    "dynamics_position": ("dynamics (3)", True), "dynamics_momentum": ("dynamics (4)", True),
-    "friction_cone": ("friction cone (6)", False), "min_normal_force": ("minimum normal force (7)", False),
-    "foot_height": ("stance foot height (8)", False), "swing_clearance": ("swing clearance (11)", False),
-    "complementarity_height": ("complementarity: foot height (9)", False),
-    "complementarity_knee": ("complementarity: knee stop (9)", False),
-    "complementarity_slip": ("complementarity: sticking (10)", False),
-    "thigh_angle": ("limb angles: thigh", False), "shank_angle": ("limb angles: shank", False),
-    "periodicity": ("periodicity", True), "step_length": ("step bound", False),
-    "speed": ("fixed speed", True), "fixed_step_length": ("fixed step length", True),
-    "energy_split": ("energy split s >= u w", False),
-}
 
 
 # the contact model's own inequalities (complementarity and its sign conditions): active on every gait

@@ -24,7 +24,7 @@ from .readback import (
     study_reductions,
     wheel_case,
 )
-from .seeds import label_kind
+from .seed_labels import label_kind
 from .store import ResultStore
 from .study import Study
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from ..config import ProblemConfig
 from ..result import GaitResult
 from .records import attempt_record
-from .seeds import SeedKind, seed_label, wheel_seeds
+from .seed_labels import SeedKind, seed_label, wheel_seeds
 from .store import ResultStore
 from .study import axis_position
 

@@ -20,7 +20,7 @@ from ..config import RATE_RULES, ProblemConfig
 from .ordering import ordering_pass
 from .readback import reduction_percent
 from .records import attempt_record
-from .seeds import SeedKind, seed_label
+from .seed_labels import SeedKind, seed_label
 from .store import ResultStore
 
 GRIDS = (30, 60, 120, 240)  # waypoints N

@@ -2,7 +2,7 @@
 
 The plan: the 10 kg point mass and the 10 kg wheel at eta_neg 0, 0.5 and 1, each at the optimal
 gait (speed and step free), at v* 0.18, and at d_s/l 1.0 and 1.25 (speed free), searched with
-:data:`~ernie_rws.studies.seeds.SEARCH_SEEDS` seeds; the quick mode (CI) runs N = 30, a few
+:data:`~ernie_rws.studies.seed_labels.SEARCH_SEEDS` seeds; the quick mode (CI) runs N = 30, a few
 seeds, and only the optimal gait and v* 0.18. Each rate rule of eq. (14) has its own plan (``rate_rule``;
 the configurations, hence keys, differ in it): the census of local optima under both energies.
 """
@@ -18,7 +18,7 @@ from ..result import GaitResult
 from .optima import SearchSummary, search_summary
 from .paper import FIG6_SPEED, QUICK_N, REGENS, case_label, point_mass, wheel
 from .search import SearchRun, run_search
-from .seeds import SEARCH_SEEDS
+from .seed_labels import SEARCH_SEEDS
 from .store import ResultStore
 
 QUICK_SEEDS = 4  # seeds per configuration in quick mode

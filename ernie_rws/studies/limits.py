@@ -6,7 +6,7 @@ found so far (a warm start), the built-in seed, for a wheel the point-mass optim
 an idling wheel and the wheel-kick seeds - and is declared infeasible only when every seed fails.
 Every attempt goes into the results store (a re-run reads the stored verdicts and solves nothing).
 
-With an elastic verdict (:mod:`~ernie_rws.studies.elastic`, the default of :func:`run_limits`) a seed
+With an elastic verdict (:mod:`~ernie_rws.solve.elastic`, the default of :func:`run_limits`) a seed
 is first judged by the l1 elastic problem: a trial is *infeasible* when the elastic optimum from every
 seed converges with a violation above its tolerance (then no energy problem is solved at all, instead
 of 3000-5000 iterations of IPOPT wandering per seed), provided a feasible optimum of a nearby step is
@@ -44,14 +44,14 @@ from dataclasses import dataclass, field, replace
 from ..config import RATE_RULES, ProblemConfig
 from ..errors import ConfigError
 from ..model import LEG_LENGTH
-from ..refine import double_support, hybrid_config, solve_hybrid
 from ..result import GaitResult
-from ..solve import solve_gait
+from ..solve import hybrid_config, solve_gait, solve_hybrid
+from ..solve.elastic import CONVERGED, ElasticVerdict, elastic_verdict
+from ..transcription.hybrid import double_support
 from .continuation import Solve, solve_best
-from .elastic import CONVERGED, ElasticVerdict, elastic_verdict
 from .paper import QUICK_N, REGENS, case_label, fig7, point_mass, wheel
 from .refinement import as_robot
-from .seeds import SeedKind, idle_wheel_seed, seed_label, wheel_seeds
+from .seed_labels import SeedKind, idle_wheel_seed, seed_label, wheel_seeds
 from .store import ResultStore
 
 # [-] d_s / l of the default bracket: from Fig. 7's long steps to Table I's 2.0 m step bound (HI is capped
@@ -242,7 +242,7 @@ def feasibility_limit(config: ProblemConfig, lo: float = LO, hi: float = HI, *, 
     keys) join the trials' optima as candidates for the nearest-optimum seed.
     ``solve(config, seed=...)``: the optimiser (default :func:`~ernie_rws.solve.solve_gait`); None
     reads the stored trials only, and stops (``complete=False``) at the first that is missing.
-    ``elastic(config, seed, label)``: an elastic verdict (e.g. :func:`~ernie_rws.studies.elastic.elastic_verdict`)
+    ``elastic(config, seed, label)``: an elastic verdict (e.g. :func:`~ernie_rws.solve.elastic.elastic_verdict`)
     that judges each seed before its energy problem is solved (see the module's docstring); None: the
     energy problem from every seed decides alone.
     ``siblings``: templates with the same constraints (other eta_neg, other rate rule; see the module's
@@ -437,7 +437,7 @@ def limits_plan(quick: bool = False, *, N: int | None = None, rules: tuple[str, 
 
 
 def default_elastic(config: ProblemConfig, seed=None, label: str = "built-in") -> ElasticVerdict:
-    """The limit study's elastic verdict: :func:`~ernie_rws.studies.elastic.elastic_verdict` at its tolerance."""
+    """The limit study's elastic verdict: :func:`~ernie_rws.solve.elastic.elastic_verdict` at its tolerance."""
     return elastic_verdict(config, seed, label)
 
 
@@ -560,7 +560,7 @@ def run_hybrid_limits(plan: LimitPlan, store: ResultStore | str, intervals: int,
                       pool: bool = True) -> list[FeasibilityLimit]:
     """The bisections of ``plan``'s cases on the hybrid transcription (N_h ``intervals``), the point mass first,
     with :class:`HybridSeeds` (``source_solve``: its contact-implicit solve) and the elastic verdict on the
-    hybrid NLP (:func:`~ernie_rws.studies.elastic.hybrid_elastic_verdict`); ``solve`` None reads the store only;
+    hybrid NLP (:func:`~ernie_rws.solve.elastic.hybrid_elastic_verdict`); ``solve`` None reads the store only;
     ``pool`` as in :func:`run_limits`."""
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     cases = [(h, f"{c.label} (hybrid, N_h {intervals})", HybridSeeds(c.config, store, source_solve, anchor=plan.lo))

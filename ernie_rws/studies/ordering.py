@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from ..config import ProblemConfig
 from ..model import model_of
 from ..result import GaitResult
-from ..seed import FEASIBLE, seed_from_result
+from ..transcription.seeds import FEASIBLE, seed_from_result
 from .continuation import Solve, cost_or_inf, solve_best
-from .seeds import SeedKind, idle_wheel_seed, seed_label
+from .seed_labels import SeedKind, idle_wheel_seed, seed_label
 from .store import ResultStore
 from .study import Study, without_covered
 

@@ -33,14 +33,15 @@ import numpy as np
 from ..config import ProblemConfig
 from ..errors import ConfigError, SolveError
 from ..model import model_of
-from ..refine import DEFAULT_INTERVALS, double_support, hybrid_config, solve_hybrid
 from ..result import GaitResult
 from ..robot import WHEEL
+from ..solve import hybrid_config, solve_hybrid
+from ..transcription.hybrid import DEFAULT_INTERVALS, double_support
 from .continuation import Solve, cost_or_inf
 from .optima import search_summary
 from .ordering import ORDERING_RTOL, REGENERATION_COSTS_MORE, WHEEL_ABOVE_POINT_MASS, ordering_groups
 from .records import attempt_record
-from .seeds import SeedKind, seed_label
+from .seed_labels import SeedKind, seed_label
 from .sensitivity import Variant
 from .store import ResultStore
 from .study import Study, without_covered

@@ -25,11 +25,11 @@ from ..config import ProblemConfig
 from ..errors import ConfigError
 from ..model import model_of
 from ..result import GaitResult
-from ..seed import FEASIBLE, Seed, seed_from_result
+from ..transcription.seeds import FEASIBLE, Seed, seed_from_result
 from .continuation import Solve, cost_or_inf, solve_best
 from .convergence import scale_time_step
 from .ordering import ORDERING_RTOL
-from .seeds import SeedKind, seed_label
+from .seed_labels import SeedKind, seed_label
 from .store import ResultStore
 from .study import Study
 

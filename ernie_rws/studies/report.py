@@ -16,6 +16,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from ..config import RATE_RULES
+from ..solve.elastic import VIOLATION_TOL
+from ..transcription import transcription_class
 from .binding import Binding, binding_summary
 from .claims import (
     H_MAX_RTOL,
@@ -30,7 +32,6 @@ from .claims import (
 )
 from .convergence import CASES as CONVERGENCE_CASES
 from .convergence import GRIDS, converged_from, convergence_rows
-from .elastic import VIOLATION_TOL
 from .figures import figure_paths
 from .headline import by_case
 from .limits import FeasibilityLimit
@@ -100,7 +101,7 @@ def ordering_table(store: ResultStore, studies: list[Study]) -> str:
                 f"regeneration (to a relative {ORDERING_RTOL:g}), at every axis value of every study.")
     rows = [[v.study, f"{_axis_symbol(studies, v.study)} {v.value:g}",
              v.rule, f"{v.cost:.5f}", f"{v.bound_cost:.5f}", f"{100 * (v.cost / v.bound_cost - 1):.2f} %",
-             v.point.rate_rule if v.point.transcription != "hybrid" else "hybrid"] for v in found]
+             transcription_class(v.point).rate_label(v.point)] for v in found]
     return markdown_table(["study", "point", "ordering", "c_et", "bound's c_et", "excess", "rate rule"], rows)
 
 
@@ -409,9 +410,10 @@ def _head(store: ResultStore, out_dir: Path, run) -> list[str]:
 def _study_tag(study: Study) -> str:
     """How a study's points were optimised, for its heading: nothing for the paper's formulation."""
     config = study.cases[0].config
-    if config.transcription == "hybrid":
-        return f" [hybrid, N_h = {config.N}]"
-    return "" if config.rate_rule == "trapezoid" else f" [optimised under {config.rate_rule}]"
+    label = transcription_class(config).rate_label(config)
+    if label not in RATE_RULES:  # a transcription without rate rules: its name and grid
+        return f" [{label}, N_h = {config.N}]"
+    return "" if label == "trapezoid" else f" [optimised under {label}]"
 
 
 HYBRID_NOTE = ("The hybrid column: each point of the paper's studies re-optimised on the hybrid transcription "

@@ -1,7 +1,7 @@
 """A seeded multi-start ("global") search of one configuration: K seeds, each solved to convergence.
 
 Every result is kept in the store (``search/<key>/<index>``) and the best converged one is offered as
-the key's main gait. :func:`~ernie_rws.studies.seeds.search_seeds` draws the seeds;
+the key's main gait. :func:`~ernie_rws.studies.seed_labels.search_seeds` draws the seeds;
 :mod:`~ernie_rws.studies.optima` tells the distinct local optima apart.
 """
 
@@ -18,12 +18,12 @@ from tqdm import tqdm
 from ..config import ProblemConfig
 from ..errors import StoreError
 from ..result import GaitResult
-from ..seed import Seed
+from ..transcription.seeds import Seed
 from ..version import STAMP
 from .continuation import Solve
 from .execution import CONNECT_TIMEOUT
 from .records import attempt_record
-from .seeds import SearchSeed, SeedKind, search_seeds, seed_label
+from .seed_labels import SearchSeed, SeedKind, search_seeds, seed_label
 from .store import ResultStore
 from .workers import check_stamp, default_solve, format_exception, task_pool, validate_target
 

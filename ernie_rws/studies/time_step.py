@@ -24,7 +24,7 @@ from .ordering import ORDERING_RTOL
 from .paper import case_label, fig7
 from .readback import kept_seed, reduction_percent
 from .relaxations import relaxation_pass, relaxed
-from .seeds import SeedKind, label_kind, seed_label
+from .seed_labels import SeedKind, label_kind, seed_label
 from .store import ResultStore
 from .study import Study
 

@@ -1,6 +1,6 @@
 """The hybrid transcription of one half step: a collocated single-support phase and a rigid impact.
 
-Beside the contact-implicit transcription (:mod:`~ernie_rws.transcription.problem`), which is the
+Beside the contact-implicit transcription (:mod:`~ernie_rws.transcription.contact_implicit`), which is the
 paper's, this one is physically consistent (PROBLEM.md, "The physically consistent formulation"):
 
 - **Single support.** The stance foot (leg 1, the left) is pinned: its contact force lam = (lam_x,
@@ -30,28 +30,50 @@ is evaluated at s = t / T. The constraint functions are those of
 :mod:`~ernie_rws.transcription.energy`; nothing is copied from the contact-implicit assembly but its
 scales and parameter vector, which are imported.
 
-The NLP has the contact-implicit one's interface (``nlp`` with x, p, f, g; bounds; named groups; pack
-and unpack), so it compiles through :mod:`ernie_rws.codegen` and its cache.
+The NLP has the contact-implicit one's interface (:class:`~ernie_rws.transcription.base.NLP`), so it
+compiles through :mod:`ernie_rws.codegen` and its cache and is solved by the one solver of
+:mod:`ernie_rws.solve`: a single IPOPT run (there is no complementarity to relax). Its seed is a gait
+resampled onto the collocation points (:meth:`HybridTranscription.seed`): it has no built-in one.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import casadi as ca
 import numpy as np
+import pinocchio as pin
 
-from ..config import ProblemConfig
+from ..config import ProblemConfig, TranscriptionKind
 from ..dynamics import Dynamics
 from ..dynamics.functions import build_mass_dynamics
-from ..errors import ConfigError
-from ..model import GRAVITY, LEG_LENGTH, ErnieModel
+from ..errors import ConfigError, SolveError
+from ..model import ErnieModel, cost_of_transport
+from ..robot import FOOT_FRAMES
 from . import constraints as C
 from .assembly import Assembly
-from .energy import WHEEL_JOINT_NAME, motor_constants, motor_reductions, split_power
-from .problem import DERIVATIVE_OPTIONS, H_SCALE, LAM_SCALE, NLP, OBJECTIVE_SCALE, PARAMETERS, SLACK_SCALE, U_SCALE, stack_groups
+from .base import (
+    DERIVATIVE_OPTIONS,
+    H_SCALE,
+    LAM_SCALE,
+    NLP,
+    OBJECTIVE_SCALE,
+    PARAMETERS,
+    SLACK_SCALE,
+    U_SCALE,
+    StageKind,
+    cost_of_transport_of,
+    mode_of,
+    progress,
+    stack_groups,
+)
+from .energy import WHEEL_JOINT_NAME, motor_constants, motor_power, motor_reductions, split_power
+from .seeds import NEIGHBOUR, Seed, Start
+
+if TYPE_CHECKING:
+    from ..result import GaitResult
 
 A_SCALE = 10.0  # [rad/s^2, m/s^2] accelerations
 IMPULSE_SCALE = 10.0  # [N s] the touchdown impulse
@@ -108,17 +130,58 @@ class HybridLayout:
         return self.nv + 3
 
 
+DEFAULT_INTERVALS = 20  # Hermite-Simpson intervals of a refined gait (see docs/reproduction for the grid study)
+
+
 @dataclass
 class HybridTranscription(NLP):
     """The hybrid NLP of one problem structure, with bounds and (un)packing (``layout``: a :class:`HybridLayout`)."""
 
     LAYOUT: ClassVar[type] = HybridLayout
     NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ("cost_of_transport", "energy")
+    KIND: ClassVar[TranscriptionKind] = TranscriptionKind.HYBRID
+    HOMOTOPY: ClassVar[dict] = {Start.NEIGHBOUR: (), Start.FEASIBLE: ()}  # one stage: nothing to relax
+    # from a nearby gait a primal start close to it; from a feasible point of known cost (a bound of an
+    # ordering) a small barrier, so that the solve does not leave it for the interior first
+    FIRST_STAGE: ClassVar[dict] = {Start.NEIGHBOUR: StageKind.REFINE, Start.FEASIBLE: StageKind.REFINE_FEASIBLE}
 
     @property
     def points(self) -> int:
         """2 N + 1 collocation points (knots and midpoints)."""
         return 2 * self.config.N + 1
+
+    @classmethod
+    def build(cls, config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> HybridTranscription:
+        return build_hybrid_transcription(config, robot, dyn)
+
+    @classmethod
+    def check(cls, config: ProblemConfig) -> None:
+        check_hybrid_config(config)
+
+    @classmethod
+    def point_count(cls, config: ProblemConfig) -> int:
+        return 2 * config.N + 1
+
+    @classmethod
+    def intervals(cls, config: ProblemConfig) -> int:
+        return config.N
+
+    @classmethod
+    def describe(cls, config: ProblemConfig) -> str:
+        return f"hybrid transcription, {config.N} Hermite-Simpson intervals: Simpson's rule along the collocation polynomials"
+
+    @classmethod
+    def rate_label(cls, config: ProblemConfig) -> str:
+        return cls.KIND.value  # no rate rule: the rates are the collocation polynomials'
+
+    def seed(self, source, config: ProblemConfig) -> Seed:
+        """``source`` resampled onto the collocation points (:func:`hybrid_seed`), or ``source`` if a :class:`Seed`."""
+        if isinstance(source, Seed):
+            return source
+        if source is None:
+            raise ConfigError("seed", None, "a gait to start from (a GaitResult or a Seed): the hybrid transcription has "
+                              "no built-in seed; refine a contact-implicit optimum (ernie_rws.solve.refine_gait)")
+        return hybrid_seed(source, config, self.robot)
 
     def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None) -> np.ndarray:
         """Physical trajectories at the points (time along axis 0) to the decision vector; the split's
@@ -143,13 +206,26 @@ class HybridTranscription(NLP):
         out["h"] = float(H_SCALE * x[-1])
         return out
 
-    def parameters(self, config: ProblemConfig | None = None) -> np.ndarray:
-        """The NLP parameters (:data:`~ernie_rws.transcription.problem.PARAMETERS`; eps and the blend
-        width are unused here)."""
-        cfg = self.config if config is None else config
-        target = cfg.speed if self.mode == "speed" else cfg.step_length if self.mode == "step_length" else 0.0
-        return np.array([0.0, target, cfg.eta_band, *[getattr(cfg, name) for name in PARAMETERS[3:]]], dtype=float)
+    def pack_seed(self, seed: Seed) -> np.ndarray:
+        return self.pack(seed.q, seed.v, seed.a, seed.u, seed.lam, seed.h, seed.v_plus, seed.impulse)
 
+    def as_seed(self, x: np.ndarray, label: str, start: Start = NEIGHBOUR) -> Seed:
+        z = self.unpack(x)
+        return Seed(z["q"], z["v"], z["u"], z["lam"], z["h"], label, start, a=z["a"], v_plus=z["v_plus"], impulse=z["impulse"])
+
+    def gait_fields(self, x: np.ndarray, p: np.ndarray, config: ProblemConfig) -> dict:
+        """The optimum at the 2 N + 1 points (the stance force as the left foot's), E by Simpson's rule, the impact."""
+        z, robot = self.unpack(x), self.robot
+        lam = np.zeros((self.points, len(C.CONTACT_NAMES)))
+        lam[:, C.CONTACT_NAMES.index("left_foot_x")], lam[:, C.CONTACT_NAMES.index("left_foot_z")] = z["lam"][:, 0], z["lam"][:, 1]
+        energy, per_motor = hybrid_energy(config, robot, z["u"], z["v"], z["h"])
+        d_s = z["q"][-1, robot.index("x_h")] - z["q"][0, robot.index("x_h")]
+        cet = cost_of_transport(energy, robot.total_mass, d_s) if d_s > 0 else math.nan
+        return dict(t=config.N * z["h"] * mesh(config.N, config.mesh_grading)[1], q=z["q"], v=z["v"], u=z["u"], lam=lam,
+                    contact_names=C.CONTACT_NAMES, foot_frames=FOOT_FRAMES, complementarity_residual=0.0,
+                    violations=self.violations(x, p), energy=energy, energy_per_motor=per_motor, cost_of_transport=cet,
+                    cost_of_transport_smooth=cet, energy_by_rule={},
+                    impact={"v_plus": z["v_plus"], "impulse": z["impulse"], "a": z["a"]})
 
 
 def hybrid_layout(config: ProblemConfig, robot: ErnieModel) -> HybridLayout:
@@ -248,10 +324,6 @@ def impact_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> 
 
 
 # -- assembly ------------------------------------------------------------------------------
-def _mode(config: ProblemConfig) -> str:
-    return "speed" if config.speed is not None else "step_length" if config.step_length is not None else "free"
-
-
 def _bounds(config: ProblemConfig, robot: ErnieModel, L: HybridLayout) -> tuple[np.ndarray, np.ndarray]:
     """Table I's variable bounds at every collocation point, in the decision variables' units."""
     n = 2 * config.N + 1
@@ -296,17 +368,16 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
     g, groups, lbg, ubg = stack_groups(_phase(config, L, W, h, Pt, asm) + _impact(config, robot, dyn, L, W, v_plus, impulse, p, asm)
-                                       + _progress(config, d_s, N * h, p))
+                                       + progress(config, d_s, N * h, p[1]))
     E = h / 6.0 * ca.mtimes(Pt["power"], ca.DM(simpson_weights(N, config.mesh_grading)))  # Simpson's rule [J]
-    mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
-    cet = E / (mass * GRAVITY * d_s)
+    cet = cost_of_transport_of(config, robot, E, d_s, p)
     f = OBJECTIVE_SCALE * cet
     nlp = asm.nlp(f, g)
     cet_real, E_real = asm.real(cet, E)
     functions = {"g": ca.Function("g", [X, p], [nlp["g"]]), "cost_of_transport": ca.Function("cost_of_transport", [X, p], [cet_real]),
                  "energy": ca.Function("energy", [X, p], [E_real])}
     lbx, ubx = _bounds(config, robot, L)
-    return HybridTranscription(config, robot, dyn, _mode(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)
+    return HybridTranscription(config, robot, dyn, mode_of(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)
 
 
 def _phase(config: ProblemConfig, L: HybridLayout, W, h, Pt, asm: Assembly) -> list:
@@ -348,17 +419,6 @@ def _impact(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: HybridLa
     ]
 
 
-def _progress(config: ProblemConfig, d_s, T, p) -> list:
-    """Table I's step bounds, and the study's fixed speed or step length (p[1])."""
-    parts = [("step_length", d_s, config.step_min, config.step_max)]
-    mode = _mode(config)
-    if mode == "speed":
-        parts.append(("speed", d_s - p[1] * T * math.sqrt(GRAVITY * LEG_LENGTH), 0.0, 0.0))
-    elif mode == "step_length":
-        parts.append(("fixed_step_length", d_s - p[1] * LEG_LENGTH, 0.0, 0.0))
-    return parts
-
-
 def mesh(N: int, grading: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The collocation mesh: each interval's duration in units of h = T / N (they sum to N), and the
     2 N + 1 points' times in units of T (knots t_k / T = phi(k / N), midpoints halfway)."""
@@ -377,3 +437,68 @@ def simpson_weights(N: int, grading: float = 0.0) -> np.ndarray:
     for k, c in enumerate(fractions):
         w[2 * k : 2 * k + 3] += c * np.array([1.0, 4.0, 1.0])
     return w
+
+
+# -- seeds -----------------------------------------------------------------------------------
+def _pinned_matrices(robot: ErnieModel, q: np.ndarray, foot: int):
+    """M(q) and the (x, z) Jacobian of one foot, numeric Pinocchio."""
+    model, data = robot.model, robot.model.createData()
+    qp = robot.to_pinocchio_q(q)
+    M = pin.crba(model, data, qp)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, qp)
+    pin.framesForwardKinematics(model, data, qp)
+    J = pin.getFrameJacobian(model, data, robot.foot_frame_id(robot.foot_frames[foot]), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    return M, J[[0, 2], :]
+
+
+def double_support(result: GaitResult, threshold: float = 1.0) -> bool:
+    """Whether the optimum loads the swing foot (leg 2) anywhere but at the touchdown waypoint N [N]."""
+    lz = result.lam[1:-1, result.contact_names.index("right_foot_z")]
+    return bool(lz.max(initial=0.0) > threshold)
+
+
+def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) -> Seed:
+    """``result``'s motion resampled onto the 2 N + 1 collocation points of ``config``'s grid.
+
+    From a contact-implicit optimum: q interpolated over [0, T]; v and a its finite differences; the
+    torques and the stance force taken at the middle of the backward-Euler interval they act over; the
+    velocity after the impact from periodicity, the impulse by least squares from the impact's momentum
+    balance. From a hybrid gait: its points, v+ and impulse as they are.
+    """
+    if result.impact is None and double_support(result):
+        raise SolveError("the optimum has a double-support phase (the swing foot carries load before touchdown); "
+                         "the hybrid transcription models one single-support phase", result)
+    T = result.duration
+    t = T * mesh(config.N, config.mesh_grading)[1]
+    hybrid_source = result.impact is not None  # a hybrid gait: its points and impact as they are
+    t_force = result.t if hybrid_source else np.concatenate([[0.0], result.t[1:] - result.h / 2])
+    u_src = result.u if hybrid_source else np.vstack([result.u[1], result.u[1:]])
+    lam_src = result.lam[:, [result.contact_names.index("left_foot_x"), result.contact_names.index("left_foot_z")]]
+    lam_src = lam_src if hybrid_source else np.vstack([lam_src[1], lam_src[1:]])
+    q = np.column_stack([np.interp(t, result.t, result.q[:, j]) for j in range(robot.nv)])
+    u = np.column_stack([np.interp(t, t_force, u_src[:, j]) for j in range(robot.nu)])
+    lam = np.column_stack([np.interp(t, t_force, lam_src[:, j]) for j in range(2)])
+    lam[:, 1] = np.maximum(lam[:, 1], config.lambda_min)
+    if hybrid_source:
+        v = np.column_stack([np.interp(t, result.t, result.v[:, j]) for j in range(robot.nv)])
+        a = np.column_stack([np.interp(t, result.t, result.impact["a"][:, j]) for j in range(robot.nv)])
+        v_plus, impulse = result.impact["v_plus"], result.impact["impulse"]
+    else:
+        v = np.gradient(q, t, axis=0, edge_order=2)
+        a = np.gradient(v, t, axis=0, edge_order=2)
+        P = robot.swap_legs()
+        v_plus = P @ v[0]  # periodicity: v(0) = P v+, P an involution
+        M, J2 = _pinned_matrices(robot, q[-1], SWING)
+        impulse = np.linalg.lstsq(J2.T, M @ (v_plus - v[-1]), rcond=None)[0]
+        impulse[1] = max(impulse[1], 0.0)
+    return Seed(q, v, u, lam, T / config.N, f"refined:{result.config.transcription}:{result.config.key()}", NEIGHBOUR,
+                a=a, v_plus=v_plus, impulse=impulse)
+
+
+def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np.ndarray, h: float) -> tuple[float, np.ndarray]:
+    """E [J] and per motor: eqs. (12)-(13) with the sharp switch at the points, Simpson's rule."""
+    m = motor_constants(config, robot)
+    power = motor_power(u, v @ robot.B, m.resistive, m.eta_pos, m.eta_neg, None)  # (points, nu) [W]
+    per_motor = h / 6.0 * simpson_weights(config.N, config.mesh_grading) @ power
+    return float(per_motor.sum()), per_motor

@@ -1,4 +1,4 @@
-"""Assembly of the contact-implicit transcription (Posa and Tedrake) of one half step.
+"""The contact-implicit transcription (Posa and Tedrake) of one half step.
 
 Decision variables, per waypoint i = 1..N, one block: q_i, v_i (nv each), u_i (nu), lam_i (6, see
 :data:`CONTACT_NAMES`) and, with the exact energy split, one slack s_i per motor whose eta_pos >
@@ -19,39 +19,39 @@ support; waypoint N equals waypoint 1 with the legs swapped (periodicity).
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 import casadi as ca
 import numpy as np
 
-from ..config import ProblemConfig
+from ..config import RATE_RULES, ProblemConfig, TranscriptionKind
 from ..dynamics import Dynamics
 from ..dynamics.functions import build_mass_dynamics
-from ..model import GRAVITY, LEG_LENGTH, ErnieModel
+from ..model import ErnieModel, cost_of_transport
+from ..robot import FOOT_FRAMES
 from . import constraints as C
 from .assembly import Assembly
-from .energy import WHEEL_JOINT_NAME, eta_blend, motor_constants, motor_rates, motor_reductions
-
-# variable scales: physical = scale * decision variable
-U_SCALE = 0.3  # [N m] measured: ~20 % fewer IPOPT iterations than 10 N m (the blend's curvature in u shrinks)
-LAM_SCALE = 100.0  # [N]
-H_SCALE = 0.01  # [s]
-S_SCALE = 1.0  # [W] energy-split slack
-MOMENTUM_SCALE = 1.0 / 0.015  # eq. (4) is in N m s; divide by a typical h to get N m
-SLACK_SCALE = 0.1  # the split's constraint s - u w >= 0 in units of 10 W
-OBJECTIVE_SCALE = 10.0  # c_et is of order 0.1
-# the per-waypoint functions' derivatives where CasADi differentiates the MX graph itself (nlpsol's
-# nlp_grad, for the parameters' multipliers; benchmarks/compile.py's AD path): reverse mode only, and
-# forward-over-reverse off for the Hessian; measured when the package took all its derivatives so: the
-# generated C of the wheel's N = 60 NLP shrank from 14.6 MB to 10.8 MB and compiled 2.3x faster
-DERIVATIVE_OPTIONS = {"enable_forward": False, "reverse_options": {"enable_forward": False}}
-# the NLP's parameter vector: the homotopy's and the sweep's values, then configuration constants kept
-# out of the compiled code so that one library serves every mass, friction and motor of a structure
-PARAMETERS = ("eps", "target", "eta_band", "added_mass", "mu", "ra_over_kt2", "eta_pos", "eta_neg_limbs", "eta_neg_wheel")
+from .base import (
+    DERIVATIVE_OPTIONS,
+    H_SCALE,
+    LAM_SCALE,
+    MOMENTUM_SCALE,
+    NLP,
+    OBJECTIVE_SCALE,
+    PARAMETERS,
+    S_SCALE,
+    SLACK_SCALE,
+    U_SCALE,
+    StageKind,
+    cost_of_transport_of,
+    mode_of,
+    progress,
+    stack_groups,
+)
+from .energy import WHEEL_JOINT_NAME, eta_blend, gait_energy, motor_constants, motor_rates, motor_reductions
+from .seeds import FEASIBLE, Seed, Start, pendulum_seed, seed_from_result
 
 
 @dataclass(frozen=True)
@@ -96,75 +96,92 @@ class Layout:
 
 
 @dataclass
-class Group:
-    """A named block of constraints g with bounds lb <= g <= ub."""
+class ContactImplicitTranscription(NLP):
+    """The contact-implicit NLP of one problem structure, with bounds, parameters and (un)packing.
 
-    name: str
-    start: int
-    stop: int
+    Its solve is a homotopy on the complementarity relaxation eps (measured; ``benchmarks/solve.py``):
 
-
-@dataclass
-class NLP:
-    """What every transcription's NLP has: its CasADi graph (``nlp``: x, p, f, g), bounds, named
-    constraint groups and numeric functions. A transcription restored without its graph
-    (:meth:`from_numeric_state`) has ``dyn`` and ``nlp`` None."""
-
-    config: ProblemConfig
-    robot: ErnieModel
-    dyn: Dynamics | None
-    mode: str  # "speed", "step_length" or "free"
-    layout: object
-    nlp: dict | None
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    groups: list[Group]
-    functions: dict[str, ca.Function] = field(default_factory=dict)
-
-    def violations(self, x, p) -> dict[str, float]:
-        """Largest violation of each named constraint group and of the variable bounds (0 when satisfied)."""
-        g = np.asarray(self.functions["g"](x, p)).ravel()
-        viol = np.maximum(np.maximum(self.lbg - g, 0.0), np.maximum(g - self.ubg, 0.0))
-        out = {grp.name: float(viol[grp.start : grp.stop].max(initial=0.0)) for grp in self.groups}
-        xv = np.asarray(x, dtype=float).ravel()
-        out["variable_bounds"] = float(np.maximum(np.maximum(self.lbx - xv, xv - self.ubx), 0.0).max())
-        return out
-
-    # without the graph ------------------------------------------------------------------
-    LAYOUT: ClassVar[type] = object  # the layout's dataclass (a subclass's)
-    NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ()  # the functions of x and p besides g that a solve evaluates
-
-    def numeric_state(self) -> dict[str, np.ndarray]:
-        """What a solve needs of this NLP but its graph, as arrays (one of them JSON, as bytes): the
-        bounds, the constraint groups, the layout, the mode and the serialized :data:`NUMERIC_FUNCTIONS`.
-        With its compiled library (which holds ``g``) it is the transcription that
-        :meth:`from_numeric_state` restores without building the graph (``ernie_rws.solve``)."""
-        meta = {"mode": self.mode, "layout": dataclasses.asdict(self.layout),
-                "groups": [[grp.name, grp.start, grp.stop] for grp in self.groups],
-                "functions": {name: self.functions[name].serialize() for name in self.NUMERIC_FUNCTIONS}}
-        text = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-        return {"lbx": self.lbx, "ubx": self.ubx, "lbg": self.lbg, "ubg": self.ubg, "meta": text}
-
-    @classmethod
-    def from_numeric_state(cls, config: ProblemConfig, robot: ErnieModel, state, g: ca.Function):
-        """The NLP of :meth:`numeric_state`, with ``g`` (x, p) -> g (the compiled library's): no graph
-        (``nlp`` and ``dyn`` are None), so it serves a solve on that library, nothing else."""
-        meta = json.loads(np.asarray(state["meta"], dtype=np.uint8).tobytes().decode())
-        layout = cls.LAYOUT(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["layout"].items()})
-        functions = {"g": g, **{name: ca.Function.deserialize(text) for name, text in meta["functions"].items()}}
-        return cls(config, robot, None, meta["mode"], layout, None,
-                   *(np.asarray(state[k], dtype=float) for k in ("lbx", "ubx", "lbg", "ubg")),
-                   [Group(*grp) for grp in meta["groups"]], functions)
-
-
-@dataclass
-class Transcription(NLP):
-    """The contact-implicit NLP of one problem structure, with bounds, parameters and (un)packing."""
+    - from a constructed seed (:data:`~ernie_rws.transcription.seeds.Start.COLD`, the built-in pendulum seed
+      or a wheel-kick seed): eps = 0.1, then 1e-4, then the final stage at 0.9 tol, each stage after the first
+      warm started with the previous primal and dual solution;
+    - from a neighbouring optimum with its IPOPT multipliers (same layout): eps = 1e-4, then the final stage,
+      as a primal-dual warm start with a small barrier parameter; if that fails, the primal plan;
+    - from a neighbouring optimum without multipliers: eps = 1e-3, then the final stage.
+    """
 
     LAYOUT: ClassVar[type] = Layout
     NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ("cost_of_transport", "complementarity")
+    KIND: ClassVar[TranscriptionKind] = TranscriptionKind.CONTACT_IMPLICIT
+    HOMOTOPY: ClassVar[dict] = {  # eps of the homotopy stages before the final one, by start
+        Start.COLD: (1e-1, 1e-4),  # measured (N = 60, three variants): 157-203 iterations against 177-219 with (1e-1, 1e-3)
+        Start.NEIGHBOUR: (1e-3,),
+        # a neighbouring optimum with its multipliers. Measured (issue 21; benchmarks/solve.py, from the optimum at
+        # v* 0.20 to 0.18; base, point mass, wheel): 58, 80, 60 iterations at eps 1e-4 against 60, 116, 87 at 1e-5;
+        # straight to the final stage: 100 (wheel); a 20-point speed chain (base): 1087 iterations against 1405,
+        # every point converged under both
+        Start.DUAL: (1e-4,),
+        # a feasible point with its multipliers: kept at 1e-5 (a wider relaxation can leave the point's basin, see below)
+        Start.DUAL_FEASIBLE: (1e-5,),
+        # straight to the final stage. Measured (10 kg wheel, eta_neg 1, v* 0.18, w_i = v_i, from the eta_neg
+        # 0.5 optimum at 0.08699): 37 iterations to 0.08637; the neighbour plan's eps 1e-3 stage reopened the
+        # problem and ended at 0.08853, above the point it started from
+        Start.FEASIBLE: (),
+    }
+    FIRST_STAGE: ClassVar[dict] = {Start.COLD: StageKind.COLD, Start.NEIGHBOUR: StageKind.NEIGHBOUR,
+                                   Start.FEASIBLE: StageKind.FEASIBLE, Start.DUAL: StageKind.FINAL,
+                                   Start.DUAL_FEASIBLE: StageKind.FINAL}
+    MAX_RETRIES: ClassVar[int] = 2  # resume a stalled stage, or repeat a failed one from the last converged point
+    PRIMAL_FALLBACK: ClassVar[bool] = True
+    BUILT_IN_SEED: ClassVar[bool] = True
+    EAGER_STAGES: ClassVar[tuple] = (StageKind.COLD, StageKind.WARM, StageKind.FINAL)  # IPOPT instances built with the solver
+
+    @classmethod
+    def build(cls, config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> ContactImplicitTranscription:
+        return build_transcription(config, robot, dyn)
+
+    @classmethod
+    def point_count(cls, config: ProblemConfig) -> int:
+        return config.N
+
+    @classmethod
+    def intervals(cls, config: ProblemConfig) -> int:
+        return config.N - 1
+
+    @classmethod
+    def describe(cls, config: ProblemConfig) -> str:
+        return f"{config.rate_rule} rates, {config.energy} energy"
+
+    def seed(self, source, config: ProblemConfig) -> Seed:
+        """The built-in pendulum seed (None), a warm start from a gait (its duals where the layout fits), or ``source``."""
+        if source is None:
+            return pendulum_seed(config, self.robot)
+        return source if isinstance(source, Seed) else seed_from_result(source, config, self.robot)
+
+    def pack_seed(self, seed: Seed) -> np.ndarray:
+        return self.pack(seed.q, seed.v, seed.u, seed.lam, seed.h)
+
+    def as_seed(self, x: np.ndarray, label: str, start: Start = FEASIBLE) -> Seed:
+        d = self.unpack(x)
+        return Seed(d["q"], d["v"], d["u"], d["lam"], float(d["h"]), label, start)
+
+    def gait_fields(self, x: np.ndarray, p: np.ndarray, config: ProblemConfig) -> dict:
+        """The optimum's trajectories at the N waypoints, E and c_et under the configuration's rate rule (and
+        both rules, and the eta blend's), the complementarity residual."""
+        x = self.project(x)
+        z, robot = self.unpack(x), self.robot
+        m = motor_constants(config, robot)
+        by_rule = {rule: gait_energy(z["u"], z["v"], z["h"], robot.B, m.resistive, m.eta_pos, m.eta_neg, None, rule)
+                   for rule in RATE_RULES}
+        energy, per_motor = by_rule[config.rate_rule]
+        energy_smooth, _ = gait_energy(z["u"], z["v"], z["h"], robot.B, m.resistive, m.eta_pos, m.eta_neg, config.eta_band,
+                                       config.rate_rule)
+        d_s = z["q"][-1, robot.index("x_h")] - z["q"][0, robot.index("x_h")]
+        return dict(t=np.arange(config.N) * z["h"], q=z["q"], v=z["v"], u=z["u"], lam=z["lam"], contact_names=C.CONTACT_NAMES,
+                    foot_frames=FOOT_FRAMES, complementarity_residual=float(self.functions["complementarity"](x, p)),
+                    violations=self.violations(x, p), energy=energy, energy_per_motor=per_motor,
+                    cost_of_transport=cost_of_transport(energy, robot.total_mass, d_s) if d_s > 0 else math.nan,
+                    cost_of_transport_smooth=cost_of_transport(energy_smooth, robot.total_mass, d_s) if d_s > 0 else math.nan,
+                    energy_by_rule={rule: e for rule, (e, _) in by_rule.items()})
 
     # layout ------------------------------------------------------------------------------
     @property
@@ -220,31 +237,6 @@ class Transcription(NLP):
         for sl in (L.v, L.u, L.lam, L.s):
             blocks[:, sl] = np.clip(blocks[:, sl], lb[:, sl], ub[:, sl])
         return np.concatenate([blocks.ravel(), x[-1:]])
-
-    def parameters(self, eps: float, config: ProblemConfig | None = None, delta: float | None = None) -> np.ndarray:
-        """NLP parameters (:data:`PARAMETERS`): relaxation eps, the fixed speed or step length, the
-        eta-blend width, and the constants that the compiled code leaves open (mass, friction, motor)."""
-        cfg = self.config if config is None else config
-        target = cfg.speed if self.mode == "speed" else cfg.step_length if self.mode == "step_length" else 0.0
-        constants = [getattr(cfg, name) for name in PARAMETERS[3:]]
-        return np.array([eps, target, cfg.eta_band if delta is None else delta, *constants], dtype=float)
-
-def stack_groups(parts) -> tuple[ca.MX, list[Group], np.ndarray, np.ndarray]:
-    """(name, expression, lower, upper) parts to the constraint vector g, its named groups and bounds."""
-    groups, exprs, lbg, ubg, start = [], [], [], [], 0
-    for name, expr, lb, ub in parts:
-        expr = ca.vec(expr)
-        n = expr.shape[0]
-        groups.append(Group(name, start, start + n))
-        exprs.append(expr)
-        lbg.append(np.broadcast_to(lb, n).astype(float))
-        ubg.append(np.broadcast_to(ub, n).astype(float))
-        start += n
-    return ca.vertcat(*exprs), groups, np.concatenate(lbg), np.concatenate(ubg)
-
-
-def mode_of(config: ProblemConfig) -> str:
-    return "speed" if config.speed is not None else "step_length" if config.step_length is not None else "free"
 
 
 def layout_of(config: ProblemConfig, robot: ErnieModel) -> Layout:
@@ -397,15 +389,7 @@ def _periodicity(g: _Grid):
 
 def _progress(g: _Grid):
     """Forward motion within Table I's step bounds, and the study's fixed speed or step length."""
-    cfg = g.config
-    out = [("step_length", g.d_s, cfg.step_min, cfg.step_max)]
-    mode = mode_of(cfg)
-    if mode == "speed":
-        T = (cfg.N - 1) * g.h
-        out.append(("speed", g.d_s - g.target * T * math.sqrt(GRAVITY * LEG_LENGTH), 0.0, 0.0))
-    elif mode == "step_length":
-        out.append(("fixed_step_length", g.d_s - g.target * LEG_LENGTH, 0.0, 0.0))
-    return out
+    return progress(g.config, g.d_s, (g.config.N - 1) * g.h, g.target)
 
 
 def _energy_split(g: _Grid):
@@ -443,7 +427,7 @@ def _bounds(config: ProblemConfig, robot: ErnieModel, L: Layout) -> tuple[np.nda
             np.concatenate([ub.ravel(), [config.h_max / H_SCALE]]))
 
 
-def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> Transcription:
+def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> ContactImplicitTranscription:
     """Build the NLP of ``config`` (eqs. 3-14 of the paper as pinned down in PROBLEM.md)."""
     N = config.N
     L = layout_of(config, robot)
@@ -465,8 +449,7 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
     g, groups, lbg, ubg = stack_groups(parts)
 
     E = h * ca.sum2(Iv["power"])  # eqs. (12)-(14) [J]
-    mass = robot.total_mass if config.robot == "base" else robot.total_mass - config.added_mass + p[PARAMETERS.index("added_mass")]
-    cet = E / (mass * GRAVITY * d_s)
+    cet = cost_of_transport_of(config, robot, E, d_s, p)
     residual = ca.vertcat(ca.vec(P["comp_height"]), ca.vec(P["comp_knee"]), ca.fabs(ca.vec(slip)))
     f = OBJECTIVE_SCALE * cet
     nlp = asm.nlp(f, g)
@@ -477,4 +460,4 @@ def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics)
         "complementarity": ca.Function("complementarity", [X, p], [residual_real]),
     }
     lbx, ubx = _bounds(config, robot, L)
-    return Transcription(config, robot, dyn, mode_of(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)
+    return ContactImplicitTranscription(config, robot, dyn, mode_of(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)

@@ -19,13 +19,11 @@ import numpy as np
 
 from .. import codegen
 from ..config import FINAL_EPS_MARGIN, ProblemConfig
-from ..errors import ConfigError
-from ..refine import HybridSolver, build_hybrid_solver, hybrid_result, hybrid_seed
 from ..result import GaitResult
-from ..seed import FEASIBLE, Seed, pendulum_seed, seed_from_result
-from ..solve import GaitSolver, build_solver
-from ..transcription import Transcription
-from .binding import GROUP_NAMES
+from ..transcription import NLP
+from ..transcription.base import GROUP_NAMES
+from ..transcription.seeds import Seed
+from .solver import GaitSolver, build_solver
 
 # l1 violation (sum over the rows, each in its own units) above which no gait exists. Measured (N = 20, 30):
 # feasible steps end at 1e-7-2e-6 (IPOPT's per-row tolerances summed over ~2000 rows), infeasible ones at 0.1-1.3
@@ -86,7 +84,7 @@ class ElasticVerdict:
                 "worst": [list(w) for w in self.worst]}
 
 
-def elastic_nlp(solver: GaitSolver | HybridSolver) -> dict:
+def elastic_nlp(solver: GaitSolver) -> dict:
     """The elastic problem of ``solver``'s transcription: x, then s+ and s- (one each per row of g).
 
     Its ``derivatives`` come from the gait NLP's assembled constraint derivatives
@@ -121,7 +119,7 @@ def _elastic_derivatives(gait: dict[str, ca.Function], nx: int, n: int, n_p: int
     }
 
 
-def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = None) -> ca.Function:
+def elastic_solver(solver: GaitSolver, compiled: bool | None = None) -> ca.Function:
     """The elastic problem's IPOPT instance for ``solver``'s transcription (built on first use).
 
     ``compiled``: its functions from a compiled library (:mod:`ernie_rws.codegen`, cached on disk like the
@@ -141,7 +139,7 @@ def elastic_solver(solver: GaitSolver | HybridSolver, compiled: bool | None = No
     return tr.functions[name]
 
 
-def _solve_elastic(solver: GaitSolver | HybridSolver, x0: np.ndarray, p: np.ndarray, compiled: bool | None,
+def _solve_elastic(solver: GaitSolver, x0: np.ndarray, p: np.ndarray, compiled: bool | None,
                    tol: float = VIOLATION_TOL):
     """The elastic optimum from ``x0`` (the slacks started at the violation there): x, IPOPT's stats, wall
     and CPU seconds, the l1 violation at x and the worst groups. A start whose violation is within ``tol``
@@ -166,61 +164,37 @@ def _solve_elastic(solver: GaitSolver | HybridSolver, x0: np.ndarray, p: np.ndar
 
 def elastic_verdict(config: ProblemConfig, seed: GaitResult | Seed | None = None, label: str = "built-in",
                     tol: float = VIOLATION_TOL, compiled: bool | None = None) -> ElasticVerdict:
-    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed).
+    """Solve the elastic problem of ``config`` from ``seed`` (None: the built-in seed of a transcription
+    that has one; the hybrid one needs a gait, :meth:`~ernie_rws.transcription.hybrid.HybridTranscription.seed`).
 
     ``compiled``: see :func:`elastic_solver` (the same iterates either way, the library about 5x faster).
-    A configuration on the hybrid transcription goes to :func:`hybrid_elastic_verdict`.
+    The elastic optimum comes back as a seed of the energy problem (``point``): at the final relaxation
+    it is a feasible point of it (``start="feasible"``); on the hybrid transcription a neighbour to refine.
     """
-    if config.transcription == "hybrid":
-        return hybrid_elastic_verdict(config, seed, label, tol, compiled)
     solver = build_solver(config, compiled=False)
     tr = solver.transcription
-    guess = pendulum_seed(config, solver.robot) if seed is None else (
-        seed_from_result(seed, config, solver.robot) if isinstance(seed, GaitResult) else seed)
-    x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
+    x0 = np.clip(tr.pack_seed(tr.seed(seed, config)), tr.lbx, tr.ubx)
     p = tr.parameters(FINAL_EPS_MARGIN * config.complementarity_tol, config)
     x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled, tol)
-    point = None
-    if np.all(np.isfinite(x)):
-        d = tr.unpack(x)
-        point = Seed(d["q"], d["v"], d["u"], d["lam"], float(d["h"]), f"elastic|{label}", FEASIBLE)
+    point = tr.as_seed(x, f"elastic|{label}") if np.all(np.isfinite(x)) else None
     return ElasticVerdict(config, label, violation, stats.get("return_status", "unknown"),
                           int(stats.get("iter_count", 0)), seconds, worst, tol, cpu, point)
 
 
-def hybrid_elastic_verdict(config: ProblemConfig, seed: GaitResult, label: str = "seed", tol: float = VIOLATION_TOL,
-                           compiled: bool | None = None) -> ElasticVerdict:
-    """The elastic problem of a hybrid ``config`` (``transcription="hybrid"``) from the gait ``seed`` (a
-    contact-implicit optimum, or a hybrid gait; :func:`~ernie_rws.refine.hybrid_seed`). The hybrid
-    transcription has no built-in seed. The elastic optimum comes back as a hybrid gait (``point``, not
-    converged as an energy optimum) to start the energy problem from."""
-    if not isinstance(seed, GaitResult):
-        raise ConfigError("seed", type(seed).__name__, "a gait (GaitResult): the hybrid transcription has no built-in seed")
-    solver = build_hybrid_solver(config)
-    tr = solver.transcription
-    z = hybrid_seed(seed, config, solver.robot)
-    x0 = np.clip(tr.pack(z["q"], z["v"], z["a"], z["u"], z["lam"], z["h"], z["v_plus"], z["impulse"]), tr.lbx, tr.ubx)
-    p = tr.parameters(config)
-    x, stats, seconds, cpu, violation, worst = _solve_elastic(solver, x0, p, compiled, tol)
-    status = stats.get("return_status", "unknown")
-    point = None
-    if np.all(np.isfinite(x)):
-        point = hybrid_result(tr, x, p, False, status, int(stats.get("iter_count", 0)), seconds, f"elastic|{label}", None,
-                              config=config)
-    return ElasticVerdict(config, label, violation, status, int(stats.get("iter_count", 0)), seconds, worst, tol, cpu, point)
+hybrid_elastic_verdict = elastic_verdict  # the same verdict (the transcription comes from the configuration)
 
 
-def _row_violations(tr: Transcription, x: np.ndarray, p: np.ndarray) -> np.ndarray:
+def _row_violations(tr: NLP, x: np.ndarray, p: np.ndarray) -> np.ndarray:
     g = np.asarray(tr.functions["g"](x, p)).ravel()
     return np.maximum(np.maximum(tr.lbg - g, g - tr.ubg), 0.0)
 
 
-def _violation(tr: Transcription, x: np.ndarray, p: np.ndarray) -> float:
+def _violation(tr: NLP, x: np.ndarray, p: np.ndarray) -> float:
     """The l1 violation of the constraints at ``x`` (the slacks' optimum, recomputed from x itself)."""
     return float(_row_violations(tr, x, p).sum())
 
 
-def _worst_groups(tr: Transcription, x: np.ndarray, p: np.ndarray, top: int = 3) -> tuple[tuple[str, float], ...]:
+def _worst_groups(tr: NLP, x: np.ndarray, p: np.ndarray, top: int = 3) -> tuple[tuple[str, float], ...]:
     viol = _row_violations(tr, x, p)
     by_group = [(GROUP_NAMES.get(grp.name, (grp.name, False))[0], float(viol[grp.start:grp.stop].sum()))
                 for grp in tr.groups]

@@ -24,7 +24,7 @@ from ..errors import ConfigError
 from ..model import model_of
 from ..result import GaitResult
 from ..robot import WHEEL, wheel_axle_inertia
-from ..seed import DEFAULT_SPEED, DEFAULT_STEP, Seed, pendulum_seed, seed_from_result
+from ..transcription.seeds import DEFAULT_SPEED, DEFAULT_STEP, Seed, pendulum_seed, seed_from_result
 
 
 class SeedKind(Enum):

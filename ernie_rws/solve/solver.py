@@ -1,71 +1,48 @@
-"""Solve one gait problem: IPOPT (MUMPS, exact Hessian) through CasADi, with a relaxation homotopy
-on the complementarity constraints, warm-started stage to stage with primal and dual solutions.
+"""The one gait solver: IPOPT (MUMPS, exact Hessian) through CasADi on either transcription.
 
-``solve_gait(config)`` is the entry point; ``build_solver(config)`` returns the reusable
-:class:`GaitSolver` for inspection or for many solves of one problem structure (a sweep).
-
-The plans (measured; ``benchmarks/solve.py``):
-
-- from a constructed seed (``Seed.start == "cold"``, the built-in pendulum seed or a wheel-kick
-  seed): eps = 0.1, then 1e-4, then the final stage at 0.9 tol, each stage after the first warm
-  started with the previous primal and dual solution;
-- from a neighbouring optimum with its IPOPT multipliers (same layout): eps = 1e-4, then the final
-  stage, as a primal-dual warm start with a small barrier parameter; if that fails, the primal plan;
-- from a neighbouring optimum without multipliers: eps = 1e-3, then the final stage.
+``solve_gait(config, seed)`` is the entry point; ``build_solver(config)`` returns the reusable
+:class:`GaitSolver` for inspection or for many solves of one problem structure (a sweep). The solver
+takes everything that differs between the transcriptions from the transcription itself
+(:data:`ernie_rws.transcription.REGISTRY`): the NLP, the seed, the plan of IPOPT stages and the result's
+fields. For the contact-implicit transcription the plan is a relaxation homotopy on the complementarity
+constraints, warm-started stage to stage with primal and dual solutions
+(:class:`~ernie_rws.transcription.contact_implicit.ContactImplicitTranscription`); for the hybrid one a
+single stage. ``refine_gait(result)`` is a seed transformation over the same solver: the gait's
+configuration on the hybrid transcription, seeded by its motion resampled onto the collocation points.
 
 With ``energy="blend"`` (the paper's smoothed eta) a cold start solves its first stage with a wide
 band (``FIRST_BAND``) and narrows it with eps; the exact split (the default) has no band.
-IPOPT runs with the adaptive barrier strategy. A stage that fails is retried (``MAX_RETRIES``): a
-stalled one resumed, a failed warm one repeated from the last converged point in two half steps of
-log eps.
+IPOPT runs with the adaptive barrier strategy. A stage that fails is retried (the transcription's
+``MAX_RETRIES``): a stalled one resumed, a failed warm one repeated from the last converged point in two
+half steps of log eps.
 """
 
 from __future__ import annotations
 
-import hashlib
+import dataclasses
 import math
-import os
-import tempfile
 import time
-import zipfile
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from . import codegen, version
-from .config import FINAL_EPS_MARGIN, RATE_RULES, ProblemConfig
-from .dynamics import Dynamics, available_backends, build_dynamics
-from .errors import ConfigError, SolveError
-from .files import cache_dir
-from .model import GRAVITY, ErnieModel, model_of
-from .result import GaitResult
-from .robot import FOOT_FRAMES
-from .seed import COLD, FEASIBLE, NEIGHBOUR, Seed, pendulum_seed, seed_from_result
-from .transcription import CONTACT_NAMES, Transcription, build_transcription, gait_energy
-from .transcription.energy import motor_constants
-from .transcription.problem import NLP, mode_of
+from .. import codegen
+from ..config import FINAL_EPS_MARGIN, ProblemConfig, TranscriptionKind
+from ..dynamics import Dynamics, build_dynamics
+from ..errors import ConfigError, SolveError
+from ..model import ErnieModel, model_of
+from ..result import GaitResult
+from ..transcription import NLP, build_transcription, transcription_class
+from ..transcription.base import StageKind
+from ..transcription.hybrid import DEFAULT_INTERVALS
+from ..transcription.seeds import Seed, Start
+from .cache import structure_key, transcription_and_library
 
 FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (energy="blend" only)
-PLANS = {  # eps of the homotopy stages before the final one, by start
-    COLD: (1e-1, 1e-4),  # measured (N = 60, three variants): 157-203 iterations against 177-219 with (1e-1, 1e-3)
-    NEIGHBOUR: (1e-3,),
-    # a neighbouring optimum with its multipliers. Measured (issue 21; benchmarks/solve.py, from the optimum at
-    # v* 0.20 to 0.18; base, point mass, wheel): 58, 80, 60 iterations at eps 1e-4 against 60, 116, 87 at 1e-5;
-    # straight to the final stage: 100 (wheel); a 20-point speed chain (benchmarks/warm_chain.py, base): 1087
-    # iterations against 1405, every point converged under both
-    "dual": (1e-4,),
-    # a feasible point with its multipliers: kept at 1e-5 (a wider relaxation can leave the point's basin, see below)
-    "dual-feasible": (1e-5,),
-    # straight to the final stage. Measured (10 kg wheel, eta_neg 1, v* 0.18, w_i = v_i, from the eta_neg
-    # 0.5 optimum at 0.08699): 37 iterations to 0.08637; the neighbour plan's eps 1e-3 stage reopened the
-    # problem and ended at 0.08853, above the point it started from
-    FEASIBLE: (),
-}
-DUAL_STARTS = ("dual", "dual-feasible")  # the plans of a start from an optimum with its IPOPT multipliers
+DUAL_STARTS = (Start.DUAL, Start.DUAL_FEASIBLE)  # the plans of a start from an optimum with its IPOPT multipliers
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
-MAX_RETRIES = 2  # per solve: resume a stalled stage, or repeat a failed one from the last converged point
 # [s] IPOPT's max_cpu_time for each stage unless config.ipopt sets its own limit. A normal stage takes
 # 1-60 s here (N = 60); measured: a neighbour start of the Fig. 4 point-mass chain (K_flex 0, no
 # clearance, 0 -> 5 kg) ran one first stage for over 35 min (barrier parameter driven up to 1e4.5,
@@ -85,15 +62,20 @@ WARM = {  # later homotopy stages: primal and dual warm start, small barrier par
     "warm_start_slack_bound_push": 1e-9, "warm_start_slack_bound_frac": 1e-9, "warm_start_mult_bound_push": 1e-9,
     "perturb_dec_fact": 0.1,  # inertia correction: try a 10x smaller regularization first (fewer iterations)
 }
+REFINE = {**ADAPTIVE, "bound_push": 1e-6, "bound_frac": 1e-6}  # a primal start close to the optimum
 STAGE_OPTIONS = {
-    "cold": {**ADAPTIVE},
-    "warm": WARM,
-    "final": {**WARM, "constr_viol_tol": 1e-10},  # [m, N, ...] a foot 1e-8 m below ground under 300 N reads as 3e-6
-    "neighbour": {**ADAPTIVE, "mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6},  # primal start from a neighbour
+    StageKind.COLD: {**ADAPTIVE},
+    StageKind.WARM: WARM,
+    StageKind.FINAL: {**WARM, "constr_viol_tol": 1e-10},  # [m, N, ...] a foot 1e-8 m below ground under 300 N reads as 3e-6
+    StageKind.NEIGHBOUR: {**ADAPTIVE, "mu_init": 1e-3, "bound_push": 1e-6, "bound_frac": 1e-6},  # primal start from a neighbour
     # a seed feasible as it is (no multipliers): a small barrier keeps IPOPT near it. Measured (quick mode,
     # Fig. 7 at d_s/l 0.4, the eta_neg 0 wheel from its point mass's optimum with the wheel idling, bound
     # 0.09673): the neighbour options ended at 0.10444, these at 0.09670 (148 iterations)
-    "feasible": {**ADAPTIVE, "mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9},
+    StageKind.FEASIBLE: {**ADAPTIVE, "mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9},
+    StageKind.REFINE: REFINE,
+    # a start at a feasible point of known cost (a bound of an ordering): a small barrier, so that the solve
+    # does not leave it for the interior first (as the contact-implicit ordering pass's feasible starts)
+    StageKind.REFINE_FEASIBLE: {**REFINE, "mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9},
 }
 
 
@@ -123,13 +105,13 @@ class GaitSolver:
 
     A solver whose library the cache holds is restored without building the NLP's graph
     (:func:`build_solver`): ``numeric`` is then the transcription without it
-    (:meth:`~ernie_rws.transcription.problem.Transcription.from_numeric_state`), and ``transcription``
+    (:meth:`~ernie_rws.transcription.base.NLP.from_numeric_state`), and ``transcription``
     (or ``dyn``) builds the graph on first use, for what needs more than a solve.
     """
 
     config: ProblemConfig
     robot: ErnieModel
-    numeric: Transcription  # what a solve evaluates: the transcription, with or without its graph
+    numeric: NLP  # what a solve evaluates: the transcription, with or without its graph
     build_seconds: float = 0.0
     library: str | None = None  # the compiled NLP library, None on the virtual machine
     compiling: object = field(default=None, repr=False)  # the background compilation (subprocess.Popen), if any
@@ -139,7 +121,7 @@ class GaitSolver:
     _shared: dict = field(default_factory=dict, repr=False)  # derivative functions shared by the VM instances
 
     @property
-    def transcription(self) -> Transcription:
+    def transcription(self) -> NLP:
         """The transcription with its graph (built here if the solver was restored without it)."""
         if self.numeric.nlp is None:
             self.numeric = build_transcription(self.config, self.robot, build_dynamics(self.robot, self.backend))
@@ -160,17 +142,17 @@ class GaitSolver:
                 self._shared.clear()
         return self.library is not None
 
-    def nlpsol(self, kind: str) -> ca.Function:
+    def nlpsol(self, kind: StageKind) -> ca.Function:
         """The IPOPT instance of ``kind`` (a key of :data:`STAGE_OPTIONS`), created on first use."""
         if kind not in self._solvers:
             opts = _ipopt_options(self.config, **STAGE_OPTIONS[kind])
             if self.library is not None:
-                solver = ca.nlpsol(f"ernie_{kind}", "ipopt", self.library, opts)
+                solver = ca.nlpsol(f"ernie_{kind.value}", "ipopt", self.library, opts)
             else:
                 if not self._shared:  # the NLP's assembled derivative functions (the compiled library's)
                     self._shared.update(codegen.derivative_options(self.transcription.nlp))
                 opts.update(self._shared)  # the MX graphs themselves (not expanded): the compiled library's iterates
-                solver = ca.nlpsol(f"ernie_{kind}", "ipopt", codegen.nlp_function(self.transcription.nlp), opts)
+                solver = ca.nlpsol(f"ernie_{kind.value}", "ipopt", codegen.nlp_function(self.transcription.nlp), opts)
                 if not self._shared:  # an NLP without them: share the first instance's derivative functions with the others
                     self._shared.update({opt: solver.get_function(name) for opt, name in (
                         ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
@@ -196,22 +178,18 @@ class GaitSolver:
                               "a configuration of this solver's problem structure (differing only in speed, "
                               "step length or complementarity_tol); use solve_gait for another")
         tr = self.numeric
-        if seed is None:
-            guess = pendulum_seed(cfg, self.robot)
-        elif isinstance(seed, GaitResult):
-            guess = seed_from_result(seed, cfg, self.robot)
-        else:
-            guess = seed
-        x0 = np.clip(tr.pack(guess.q, guess.v, guess.u, guess.lam, guess.h), tr.lbx, tr.ubx)
-        duals = guess.duals if guess.start in (NEIGHBOUR, FEASIBLE) and self._fits(guess.duals) else None
-        start = guess.start if duals is None else "dual" if guess.start == NEIGHBOUR else "dual-feasible"
+        guess = tr.seed(seed, cfg)
+        x0 = np.clip(tr.pack_seed(guess), tr.lbx, tr.ubx)
+        duals = guess.duals if guess.start in (Start.NEIGHBOUR, Start.FEASIBLE) and self._fits(guess.duals) else None
+        start = Start(guess.start) if duals is None else Start.DUAL if guess.start == Start.NEIGHBOUR else Start.DUAL_FEASIBLE
         t0 = time.perf_counter()
         records: list[Stage] = []
         x, status, done, plan, duals = self._run(cfg, start, stages, x0, duals, records, progress)
-        if start in (*DUAL_STARTS, FEASIBLE) and not (status in SUCCESS and done == len(plan)) and stages is None:
+        if (tr.PRIMAL_FALLBACK and start in (*DUAL_STARTS, Start.FEASIBLE) and not (status in SUCCESS and done == len(plan))
+                and stages is None):
             # the neighbour's duals did not carry over (another active set), or the final stage failed
             # from the feasible point: the primal neighbour plan
-            x, status, done, plan, duals = self._run(cfg, NEIGHBOUR, None, x0, None, records, progress)
+            x, status, done, plan, duals = self._run(cfg, Start.NEIGHBOUR, None, x0, None, records, progress)
         seconds = time.perf_counter() - t0
         success = status in SUCCESS and done == len(plan)
         result = self._result(cfg, x, tr.parameters(plan[-1][0], cfg, plan[-1][1]), success, status,
@@ -224,31 +202,34 @@ class GaitSolver:
         tr = self.numeric
         return duals is not None and len(duals[0]) == len(tr.lbx) and len(duals[1]) == len(tr.lbg)
 
-    def _run(self, cfg: ProblemConfig, start: str, stages, x, duals, records: list, progress):
+    def _run(self, cfg: ProblemConfig, start: Start, stages, x, duals, records: list, progress):
         """The stages of one plan from x (and, for the "dual" start, the neighbour's duals).
 
         Returns the last point, the last status, the number of the plan's stages completed, the plan, and
         IPOPT's multipliers ``(lam_x, lam_g)`` at the last converged point (``(None, None)`` if none).
         """
-        plan = self._plan(cfg, PLANS[start] if stages is None else stages, start)
+        tr = self.numeric
+        if start not in tr.HOMOTOPY:
+            raise ConfigError("seed.start", start.value, f"one of {[s.value for s in tr.HOMOTOPY]} for the {tr.KIND.value} transcription")
+        plan = self._plan(cfg, tr.HOMOTOPY[start] if stages is None else stages, start)
         lam_x, lam_g = (None, None) if duals is None else duals
-        first = {COLD: "cold", NEIGHBOUR: "neighbour", FEASIBLE: "feasible", **{d: "final" for d in DUAL_STARTS}}[start]
+        first = tr.FIRST_STAGE[start]
         status = "not started"
-        retries = 0 if _user_capped(cfg) else MAX_RETRIES
+        retries = 0 if _user_capped(cfg) else tr.MAX_RETRIES
         queue = list(plan)
         done = 0  # stages of the plan completed
         narrowed = False  # whether the first stage was repeated with a narrower band
         converged = duals is not None  # whether (x, lam_x, lam_g) is a converged point to continue from
         while queue:
             eps, delta = queue.pop(0)
-            kind = first if not converged and done == 0 else "final" if not queue else "warm"
+            kind = first if not converged and done == 0 else StageKind.FINAL if not queue else StageKind.WARM
             rec, x_new, lam_x_new, lam_g_new = self._stage(kind, cfg, x, lam_x, lam_g, eps, delta)
             records.append(rec)
             status = rec.status
             if progress is not None:
                 progress(rec)
             finite = bool(np.all(np.isfinite(x_new)))
-            blend_first = cfg.energy == "blend" and done == 0 and start == COLD and delta == plan[0][1] > cfg.eta_band
+            blend_first = cfg.energy == "blend" and done == 0 and start == Start.COLD and delta == plan[0][1] > cfg.eta_band
             if blend_first and not narrowed and retries > 0 and not (status in SUCCESS and rec.cost_of_transport > 0.0):
                 # the first stage failed, or its optimum lives off the wide eta blend (a negative smoothed
                 # cost: the gait's powers are far below the band, as with straight knees): repeat it from
@@ -284,7 +265,7 @@ class GaitSolver:
             break
         return x, status, done, plan, (lam_x, lam_g)
 
-    def _stage(self, kind: str, cfg: ProblemConfig, x, lam_x, lam_g, eps: float, delta: float):
+    def _stage(self, kind: StageKind, cfg: ProblemConfig, x, lam_x, lam_g, eps: float, delta: float):
         """One IPOPT solve at (eps, delta) from x (and, for the warm kinds, IPOPT's duals lam_x, lam_g).
 
         Returns the stage record, the new x, IPOPT's new duals.
@@ -292,7 +273,7 @@ class GaitSolver:
         tr = self.numeric
         p = tr.parameters(eps, cfg, delta)
         args = {"x0": x, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
-        if kind in ("warm", "final"):
+        if kind in (StageKind.WARM, StageKind.FINAL):
             args.update(lam_x0=lam_x, lam_g0=lam_g)
         self.adopt_library()
         solver = self.nlpsol(kind)
@@ -309,7 +290,7 @@ class GaitSolver:
                     delta if cfg.energy == "blend" else math.nan, functions, cpu, functions_cpu, corrections)
         return rec, x_new, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
 
-    def _plan(self, cfg: ProblemConfig, stages, start: str) -> list[tuple[float, float]]:
+    def _plan(self, cfg: ProblemConfig, stages, start: Start) -> list[tuple[float, float]]:
         """(eps, delta) of every stage, the final one included."""
         plan = []
         for k, st in enumerate(stages):
@@ -317,37 +298,18 @@ class GaitSolver:
             if eps <= cfg.complementarity_tol:
                 continue
             if delta is None:
-                delta = FIRST_BAND if (k == 0 and start == COLD and cfg.energy == "blend") else cfg.eta_band
+                delta = FIRST_BAND if (k == 0 and start == Start.COLD and cfg.energy == "blend") else cfg.eta_band
             plan.append((float(eps), float(max(delta, cfg.eta_band))))
         plan.append((FINAL_EPS_MARGIN * cfg.complementarity_tol, cfg.eta_band))
         return plan
 
     def _result(self, cfg, x, p, success, status, iterations, seconds, stages, seed_label, duals) -> GaitResult:
-        tr, robot = self.numeric, self.robot
-        x = tr.project(x)
-        z = tr.unpack(x)
-        t = np.arange(cfg.N) * z["h"]
-        m = motor_constants(cfg, robot)
-        by_rule = {rule: gait_energy(z["u"], z["v"], z["h"], robot.B, m.resistive, m.eta_pos, m.eta_neg, None, rule)
-                   for rule in RATE_RULES}
-        energy, per_motor = by_rule[cfg.rate_rule]
-        energy_smooth, _ = gait_energy(z["u"], z["v"], z["h"], robot.B, m.resistive, m.eta_pos, m.eta_neg, cfg.eta_band,
-                                       cfg.rate_rule)
-        d_s = z["q"][-1, robot.index("x_h")] - z["q"][0, robot.index("x_h")]
-        weight = robot.total_mass * GRAVITY
-        cet = energy / (weight * d_s) if d_s > 0 else math.nan
-        cet_smooth = energy_smooth / (weight * d_s) if d_s > 0 else math.nan
-        violations = tr.violations(x, p)
-        residual = float(tr.functions["complementarity"](x, p))
+        robot = self.robot
         return GaitResult(
-            config=cfg, t=t, q=z["q"], v=z["v"], u=z["u"], lam=z["lam"],
-            coordinate_names=robot.coordinate_names, actuator_names=robot.actuator_names,
-            contact_names=CONTACT_NAMES, foot_frames=FOOT_FRAMES, urdf=robot.description.text,
-            total_mass=robot.total_mass, success=bool(success), status=status, iterations=iterations,
-            solve_time=seconds, complementarity_residual=residual, violations=violations,
-            energy=energy, energy_per_motor=per_motor, cost_of_transport=cet, cost_of_transport_smooth=cet_smooth,
+            config=cfg, **self.numeric.gait_fields(x, p, cfg), coordinate_names=robot.coordinate_names,
+            actuator_names=robot.actuator_names, urdf=robot.description.text, total_mass=robot.total_mass,
+            success=bool(success), status=status, iterations=iterations, solve_time=seconds,
             stages=[vars(s) for s in stages], seed=seed_label,
-            energy_by_rule={rule: e for rule, (e, _) in by_rule.items()},
             duals=None if duals[0] is None else (np.asarray(duals[0]), np.asarray(duals[1])),
         )
 
@@ -355,76 +317,6 @@ class GaitSolver:
 def _user_capped(config: ProblemConfig) -> bool:
     """Whether the configuration caps IPOPT's iterations itself (then a failure is reported, not retried)."""
     return any(name in dict(config.ipopt) for name in ("max_iter", "max_wall_time", "max_cpu_time"))
-
-
-def structure_key(config: ProblemConfig) -> tuple:
-    """What fixes the NLP's structure: everything but eps and the fixed speed / step length value."""
-    d = config.to_dict()
-    for k in ("speed", "step_length", "complementarity_tol"):
-        d.pop(k)
-    d["mode"] = mode_of(config)
-    return tuple(sorted((k, repr(v)) for k, v in d.items()))
-
-
-def numeric_key(config: ProblemConfig, robot: ErnieModel, backend: str | None = None) -> str:
-    """What fixes a transcription without building it: the structure, the robot's URDF, the dynamics
-    backend, the package's source (:data:`~ernie_rws.version.SOURCE_HASH`) and the CasADi and Pinocchio
-    versions; hashed."""
-    import pinocchio
-
-    text = "|".join([repr(structure_key(config)), robot.description.text, backend or available_backends()[0],
-                     version.SOURCE_HASH, ca.__version__, pinocchio.__version__])
-    return hashlib.sha256(text.encode()).hexdigest()[:24]
-
-
-def _numeric_path(key: str):
-    return cache_dir() / f"transcription_{key}.npz"
-
-
-def store_numeric(key: str, tr: NLP) -> None:
-    """Keep the transcription ``tr`` without its graph (:meth:`~ernie_rws.transcription.problem.NLP.numeric_state`)
-    and its library's key in the cache, for :func:`restore_numeric` (an atomic write)."""
-    folder = cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".transcription-", suffix=".npz")
-    with os.fdopen(fd, "wb") as fh:
-        np.savez(fh, library=np.array(codegen.library_key(tr.nlp)), **tr.numeric_state())
-    os.replace(tmp, _numeric_path(key))
-
-
-def restore_numeric(key: str, config: ProblemConfig, robot: ErnieModel, kind: type[NLP] = Transcription) -> tuple[NLP, str] | None:
-    """The transcription (a ``kind``) of ``key`` without its graph and its compiled library's path, if the
-    cache holds both (else None: the caller builds the graph)."""
-    try:
-        with np.load(_numeric_path(key), allow_pickle=False) as state:
-            library = codegen.library_path(str(state["library"]))
-            if not library.exists():
-                return None
-            g = ca.external("nlp_g", str(library))
-            return kind.from_numeric_state(config, robot, state, g), str(library)
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile):  # absent, or half written by a killed process
-        return None
-
-
-def transcription_and_library(config: ProblemConfig, robot: ErnieModel, build, kind: type[NLP], compiled: bool, wait: bool,
-                              backend: str | None = None) -> tuple[NLP, str | None, object]:
-    """``config``'s transcription (a ``kind``), its compiled library and the library's background compilation.
-
-    ``compiled``: restored without its graph where the cache holds it with its library
-    (:func:`restore_numeric`); else built by ``build()``, its library taken from the cache, compiled here
-    (``wait``) or in a background process, and the transcription stored for the next process. Otherwise
-    built, for the virtual machine (no library)."""
-    if not compiled:
-        return build(), None, None
-    key = numeric_key(config, robot, backend)
-    restored = restore_numeric(key, config, robot, kind)
-    if restored is not None:
-        return (*restored, None)
-    tr = build()
-    library = codegen.compiled_library(tr.nlp) if wait else codegen.cached_library(tr.nlp)
-    compiling = codegen.compile_in_background(tr.nlp) if library is None else None
-    store_numeric(key, tr)
-    return tr, library, compiling
 
 
 _SOLVERS: dict[tuple, GaitSolver] = {}
@@ -461,12 +353,13 @@ def build_solver(config: ProblemConfig, backend: str | None = None, compiled: bo
         return _SOLVERS[key, compiled]
     t0 = time.perf_counter()
     robot = model_of(config)
+    kind = transcription_class(config)
+    kind.check(config)
     tr, library, compiling = transcription_and_library(
-        config, robot, lambda: build_transcription(config, robot, build_dynamics(robot, backend)), Transcription,
-        compiled, wait, backend)
+        config, robot, lambda: build_transcription(config, robot, build_dynamics(robot, backend)), kind, compiled, wait, backend)
     solver = GaitSolver(config, robot, tr, 0.0, library, compiling, backend, key)
-    for kind in ("cold", "warm", "final"):  # on the VM the first builds the derivatives, the others reuse them
-        solver.nlpsol(kind)
+    for stage in kind.EAGER_STAGES:  # on the VM the first builds the derivatives, the others reuse them
+        solver.nlpsol(stage)
     solver.build_seconds = time.perf_counter() - t0
     if len(_SOLVERS) >= _MAX_CACHED:
         _SOLVERS.pop(next(iter(_SOLVERS)))
@@ -487,3 +380,33 @@ def solve_gait(config: ProblemConfig, seed: GaitResult | Seed | None = None, *, 
     """
     solver = build_solver(config, wait=wait)
     return solver.solve(config, seed, raise_on_failure=raise_on_failure, progress=progress)
+
+
+# -- the hybrid transcription from a gait: a seed transformation over the same solver ----------------
+def hybrid_config(source: ProblemConfig, N: int = DEFAULT_INTERVALS, **changes) -> ProblemConfig:
+    """The hybrid counterpart of ``source`` on N intervals, its half step's duration bounded as the source's."""
+    if not isinstance(N, int) or isinstance(N, bool) or N < 2:
+        raise ConfigError("N", N, "an integer number of collocation intervals >= 2")
+    scale = transcription_class(source).intervals(source) / N
+    return source.replace(transcription=TranscriptionKind.HYBRID.value, N=N, h_min=source.h_min * scale, h_max=source.h_max * scale,
+                          rate_rule="trapezoid", **changes)
+
+
+def solve_hybrid(config: ProblemConfig, seed: GaitResult | Seed, *, raise_on_failure: bool = False, wait: bool | None = None,
+                 feasible: bool = False) -> GaitResult:
+    """The energy-optimal half step of the hybrid ``config`` from the gait ``seed`` (resampled onto its
+    collocation points, :func:`~ernie_rws.transcription.hybrid.hybrid_seed`); ``feasible``: the seed is a
+    feasible point of this problem (an ordering's bound), started with a small barrier so that the solve
+    ends no dearer than it."""
+    solver = build_solver(config, wait=wait)
+    guess = solver.numeric.seed(seed, config)
+    if feasible:
+        guess = dataclasses.replace(guess, start=Start.FEASIBLE)
+    return solver.solve(config, guess, raise_on_failure=raise_on_failure)
+
+
+def refine_gait(result: GaitResult, N: int = DEFAULT_INTERVALS, *, raise_on_failure: bool = False, wait: bool | None = None,
+                **changes) -> GaitResult:
+    """The physically consistent optimum nearest ``result``: its configuration on the hybrid
+    transcription (N Hermite-Simpson intervals, :func:`hybrid_config`), seeded from its motion."""
+    return solve_hybrid(hybrid_config(result.config, N, **changes), result, raise_on_failure=raise_on_failure, wait=wait)

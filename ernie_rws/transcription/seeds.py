@@ -13,15 +13,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from .config import ProblemConfig
-from .model import GRAVITY, LEG_LENGTH, ErnieModel
-from .result import GaitResult
-from .transcription.constraints import CONTACT_NAMES, SWAP_CONTACTS, clearance
-from .transcription.energy import motor_constants
+from ..config import ProblemConfig
+from ..model import GRAVITY, LEG_LENGTH, ErnieModel
+from .constraints import CONTACT_NAMES, SWAP_CONTACTS, clearance
+from .energy import motor_constants
+
+if TYPE_CHECKING:
+    from ..result import GaitResult
 
 DEFAULT_STEP = 0.45  # [m] step length of the seed when the problem leaves it free
 DEFAULT_SPEED = 0.2  # [-] normalized speed of the seed when the problem leaves it free
@@ -29,9 +33,19 @@ SWING_MARGIN = 0.02  # [m] above the clearance curve
 STANCE_MARGIN = 2.0  # [deg] stance knee flexion above K_flex (the optimum holds it at K_flex)
 
 
-# Seed.start: a constructed guess; a neighbouring optimum; a neighbouring optimum that satisfies this
-# problem's constraints as it is (another regeneration or rate rule, a point mass with the wheel idling)
-COLD, NEIGHBOUR, FEASIBLE = "cold", "neighbour", "feasible"
+class Start(str, Enum):
+    """Where a solve starts from, which picks its plan (``Seed.start``; the transcription's ``HOMOTOPY``)."""
+
+    COLD = "cold"  # a constructed guess
+    NEIGHBOUR = "neighbour"  # a neighbouring optimum
+    # a neighbouring optimum that satisfies this problem's constraints as it is (another regeneration or
+    # rate rule, a point mass with the wheel idling)
+    FEASIBLE = "feasible"
+    DUAL = "dual"  # a neighbouring optimum with its IPOPT multipliers (the solver's choice, not a seed's)
+    DUAL_FEASIBLE = "dual-feasible"  # a feasible point with its multipliers
+
+
+COLD, NEIGHBOUR, FEASIBLE = Start.COLD, Start.NEIGHBOUR, Start.FEASIBLE
 
 
 @dataclass
@@ -53,8 +67,13 @@ class Seed:
     lam: np.ndarray
     h: float
     label: str
-    start: str = COLD
+    start: Start = COLD
     duals: tuple[np.ndarray, np.ndarray] | None = None
+    # the hybrid transcription's further variables: accelerations at the points, the velocity after the
+    # impact and the touchdown impulse (None for the contact-implicit one)
+    a: np.ndarray | None = None
+    v_plus: np.ndarray | None = None
+    impulse: np.ndarray | None = None
 
 
 def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float, segments: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
