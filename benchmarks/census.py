@@ -37,14 +37,14 @@ from pathlib import Path
 from ernie_rws.config import RATE_RULES, ProblemConfig
 from ernie_rws.solve import hybrid_config
 from ernie_rws.studies.headline import CASES, QUICK_CASES, by_case, run_headline_search
-from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.optima import search_results, search_summary
 from ernie_rws.studies.paper import QUICK_N
-from ernie_rws.studies.readback import reduction_percent
 from ernie_rws.studies.refinement import refine_search
-from ernie_rws.studies.report import search_section
+from ernie_rws.studies.reporting.markdown import markdown_table
+from ernie_rws.studies.reporting.report import search_section
 from ernie_rws.studies.seed_labels import SEARCH_SEEDS
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.readback import reduction_percent
+from ernie_rws.studies.storage.store import ResultStore
 from ernie_rws.transcription.hybrid import DEFAULT_INTERVALS
 
 EARLIER_SEEDS = 16  # seeds per configuration of the committed report's search

@@ -39,8 +39,9 @@ from ernie_rws.model import model_of
 from ernie_rws.solve import hybrid_config
 from ernie_rws.solve import solver as solve_module
 from ernie_rws.solve.elastic import elastic_nlp
-from ernie_rws.studies.markdown import markdown_table
-from ernie_rws.transcription import hybrid, problem
+from ernie_rws.studies.reporting.markdown import markdown_table
+from ernie_rws.transcription import contact_implicit as problem
+from ernie_rws.transcription import hybrid
 
 CASES = {
     "base": dict(robot="base"),
@@ -108,7 +109,7 @@ def bench(name: str, N: int, solve: bool, levels, workdir: Path, form: str = "co
             row["iterations VM"], row["c_et VM"] = it, cet
         rows.append(row)
         print(row, file=sys.stderr, flush=True)
-    if elastic:  # the feasibility verdicts' problem (studies/elastic.py) on this transcription: sizes and compiles
+    if elastic:  # the feasibility verdicts' problem (solve/elastic.py) on this transcription: sizes and compiles
         nlp = elastic_nlp(SimpleNamespace(transcription=tr))
         for path in PATHS:
             folder = workdir / f"{name}-{form}-elastic-{path}"

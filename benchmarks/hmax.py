@@ -27,13 +27,13 @@ import time
 from pathlib import Path
 
 from ernie_rws.config import RATE_RULES
-from ernie_rws.studies.continuation import continuation_chain
-from ernie_rws.studies.execution import run_chains
+from ernie_rws.studies.execution.continuation import continuation_chain
+from ernie_rws.studies.execution.runner import run_chains
 from ernie_rws.studies.ordering import ordering_groups, ordering_pass, ordering_violations
 from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import relaxation_pass
 from ernie_rws.studies.reproduce import unique_chains
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 from ernie_rws.studies.time_step import (
     LONG_FROM,
     chain_then_relax,

@@ -3,7 +3,7 @@
 For the four 10 kg cases (point mass; wheel with eta_neg 0, 0.5, 1) at the optimal gait and at v* 0.18:
 the contact-implicit optimum on N = 60 waypoints (the paper's grid), then refine_gait on N_h
 Hermite-Simpson intervals, each grid seeded from the previous one. Per gait it prints c_et, the forward
-integration of its torques (ernie_rws.integrate: the largest local error over the intervals, the same
+integration of its torques (ernie_rws.verify.integrate: the largest local error over the intervals, the same
 without the first two and the last, the end-of-phase gap of one whole-phase integration) and the
 half step's error amplification (--amplification).
 
@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 from ernie_rws.config import ProblemConfig
-from ernie_rws.integrate import integrate_gait
 from ernie_rws.result import cached_gait
 from ernie_rws.solve import refine_gait, solve_gait
-from ernie_rws.studies.markdown import markdown_table
+from ernie_rws.studies.reporting.markdown import markdown_table
+from ernie_rws.verify.integrate import integrate_gait
 
 CASES = {
     "point-mass": dict(robot="point-mass", added_mass=10.0),

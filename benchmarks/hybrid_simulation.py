@@ -4,7 +4,7 @@ toolkit's controller (ernie_rws.simulate), beside its plan.
 Per gait: the simulated and planned c_et, their ratio, the controller's feedback effort
 RMS(u - u_ff) / RMS(u_ff) over the walk and in mid-stance, the share of control updates with a motor at
 its torque limit outside the 20 ms after each touchdown, and the plan's inconsistency
-RMS(u_ID - u_plan) / RMS(u_plan) in mid-stance (ernie_rws.integrate.plan_inconsistency). With
+RMS(u_ID - u_plan) / RMS(u_plan) in mid-stance (ernie_rws.verify.integrate.plan_inconsistency). With
 --contact, the simulated c_et again with MuJoCo's contact time constant 2 ms and 5 ms and time step
 1e-4 s and 2e-4 s.
 
@@ -19,10 +19,10 @@ import json
 
 import numpy as np
 
-from ernie_rws.integrate import plan_inconsistency
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.measure import simulate_gait
 from ernie_rws.simulate.model import SimOptions
+from ernie_rws.verify.integrate import plan_inconsistency
 
 AFTER_TOUCHDOWN = 0.02  # [s]
 

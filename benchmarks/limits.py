@@ -35,10 +35,10 @@ from ernie_rws.config import RATE_RULES
 from ernie_rws.solve.elastic import CONVERGED
 from ernie_rws.studies.binding import limit_bindings
 from ernie_rws.studies.limits import TOL, LimitPlan, limits_plan, pooled, run_hybrid_limits, run_limits, stored_limits
-from ernie_rws.studies.markdown import markdown_table
 from ernie_rws.studies.paper import REGENS
-from ernie_rws.studies.report import limits_section
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.reporting.markdown import markdown_table
+from ernie_rws.studies.reporting.report import limits_section
+from ernie_rws.studies.storage.store import ResultStore
 
 CASES = {"pm": None, "0": 0.0, "0.5": 0.5, "1": 1.0}  # the point mass and the wheels by eta_neg
 

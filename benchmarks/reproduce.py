@@ -17,9 +17,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from ernie_rws.studies.claims import all_points, count_points
+from ernie_rws.studies.reporting.claims import all_points, count_points
 from ernie_rws.studies.reproduce import STORE_DIR, reproduce, reproduction_plan
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 
 
 def run_once(workers: int, quick: bool, out: Path, progress: bool) -> dict:

@@ -24,12 +24,12 @@ from pathlib import Path
 
 from science_report import write
 
-from ernie_rws.codesign import optimal_ratio
 from ernie_rws.config import ProblemConfig
 from ernie_rws.model import GRAVITY
-from ernie_rws.parametric import finite_difference, parametric_sensitivities
 from ernie_rws.result import GaitResult, load_gait, save_gait
 from ernie_rws.solve import build_solver, solve_gait
+from ernie_rws.studies.design.codesign import optimal_ratio
+from ernie_rws.studies.design.parametric import finite_difference, parametric_sensitivities
 from ernie_rws.studies.paper import case_label
 from ernie_rws.studies.relaxations import NAMES as RELAXATION_NAMES
 from ernie_rws.studies.relaxations import relaxation_seed, relaxed

@@ -55,7 +55,7 @@ def _rel(a, b):
 def parametric_section(rows: list[dict]) -> str:
     out = ["## Parametric sensitivities (issue 20, item 6)", "",
            "d c_et / d p at each optimum from the NLP's multipliers (envelope theorem: d(f + lam_g^T g)/dp at the "
-           "primal-dual optimum, `ernie_rws.parametric.parametric_sensitivities`, CLI `ernie-rws parametric GAIT.npz "
+           "primal-dual optimum, `ernie_rws.studies.design.parametric.parametric_sensitivities`, CLI `ernie-rws parametric GAIT.npz "
            "--check`), against a central difference of optima re-solved at p -+ 1e-3 p from the optimum's primal-dual "
            "point at the final relaxation (`finite_difference`). The wheel's gear ratio enters only the wheel's "
            "resistive term (the torque and rate limits are Table I's joint-side constants), so its derivative is "
@@ -171,7 +171,7 @@ def codesign_section(rows: list[dict]) -> str:
     out = ["## Co-design: the wheel's gear ratio (issue 20, item 6, in part)", "",
            "The 10 kg wheel (eta_neg 1): its gear ratio chosen jointly with the gait, the wheel's joint-side torque limit "
            "growing as N_r and its rate limit falling as 1 / N_r from Table I's 20 N m and 240 rpm at 45.5 (the motor's own "
-           "limits fixed). `ernie_rws.codesign.optimal_ratio` (CLI `ernie-rws codesign GAIT.npz`): a safeguarded secant "
+           "limits fixed). `ernie_rws.studies.design.codesign.optimal_ratio` (CLI `ernie-rws codesign GAIT.npz`): a safeguarded secant "
            "search on d c_et / d ln N_r, each value the envelope derivative at a re-solved optimum (multipliers of the "
            "rate and torque bounds included), each solve warm-started from the nearest optimum (virtual machine). "
            "Reductions against the 10 kg point mass optimised under the same rule; 'evaluated under the other rule': the "

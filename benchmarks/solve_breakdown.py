@@ -26,7 +26,7 @@ import subprocess
 import sys
 import time
 
-from ernie_rws.studies.markdown import markdown_table
+from ernie_rws.studies.reporting.markdown import markdown_table
 
 CHILD = """
 import sys, time

@@ -14,8 +14,8 @@ import dataclasses
 import sys
 import time
 
-from ernie_rws.studies.continuation import continuation_chain
-from ernie_rws.studies.execution import run_chains
+from ernie_rws.studies.execution.continuation import continuation_chain
+from ernie_rws.studies.execution.runner import run_chains
 from ernie_rws.studies.ordering import ordering_groups, ordering_pass
 from ernie_rws.studies.refinement import REFINE_INTERVALS, hybrid_solve, refine_pass_tasks, rule_pairs
 from ernie_rws.studies.reproduce import reproduction_plan, rule_studies, unique_chains

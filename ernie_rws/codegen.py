@@ -105,10 +105,10 @@ def wait_for_compiler() -> bool:
 
 
 # the assembled derivative functions follow from the NLP's graph (its mapped functions, their inputs, the
-# glue) by the code of transcription/assembly.py, and the elastic problem's from those by studies/elastic.py:
+# glue) by the code of transcription/assembly.py, and the elastic problem's from those by solve/elastic.py:
 # a library's key holds that code's hash, not their serialization (10-20 MB of text for N = 60, 0.3 s)
 _PACKAGE = Path(__file__).resolve().parent
-DERIVATIVE_CODE = (_PACKAGE / "transcription" / "assembly.py", _PACKAGE / "studies" / "elastic.py")
+DERIVATIVE_CODE = (_PACKAGE / "transcription" / "assembly.py", _PACKAGE / "solve" / "elastic.py")
 
 
 def library_key(nlp: dict | ca.Function) -> str:

@@ -86,7 +86,7 @@ class ChainError(ErnieError, RuntimeError):
     """Chains raised (a bug, or a worker that died) or points did not reach the store; every point
     that did is kept.
 
-    ``report`` is the :class:`~ernie_rws.studies.execution.RunReport` of the run, ``report.errors`` the chains' tracebacks,
+    ``report`` is the :class:`~ernie_rws.studies.execution.runner.RunReport` of the run, ``report.errors`` the chains' tracebacks,
     ``report.n_missing`` the points not stored.
     """
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .errors import ConfigError
 from .robot import FOOT_FRAMES, LEGS, WHEEL, RobotDescription, load_description, robot_description, with_motors
 
 BASE_COORDINATES = ("x_h", "z_h", "pitch")
@@ -89,8 +90,6 @@ class ErnieModel:
         try:
             return self.coordinate_names.index(name)
         except ValueError:
-            from .errors import ConfigError
-
             raise ConfigError("coordinate", name, f"one of {list(self.coordinate_names)}") from None
 
     def foot_frame_id(self, foot: str) -> int:

@@ -3,7 +3,7 @@
 ``__version__`` is the same on every commit; :data:`SOURCE_HASH` tells two checkouts (or one checkout
 edited meanwhile) apart. Both are fixed when the package is imported, so a process's stamp describes
 the code it loaded, not what its files hold later. Workers of a study compare their stamp with the
-client's and refuse to run under another (:func:`ernie_rws.studies.execution.check_stamp`).
+client's and refuse to run under another (:func:`ernie_rws.studies.execution.workers.check_stamp`).
 """
 
 from __future__ import annotations

@@ -44,7 +44,7 @@ NOTEBOOKS = {
                  "config = ProblemConfig(robot='wheel', added_mass=10.0, eta_neg_wheel=1.0, speed=0.18, N=N)\n"
                  "result = solve_gait(config, progress=print)\nprint(result)\nassert result.is_optimal(), result.status"),
         ("md", "## An independent check\nEvery constraint recomputed with numeric Pinocchio (largest violation of each):"),
-        ("code", "from ernie_rws.verify import check_gait\nreport = check_gait(result)\n"
+        ("code", "from ernie_rws.verify.recheck import check_gait\nreport = check_gait(result)\n"
                  "for name, value in report.items():\n    print(f'{name:28s} {value:.2e}')\nassert max(report.values()) < 1e-5"),
         ("md", "## Plots: positions, velocities and torques (Fig. 6 style), contact forces, motor power"),
         ("code", "%matplotlib inline\nfrom ernie_rws.plots import plot_gait, plot_contact_forces, plot_power\n"
@@ -58,7 +58,7 @@ NOTEBOOKS = {
                "resumable results store."),
         ("code", QUICK),
         ("code", "import tempfile\nfrom ernie_rws import ProblemConfig\nfrom ernie_rws.studies import ResultStore, run_chains\n"
-                 "from ernie_rws.studies.study import Case, Study\nfrom ernie_rws.studies.continuation import continuation_chain\n"
+                 "from ernie_rws.studies.study import Case, Study\nfrom ernie_rws.studies.execution.continuation import continuation_chain\n"
                  "speeds = (0.16, 0.2) if QUICK else (0.12, 0.15, 0.18, 0.21, 0.24, 0.27)\n"
                  "study = Study('wheel-vs-mass', 'speed', speeds, (\n"
                  "    Case('10 kg point mass', ProblemConfig(robot='point-mass', N=N)),\n"

@@ -10,7 +10,8 @@ import pytest
 from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
 from ernie_rws.model import model_of
-from ernie_rws.transcription import hybrid, problem
+from ernie_rws.transcription import contact_implicit as problem
+from ernie_rws.transcription import hybrid
 from ernie_rws.transcription.assembly import Assembly
 
 ROBOTS = ("base", "point-mass", "wheel")

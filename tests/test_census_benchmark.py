@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ernie_rws import errors as bench_errors
 from ernie_rws.studies.headline import run_headline_search
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 
 import _fake_solve as fake
 

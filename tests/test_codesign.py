@@ -10,10 +10,10 @@ from __future__ import annotations
 import pytest
 
 from ernie_rws.cli import main
-from ernie_rws.codesign import optimal_ratio
 from ernie_rws.errors import ConfigError
-from ernie_rws.parametric import WHEEL_MOTOR_RATIO, finite_difference
 from ernie_rws.result import save_gait
+from ernie_rws.studies.design.codesign import optimal_ratio
+from ernie_rws.studies.design.parametric import WHEEL_MOTOR_RATIO, finite_difference
 
 
 def test_the_ratio_search_brackets_a_stationary_point_and_improves_on_the_start(wheel_gait):
@@ -48,8 +48,8 @@ def test_a_radius_search_steps_up_from_a_negative_slope_and_keeps_the_cheapest_o
     Not asserted: that c_et falls along the way. Measured (N = 20, v* 0.18): from 0.0665743 at 0.1 m the re-solve
     at 0.125 m ends at 0.0665911, on another branch of optima, whose c_et stays 0.0665882 from 0.156 m to 0.3 m
     (|d c_et / d ln r| below 1e-10): there the radius no longer matters, and the start stays the best."""
-    from ernie_rws.codesign import STEP_FACTOR, optimal_parameter
-    from ernie_rws.parametric import WHEEL_RADIUS
+    from ernie_rws.studies.design.codesign import STEP_FACTOR, optimal_parameter
+    from ernie_rws.studies.design.parametric import WHEEL_RADIUS
 
     from conftest import solved
 
@@ -67,13 +67,13 @@ def test_a_radius_search_steps_up_from_a_negative_slope_and_keeps_the_cheapest_o
 
 def test_the_cli_searches_the_library_s_design_parameters_in_their_ranges():
     from ernie_rws.cli.codesign import DESIGN
-    from ernie_rws.codesign import DESIGN_BOUNDS, DESIGN_PARAMETERS
+    from ernie_rws.studies.design.codesign import DESIGN_BOUNDS, DESIGN_PARAMETERS
 
     assert tuple(DESIGN) == DESIGN_PARAMETERS and DESIGN == DESIGN_BOUNDS
 
 
 def test_a_design_search_refuses_an_unknown_parameter_naming_it(wheel_gait):
-    from ernie_rws.codesign import optimal_parameter, optimal_wheel
+    from ernie_rws.studies.design.codesign import optimal_parameter, optimal_wheel
 
     with pytest.raises(ConfigError, match="parameter='ra_over_kt2'"):
         optimal_parameter(wheel_gait, "ra_over_kt2")
@@ -90,8 +90,8 @@ def test_the_cli_designs_a_wheel_at_a_box_stationary_point_that_costs_no_more_th
     more than the point mass of its mass (the wheel may idle: the point-mass gait is a wheel gait of that cost)."""
     import json
 
-    from ernie_rws.codesign import DESIGN_BOUNDS
     from ernie_rws.solve import solve_gait
+    from ernie_rws.studies.design.codesign import DESIGN_BOUNDS
 
     from problems import case
 
@@ -127,8 +127,8 @@ def test_a_design_and_its_point_mass_are_re_solved_on_the_hybrid_transcription(w
     """hybrid_design: the wheel from its contact-implicit optimum, the point mass from its own optimum and from the
     wheel's hybrid optimum with the wheel dropped, the cheaper kept; both physically consistent gaits of the same
     robots and problems as the contact-implicit ones."""
-    from ernie_rws.codesign import hybrid_design
     from ernie_rws.solve import hybrid_config, solve_hybrid
+    from ernie_rws.studies.design.codesign import hybrid_design
 
     wheel, pm = hybrid_design(wheel_gait, point_mass_gait, 10)
     for hybrid, source in ((wheel, wheel_gait), (pm, point_mass_gait)):

@@ -14,7 +14,7 @@ from ernie_rws import codegen
 from ernie_rws.config import ProblemConfig
 from ernie_rws.dynamics import build_dynamics
 from ernie_rws.model import model_of
-from ernie_rws.transcription import problem
+from ernie_rws.transcription import contact_implicit as problem
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import compile as bench  # noqa: E402

@@ -18,8 +18,8 @@ from ernie_rws.studies.convergence import (
     convergence_rows,
     point_config,
 )
-from ernie_rws.studies.figures import plot_convergence
-from ernie_rws.studies.report import convergence_report
+from ernie_rws.studies.reporting.figures import plot_convergence
+from ernie_rws.studies.reporting.report import convergence_report
 
 from _fake_solve import make_result
 

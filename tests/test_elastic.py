@@ -69,7 +69,7 @@ def test_a_real_bisection_refuses_the_unreachable_steps_by_the_elastic_verdict(t
 
 def test_the_hybrid_elastic_verdict_meets_the_constraints_near_an_optimum_and_refuses_an_unreachable_step():
     """On the hybrid transcription (N_h 10) from the fast grid's contact-implicit point-mass optimum: at d_s/l 0.8
-    the elastic optimum meets the constraints and, as a hybrid gait, starts an energy problem that converges; at
+    the elastic optimum meets the constraints and, as a hybrid gait, as a seed of the hybrid transcription, starts an energy problem that converges; at
     d_s/l 1.89 (beyond the grid's longest half step) it converges with a violation far above tolerance. A verdict
     without a gait to start from is refused, naming the seed."""
     from ernie_rws.errors import ConfigError
@@ -82,7 +82,8 @@ def test_the_hybrid_elastic_verdict_meets_the_constraints_near_an_optimum_and_re
     near = hybrid_config(_point_mass(0.8), 10)
     verdict = elastic_verdict(near, seed, "optimal", compiled=False)  # dispatched on the transcription
     assert verdict.converged and verdict.feasible and verdict.violation <= verdict.tol, verdict
-    assert verdict.point.config.transcription == "hybrid" and not verdict.point.success
+    assert verdict.point.a is not None and verdict.point.v_plus is not None  # a seed of the hybrid transcription
+    assert verdict.point.q.shape[0] == 2 * near.N + 1
     result = solve_hybrid(near, verdict.point)
     assert result.success and result.max_constraint_violation < 1e-6
     far = hybrid_elastic_verdict(hybrid_config(_point_mass(1.888889), 10), seed, "optimal", compiled=False)

@@ -19,7 +19,7 @@ def test_every_error_class_lives_in_errors_and_derives_from_the_base():
                 errors.GaitFileError, errors.SolveError, errors.StoreError, errors.RobotDescriptionError, errors.ChainError,
                 errors.ClusterError):
         assert issubclass(cls, errors.ErnieError) and cls.__module__ == "ernie_rws.errors"
-    from ernie_rws.studies import execution
+    from ernie_rws.studies.execution import runner as execution
 
     assert plots.PlotError is errors.PlotError and scene.PlaybackError is errors.PlaybackError
     assert execution.ChainError is errors.ChainError

@@ -319,7 +319,7 @@ def test_a_scheduler_that_does_not_answer_is_reported_by_address(tmp_path, monke
     import distributed  # noqa: F401  (a core dependency: missing, the test fails)
 
     from ernie_rws.errors import ClusterError
-    from ernie_rws.studies import execution
+    from ernie_rws.studies.execution import runner as execution
 
     monkeypatch.setattr(execution, "CONNECT_TIMEOUT", 2.0)
     with socket.socket() as s:  # a port that was free a moment ago: nothing listens there
@@ -334,7 +334,8 @@ def test_points_from_a_superseded_chain_attempt_are_not_written(tmp_path, monkey
     (even after a late read by it); the new attempt's points are written, and reads are answered from the store."""
     import distributed
 
-    from ernie_rws.studies import RunReport, execution
+    from ernie_rws.studies import RunReport
+    from ernie_rws.studies.execution import runner as execution
 
     answers = []
 
@@ -379,7 +380,7 @@ def test_points_from_a_superseded_chain_attempt_are_not_written(tmp_path, monkey
 def test_a_report_of_several_passes_counts_the_chains_of_every_pass():
     """Two passes of 18 chains, each with failures: the error says how many of all 36 chain runs failed,
     never more failures than chains (a quick reproduction on a broken pool said "27 of 18")."""
-    from ernie_rws.studies.execution import RunReport
+    from ernie_rws.studies.execution.runner import RunReport
 
     first = RunReport(n_chains=18, n_points=72, n_done_before=0, errors=[(i, "boom") for i in range(18)])
     later = RunReport(n_chains=18, n_points=40, n_done_before=40, errors=[(i, "boom") for i in range(9)])

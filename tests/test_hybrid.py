@@ -8,11 +8,11 @@ import pytest
 
 from ernie_rws import codegen
 from ernie_rws.errors import ConfigError
-from ernie_rws.integrate import _Plant, integrate_gait
 from ernie_rws.model import build_model
 from ernie_rws.robot import load_description
 from ernie_rws.solve import hybrid_config, refine_gait
 from ernie_rws.transcription.constraints import clearance
+from ernie_rws.verify.integrate import _Plant, integrate_gait
 
 N_H = 10  # the smallest grid that shows each property here
 
@@ -138,7 +138,7 @@ def test_plan_inconsistency_is_small_for_a_hybrid_plan_and_grows_with_a_distorte
     makes it several times larger."""
     from dataclasses import replace
 
-    from ernie_rws.integrate import plan_inconsistency
+    from ernie_rws.verify.integrate import plan_inconsistency
 
     true = plan_inconsistency(refined, samples=100)
     q = refined.q.copy()

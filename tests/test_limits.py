@@ -15,10 +15,10 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.model import GRAVITY, LEG_LENGTH, build_model
 from ernie_rws.robot import robot_description
 from ernie_rws.studies.binding import GROUP_NAMES, binding_constraints, binding_summary
-from ernie_rws.studies.figures import plot_limits
 from ernie_rws.studies.limits import feasibility_limit, limits_plan
-from ernie_rws.studies.report import limits_section
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.reporting.figures import plot_limits
+from ernie_rws.studies.reporting.report import limits_section
+from ernie_rws.studies.storage.store import ResultStore
 from ernie_rws.transcription.energy import gait_energy, motor_constants
 
 from _fake_solve import INFEASIBLE_STATUS, make_result

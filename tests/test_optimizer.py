@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ernie_rws.model import GRAVITY, LEG_LENGTH
-from ernie_rws.verify import check_gait
+from ernie_rws.verify.recheck import check_gait
 
 from conftest import solved
 from problems import CASES, PAPER_N, case

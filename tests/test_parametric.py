@@ -10,7 +10,8 @@ import pytest
 from ernie_rws.cli import main
 from ernie_rws.errors import ConfigError
 from ernie_rws.model import GRAVITY
-from ernie_rws.parametric import (
+from ernie_rws.solve import build_solver, solve_gait
+from ernie_rws.studies.design.parametric import (
     ALL_PARAMETERS,
     FD_STEP,
     PARAMETERS,
@@ -20,7 +21,6 @@ from ernie_rws.parametric import (
     parametric_sensitivities,
     wheel_resistive_energy,
 )
-from ernie_rws.solve import build_solver, solve_gait
 from ernie_rws.transcription.energy import motor_constants
 
 from problems import case

@@ -14,10 +14,8 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.solve import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
 from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
-from ernie_rws.studies.readback import reduction_percent, study_points
-from ernie_rws.studies.records import attempt_record
 from ernie_rws.studies.refinement import as_robot, hybrid_study, refine_pass_tasks, rule_pairs
-from ernie_rws.studies.report import (
+from ernie_rws.studies.reporting.report import (
     HYBRID_COLUMN,
     PAPER_FORMULATION_COLUMN,
     claims_table,
@@ -26,6 +24,8 @@ from ernie_rws.studies.report import (
     write_hybrid_report,
 )
 from ernie_rws.studies.reproduce import PARTS, parse_parts, reproduction_plan
+from ernie_rws.studies.storage.readback import reduction_percent, study_points
+from ernie_rws.studies.storage.records import attempt_record
 from ernie_rws.studies.study import Case, Study
 
 from problems import SPEED, case
@@ -274,7 +274,7 @@ def test_a_hybrid_solve_that_does_not_converge_is_recorded_as_such_and_never_cou
     solver's status, read back as infeasible, and the column counts only the converged speed."""
     from functools import partial
 
-    from ernie_rws.studies.readback import INFEASIBLE, study_points
+    from ernie_rws.studies.storage.readback import INFEASIBLE, study_points
 
     import _fake_solve as fake
 

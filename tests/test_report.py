@@ -10,13 +10,13 @@ import pytest
 from test_studies import REDUCTION, SMALL_WHEEL_REDUCTION, fill_store, plan_configs
 
 from ernie_rws.cli import main
-from ernie_rws.studies.claims import NOT_COMPUTED, all_points, claims, count_points, seed_wins, time_step_census
-from ernie_rws.studies.figures import draw_figures
 from ernie_rws.studies.paper import paper_studies
-from ernie_rws.studies.report import time_step_section, write_report
+from ernie_rws.studies.reporting.claims import NOT_COMPUTED, all_points, claims, count_points, seed_wins, time_step_census
+from ernie_rws.studies.reporting.figures import draw_figures
+from ernie_rws.studies.reporting.report import time_step_section, write_report
 from ernie_rws.studies.reproduce import reproduction_plan
 from ernie_rws.studies.sensitivity import sensitivity_rows, sensitivity_studies, sensitivity_variants
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 from ernie_rws.studies.study import Case, Study
 
 from _fake_solve import make_config, make_result
@@ -81,7 +81,7 @@ def test_every_claim_row_holds_a_number_or_infeasible(quick_report):
 def test_claims_table_has_a_column_per_rate_rule(quick_report):
     """The claims table holds a column per rate rule; the headline studies repeated under w_i = v_i (the
     optimal gait, Fig. 5) give numbers there, the others say 'not computed'."""
-    from ernie_rws.studies.report import RULE_COLUMNS
+    from ernie_rws.studies.reporting.report import RULE_COLUMNS
 
     header = claims_section(quick_report).splitlines()[2]
     assert all(label in header for label in RULE_COLUMNS.values())
@@ -216,9 +216,9 @@ def test_quick_reproduction_reports_every_claim(tmp_path, capsys):
     every point. (That the passes give the same store with 1 worker and with 2 is shown on a smaller plan,
     ``test_workers_agree.py``.)"""
     from ernie_rws.solve import SUCCESS
-    from ernie_rws.studies.readback import reduction_percent
-    from ernie_rws.studies.report import HYBRID_COLUMN, PAPER_FORMULATION_COLUMN
+    from ernie_rws.studies.reporting.report import HYBRID_COLUMN, PAPER_FORMULATION_COLUMN
     from ernie_rws.studies.reproduce import HYBRID_REPORT
+    from ernie_rws.studies.storage.readback import reduction_percent
 
     t0 = time.perf_counter()
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "two"), "--workers", "2", "--no-progress"]) == 0
@@ -248,7 +248,7 @@ def test_quick_reproduction_reports_every_claim(tmp_path, capsys):
 def test_why_section_states_the_headline_under_both_rules_and_what_reaches_the_papers_sizes(quick_store):
     """The findings quote the store's headline reductions (10 % in the synthetic store, under both rules),
     and say which settings reach the paper's 8 % at the optimal gait and its 20 % at d_s/l 1.0."""
-    from ernie_rws.studies.findings import why_section
+    from ernie_rws.studies.reporting.findings import why_section
 
     plan = reproduction_plan(quick=True)
     text = why_section(quick_store, plan.studies, plan.rule_studies, plan.grids, quick=True,

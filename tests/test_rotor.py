@@ -13,13 +13,13 @@ from test_limits import F630DF5_DEFAULT_KEY
 from ernie_rws.config import MOTOR_ROTOR_INERTIA, ProblemConfig
 from ernie_rws.dynamics import build_dynamics
 from ernie_rws.errors import ConfigError, RobotDescriptionError
-from ernie_rws.integrate import plan_inconsistency
 from ernie_rws.model import model_of
-from ernie_rws.parametric import finite_difference, parametric_sensitivities, wheel_resistive_energy
 from ernie_rws.robot import load_description, robot_description, with_motors
 from ernie_rws.simulate.measure import simulate_gait
 from ernie_rws.simulate.model import build_mujoco
 from ernie_rws.solve import refine_gait, solve_gait
+from ernie_rws.studies.design.parametric import finite_difference, parametric_sensitivities, wheel_resistive_energy
+from ernie_rws.verify.integrate import plan_inconsistency
 
 from problems import case
 

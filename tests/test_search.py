@@ -14,13 +14,13 @@ from ernie_rws.cli import main
 from ernie_rws.config import ProblemConfig
 from ernie_rws.errors import ConfigError, StoreError
 from ernie_rws.model import model_of
-from ernie_rws.studies.figures import plot_search_histograms, plot_wheel_strategies
 from ernie_rws.studies.headline import headline_search_configs, run_headline_search
 from ernie_rws.studies.optima import TRAJECTORY_TOLERANCE, cluster_optima, search_summary, trajectory_distance
-from ernie_rws.studies.report import search_section, wheel_strategy_table
+from ernie_rws.studies.reporting.figures import plot_search_histograms, plot_wheel_strategies
+from ernie_rws.studies.reporting.report import search_section, wheel_strategy_table
 from ernie_rws.studies.search import run_search
 from ernie_rws.studies.seed_labels import search_seeds
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 from ernie_rws.studies.strategy import IDLE, KICK, OTHER, REVERSED, wheel_strategy
 from ernie_rws.transcription.seeds import pendulum_seed
 

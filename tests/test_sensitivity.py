@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.studies.paper import fig7, optimal_speed
-from ernie_rws.studies.report import formulation_table
+from ernie_rws.studies.reporting.report import formulation_table
 from ernie_rws.studies.sensitivity import FORMULATION, LONG_STEP_CHAIN, formulation_variants, sensitivity_variants
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 
 
 def _differences(a: ProblemConfig, b: ProblemConfig) -> set[str]:

@@ -17,7 +17,7 @@ from ernie_rws.cli import main as cli_main
 from ernie_rws.errors import StoreError
 from ernie_rws.result import load_gait
 from ernie_rws.studies import ResultStore, atomic_write, run_chains
-from ernie_rws.studies.store import INDEX_NAME, file_sha256
+from ernie_rws.studies.storage.store import INDEX_NAME, file_sha256
 
 import _fake_solve as fake
 

@@ -1,4 +1,4 @@
-"""The package's structure, from its source: no import cycle, no deferred import in studies/, short functions,
+"""The package's structure, from its source: no import cycle, no deferred import of the package, short functions, unique module names,
 and a code stamp that tells edited sources apart."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from ernie_rws.errors import ClusterError
-from ernie_rws.studies import workers
+from ernie_rws.studies.execution import workers
 from ernie_rws.version import STAMP, source_hash
 
 TOOL = Path(__file__).resolve().parents[1] / "tools" / "check_structure.py"
@@ -30,15 +30,39 @@ def test_no_import_cycle_in_the_package():
     assert _tool().find_cycles(_tool().import_graph()) == []
 
 
-def test_no_import_inside_a_function_in_studies():
-    """Every module of ernie_rws/studies/ imports what it needs at its top."""
+def test_no_import_of_the_package_inside_a_function_outside_the_command_line():
+    """Every module of ernie_rws/ but the commands of cli/ imports the package's modules it needs at its top."""
     assert _tool().lazy_imports() == []
 
 
-def test_no_function_over_sixty_lines_but_the_named_exceptions():
-    """Every function of ernie_rws/ is at most 60 lines long, but those listed with the reason they may be longer."""
+def test_no_function_over_sixty_lines():
+    """Every function of ernie_rws/ is at most 60 lines long: no exemption list."""
     tool = _tool()
-    assert [name for name, _ in tool.long_functions() if name not in tool.ALLOWED] == []
+    assert tool.long_functions() == [] and not hasattr(tool, "ALLOWED")
+
+
+def test_no_two_modules_share_a_name():
+    """No two modules of ernie_rws/ (but the commands of cli/, which mirror them) have the same file name."""
+    assert _tool().same_names() == []
+
+
+def test_the_structure_checks_find_what_they_check(tmp_path, monkeypatch):
+    """The checks are not vacuous: a deferred package import, a 61-line function and a duplicate module name in a
+    scratch package are each found."""
+    tool = _tool()
+    pkg = tmp_path / "ernie_rws"
+    (pkg / "a").mkdir(parents=True)
+    (pkg / "cli").mkdir()
+    body = "\n".join(f"    x{i} = {i}" for i in range(60))
+    (pkg / "x.py").write_text(f"def f():\n    from . import y\n{body}\n")
+    (pkg / "a" / "x.py").write_text("import math\n")
+    (pkg / "cli" / "x.py").write_text("def g():\n    from .. import x\n")
+    monkeypatch.setattr(tool, "PACKAGE", pkg)
+    monkeypatch.setattr(tool, "ROOT", tmp_path)
+    monkeypatch.setattr(tool, "LAZY_ALLOWED", pkg / "cli")
+    assert tool.lazy_imports() == ["ernie_rws/x.py:2"]
+    assert tool.long_functions() == [("x.py:f", 62)]
+    assert tool.same_names() == [["a/x.py", "x.py"]]
 
 
 def test_the_source_hash_changes_with_any_source_file(tmp_path):

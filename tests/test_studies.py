@@ -15,11 +15,11 @@ import pytest
 
 from ernie_rws.cli import build_parser, main
 from ernie_rws.config import ProblemConfig
-from ernie_rws.studies.figures import draw_figures, fig5, fig7
 from ernie_rws.studies.paper import FIG6_SPEED, paper_studies
-from ernie_rws.studies.readback import INFEASIBLE, SOLVED, fig6_result, kept_seed, study_points
+from ernie_rws.studies.reporting.figures import draw_figures, fig5, fig7
 from ernie_rws.studies.reproduce import redraw_studies, reproduction_plan, unique_chains
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.readback import INFEASIBLE, SOLVED, fig6_result, kept_seed, study_points
+from ernie_rws.studies.storage.store import ResultStore
 
 import _fake_solve as fake
 

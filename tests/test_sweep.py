@@ -9,7 +9,7 @@ import pytest
 
 from ernie_rws.errors import ConfigError
 from ernie_rws.studies import ResultStore
-from ernie_rws.studies.continuation import continuation_chain
+from ernie_rws.studies.execution.continuation import continuation_chain
 from ernie_rws.studies.study import Case, Study, apply_axis
 
 from _fake_solve import make_config, make_result

@@ -18,7 +18,7 @@ import pytest
 from ernie_rws.studies.ordering import ORDERING_RTOL
 from ernie_rws.studies.paper import FIG6_SPEED, fig5
 from ernie_rws.studies.reproduce import Plan, run_passes
-from ernie_rws.studies.store import ResultStore
+from ernie_rws.studies.storage.store import ResultStore
 from ernie_rws.studies.study import Study
 
 from problems import FAST_N

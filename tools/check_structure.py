@@ -2,8 +2,9 @@
 
     python tools/check_structure.py            # all three checks; exit status 1 if any fails
     python tools/check_structure.py --cycles   # no import cycle between the package's modules
-    python tools/check_structure.py --lazy     # no import inside a function in ernie_rws/studies/
-    python tools/check_structure.py --long     # no function over MAX_LINES lines in ernie_rws/ (but ALLOWED)
+    python tools/check_structure.py --lazy     # no import of the package's own modules inside a function (but in cli/)
+    python tools/check_structure.py --long     # no function over MAX_LINES lines in ernie_rws/
+    python tools/check_structure.py --names    # no two modules of the same name (but the commands of cli/)
     python tools/check_structure.py --root DIR # the same checks of another checkout
 
 For cycles every import counts, also one inside a function (deferring an import hides a cycle, it
@@ -21,13 +22,9 @@ if "--root" in sys.argv:  # another checkout (to compare): --root DIR
     ROOT = Path(sys.argv[sys.argv.index("--root") + 1]).resolve()
     del sys.argv[sys.argv.index("--root"):sys.argv.index("--root") + 2]
 PACKAGE = ROOT / "ernie_rws"
-LAZY_FREE = PACKAGE / "studies"  # the folder where no function may import
+# the command line may defer its imports (a command loads only what it runs); nowhere else
+LAZY_ALLOWED = PACKAGE / "cli"
 MAX_LINES = 60
-# function -> why it may be longer (owned by another work package at the time of writing)
-ALLOWED = {
-    "simulate/run.py:Walker.run": "the walking loop of ernie_rws/simulate/, refactored by the simulation work",
-    "simulate/report.py:_markdown": "the stability report of ernie_rws/simulate/, refactored by the simulation work",
-}
 
 
 def module_name(path: Path) -> str:
@@ -110,19 +107,37 @@ def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
-def lazy_imports(folder: Path = LAZY_FREE) -> list[str]:
-    """``file:line`` of every import inside a function below ``folder``."""
+def _own(node: ast.AST) -> bool:
+    """Whether an import statement imports the package's own modules (relative, or ``ernie_rws``)."""
+    if isinstance(node, ast.ImportFrom):
+        return node.level > 0 or (node.module or "").split(".")[0] == PACKAGE.name
+    return any(a.name.split(".")[0] == PACKAGE.name for a in node.names)
+
+
+def lazy_imports() -> list[str]:
+    """``file:line`` of every import of the package's own modules inside a function, outside
+    :data:`LAZY_ALLOWED` (a deferred import of an optional dependency, mujoco or matplotlib, is no edge)."""
     found = []
-    for path in sorted(folder.rglob("*.py")):
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if LAZY_ALLOWED in path.parents:
+            continue
         tree = ast.parse(path.read_text(encoding="utf-8"))
         for fn in ast.walk(tree):
             if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
                 for node in ast.walk(fn):
-                    if isinstance(node, (ast.Import, ast.ImportFrom)) or (
-                            isinstance(node, ast.Call) and isinstance(node.func, (ast.Name, ast.Attribute))
-                            and getattr(node.func, "id", getattr(node.func, "attr", "")) in ("import_module", "__import__")):
+                    if isinstance(node, (ast.Import, ast.ImportFrom)) and _own(node):
                         found.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     return sorted(set(found))
+
+
+def same_names() -> list[list[str]]:
+    """Groups of modules that share a file name (``__init__`` and the commands of cli/, which mirror them, aside)."""
+    by_name: dict[str, list[str]] = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "__init__.py" or LAZY_ALLOWED in path.parents:
+            continue
+        by_name.setdefault(path.stem, []).append(str(path.relative_to(PACKAGE)))
+    return [paths for paths in by_name.values() if len(paths) > 1]
 
 
 def long_functions(max_lines: int = MAX_LINES) -> list[tuple[str, int]]:
@@ -148,7 +163,7 @@ def long_functions(max_lines: int = MAX_LINES) -> list[tuple[str, int]]:
 
 
 def main(argv: list[str]) -> int:
-    which = set(argv) or {"--cycles", "--lazy", "--long"}
+    which = set(argv) or {"--cycles", "--lazy", "--long", "--names"}
     ok = True
     if "--cycles" in which:
         graph = import_graph()
@@ -159,17 +174,22 @@ def main(argv: list[str]) -> int:
         ok &= not cycles
     if "--lazy" in which:
         lazy = lazy_imports()
-        print(f"imports inside functions in {LAZY_FREE.relative_to(ROOT)}/: {len(lazy)}")
+        print(f"imports of the package's own modules inside functions (but in {LAZY_ALLOWED.relative_to(ROOT)}/): {len(lazy)}")
         for where in lazy:
             print("  ", where)
         ok &= not lazy
     if "--long" in which:
         long = long_functions()
-        print(f"functions over {MAX_LINES} lines in {PACKAGE.relative_to(ROOT)}/: {len(long)}"
-              f" ({sum(name in ALLOWED for name, _ in long)} allowed)")
+        print(f"functions over {MAX_LINES} lines in {PACKAGE.relative_to(ROOT)}/: {len(long)}")
         for name, n in long:
-            print(f"   {n:4d}  {name}" + (f"  (allowed: {ALLOWED[name]})" if name in ALLOWED else ""))
-        ok &= all(name in ALLOWED for name, _ in long)
+            print(f"   {n:4d}  {name}")
+        ok &= not long
+    if "--names" in which:
+        same = same_names()
+        print(f"module names held by more than one module: {len(same)}")
+        for paths in same:
+            print("   " + ", ".join(paths))
+        ok &= not same
     return 0 if ok else 1
 
 

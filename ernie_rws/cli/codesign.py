@@ -7,7 +7,7 @@ import json
 
 from ..result import load_gait, save_gait
 
-# ernie_rws.codesign.DESIGN_PARAMETERS and DESIGN_BOUNDS (the CLI starts without the solver)
+# ernie_rws.studies.design.codesign.DESIGN_PARAMETERS and DESIGN_BOUNDS (the CLI starts without the solver)
 DESIGN = {"wheel_motor_ratio": (10.0, 400.0), "added_mass": (0.5, 20.0), "wheel_radius": (0.05, 0.3)}
 
 
@@ -37,8 +37,8 @@ def _print_point(p) -> None:
 
 
 def run(args) -> int:
-    from ..codesign import MAX_ROUNDS, optimal_wheel
     from ..errors import ConfigError
+    from ..studies.design.codesign import MAX_ROUNDS, optimal_wheel
 
     result = load_gait(args.gait)
     bounds = None
@@ -62,7 +62,7 @@ def run(args) -> int:
                "on_bounds": list(design.on_bounds),
                "points": [[p.parameter, p.value, p.cost_of_transport, p.slope] for s in design.searches for p in s.points]}
     if args.compare:
-        from ..codesign import point_mass_of
+        from ..studies.design.codesign import point_mass_of
 
         pm = point_mass_of(best)
         if pm.success:
@@ -72,7 +72,7 @@ def run(args) -> int:
         else:
             print(f"point mass of {best.config.added_mass:.4g} kg: not converged ({pm.status}); no reduction")
     if args.hybrid is not None:
-        from ..codesign import hybrid_design
+        from ..studies.design.codesign import hybrid_design
 
         wheel_h, pm_h = hybrid_design(best, pm if args.compare and pm.success else None, args.hybrid)
         state = "converged" if wheel_h.success else f"NOT converged ({wheel_h.status})"

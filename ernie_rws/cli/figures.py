@@ -16,9 +16,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..studies.figures import draw_figures
+    from ..studies.reporting.figures import draw_figures
     from ..studies.reproduce import redraw_studies, reproduction_plan, write_reproduction_report
-    from ..studies.store import ResultStore
+    from ..studies.storage.store import ResultStore
 
     if not Path(args.store).is_dir():
         raise StoreError(f"{args.store}: no such results store (a folder holding index.csv, gaits/ and records/)")

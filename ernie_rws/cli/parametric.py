@@ -6,7 +6,7 @@ import json
 
 from ..result import load_gait
 
-# ernie_rws.parametric.ALL_PARAMETERS (the CLI starts without the solver)
+# ernie_rws.studies.design.parametric.ALL_PARAMETERS (the CLI starts without the solver)
 PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2", "wheel_motor_ratio", "wheel_radius")
 
 
@@ -23,7 +23,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..parametric import UNITS, finite_difference, parametric_sensitivities
+    from ..studies.design.parametric import UNITS, finite_difference, parametric_sensitivities
 
     result = load_gait(args.gait)
     sens = parametric_sensitivities(result, args.parameters)

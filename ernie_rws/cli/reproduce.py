@@ -25,7 +25,7 @@ def run(args) -> int:
 
     from ..errors import ConfigError
     from ..studies.reproduce import STORE_DIR, parse_parts, reproduce, reproduction_plan
-    from ..studies.store import ResultStore
+    from ..studies.storage.store import ResultStore
 
     if args.search_seeds is not None and args.search_seeds < 1:
         raise ConfigError("--search-seeds", args.search_seeds, "a number of seeds >= 1")

@@ -13,7 +13,7 @@ from .optimize import add_problem_arguments, config_from_args
 
 
 def register(sub) -> None:
-    from ..studies.seeds import SEARCH_SEEDS
+    from ..studies.seed_labels import SEARCH_SEEDS
 
     p = sub.add_parser("search", help="solve one configuration from many seeds; every result kept (re-running resumes)")
     p.add_argument("--config", metavar="FILE.json",
@@ -54,7 +54,7 @@ def search_config(args) -> ProblemConfig:
 def run(args) -> int:
     from ..studies.optima import search_summary
     from ..studies.search import run_search
-    from ..studies.store import ResultStore
+    from ..studies.storage.store import ResultStore
 
     if not (isinstance(args.seeds, int) and args.seeds >= 1):
         raise ConfigError("--seeds", args.seeds, "a number of seeds >= 1")

@@ -19,7 +19,7 @@ def run_check(args) -> int:
     from pathlib import Path
 
     from ..errors import StoreError
-    from ..studies.store import ResultStore
+    from ..studies.storage.store import ResultStore
 
     if not Path(args.dir, "records").is_dir() and not Path(args.dir, "gaits").is_dir():
         raise StoreError(f"{args.dir}: not a results store (no records/ or gaits/ folder)")

@@ -70,11 +70,11 @@ def sweep_study(args):
 
 
 def run(args) -> int:
-    from ..studies.continuation import continuation_chain
-    from ..studies.execution import ChainError, run_chains
-    from ..studies.markdown import markdown_table
-    from ..studies.readback import study_points
-    from ..studies.store import ResultStore
+    from ..studies.execution.continuation import continuation_chain
+    from ..studies.execution.runner import ChainError, run_chains
+    from ..studies.reporting.markdown import markdown_table
+    from ..studies.storage.readback import study_points
+    from ..studies.storage.store import ResultStore
 
     study = sweep_study(args)
     solve = solver_from_arg(args.solver)

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ConfigError
-from ..model import ErnieModel
+from ..model import ErnieModel, build_model, config_description
 from .rnea_casadi import CasadiRBD
 
 
@@ -131,8 +131,6 @@ class MassDynamics:
 def build_mass_dynamics(config, backend: str | None = None) -> MassDynamics:
     """The mass-parametric dynamics of ``config``'s variant (``"point-mass"`` or ``"wheel"``; its wheel radius and
     rotor inertia: the rotors' reflected inertia does not depend on the mass, so it passes through unchanged)."""
-    from ..model import build_model, config_description
-
     one, two = (build_dynamics(build_model(config_description(config, m)), backend) for m in (1.0, 2.0))
     nv = one.nv
     q, v, m = ca.SX.sym("q", nv), ca.SX.sym("v", nv), ca.SX.sym("m")

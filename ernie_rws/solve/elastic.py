@@ -77,7 +77,7 @@ class ElasticVerdict:
         return self.converged and not self.feasible
 
     def record(self) -> dict:
-        """The verdict as a stored attempt (:func:`~ernie_rws.studies.records.attempt_record`'s fields and the elastic ones)."""
+        """The verdict as a stored attempt (:func:`~ernie_rws.studies.storage.records.attempt_record`'s fields and the elastic ones)."""
         return {"seed": f"elastic|{self.seed}", "success": self.feasible, "status": self.status,
                 "cost_of_transport": None, "iterations": self.iterations, "solve_time_s": self.seconds,
                 "cpu_time_s": self.cpu_seconds, "elastic": True, "violation": self.violation,

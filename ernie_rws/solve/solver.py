@@ -147,12 +147,12 @@ class GaitSolver:
         if kind not in self._solvers:
             opts = _ipopt_options(self.config, **STAGE_OPTIONS[kind])
             if self.library is not None:
-                solver = ca.nlpsol(f"ernie_{kind.value}", "ipopt", self.library, opts)
+                solver = ca.nlpsol(f"ernie_{kind.name.lower()}", "ipopt", self.library, opts)
             else:
                 if not self._shared:  # the NLP's assembled derivative functions (the compiled library's)
                     self._shared.update(codegen.derivative_options(self.transcription.nlp))
                 opts.update(self._shared)  # the MX graphs themselves (not expanded): the compiled library's iterates
-                solver = ca.nlpsol(f"ernie_{kind.value}", "ipopt", codegen.nlp_function(self.transcription.nlp), opts)
+                solver = ca.nlpsol(f"ernie_{kind.name.lower()}", "ipopt", codegen.nlp_function(self.transcription.nlp), opts)
                 if not self._shared:  # an NLP without them: share the first instance's derivative functions with the others
                     self._shared.update({opt: solver.get_function(name) for opt, name in (
                         ("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l"))})
@@ -182,6 +182,8 @@ class GaitSolver:
         x0 = np.clip(tr.pack_seed(guess), tr.lbx, tr.ubx)
         duals = guess.duals if guess.start in (Start.NEIGHBOUR, Start.FEASIBLE) and self._fits(guess.duals) else None
         start = Start(guess.start) if duals is None else Start.DUAL if guess.start == Start.NEIGHBOUR else Start.DUAL_FEASIBLE
+        if start not in tr.HOMOTOPY:
+            raise ConfigError("seed.start", start.value, f"one of {[s.value for s in tr.HOMOTOPY]} for the {tr.KIND.value} transcription")
         t0 = time.perf_counter()
         records: list[Stage] = []
         x, status, done, plan, duals = self._run(cfg, start, stages, x0, duals, records, progress)
@@ -209,8 +211,6 @@ class GaitSolver:
         IPOPT's multipliers ``(lam_x, lam_g)`` at the last converged point (``(None, None)`` if none).
         """
         tr = self.numeric
-        if start not in tr.HOMOTOPY:
-            raise ConfigError("seed.start", start.value, f"one of {[s.value for s in tr.HOMOTOPY]} for the {tr.KIND.value} transcription")
         plan = self._plan(cfg, tr.HOMOTOPY[start] if stages is None else stages, start)
         lam_x, lam_g = (None, None) if duals is None else duals
         first = tr.FIRST_STAGE[start]

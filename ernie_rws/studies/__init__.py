@@ -18,10 +18,10 @@ The modules, each importing only those before it in this list (``python tools/ch
 """
 
 from ..files import atomic_write
-from .execution import ChainError, RunReport, run_chains
-from .records import attempt_record
+from .execution.runner import ChainError, RunReport, run_chains
 from .seed_labels import SeedKind, seed_label
-from .store import ResultStore
+from .storage.records import attempt_record
+from .storage.store import ResultStore
 
 __all__ = ["ChainError", "ResultStore", "RunReport", "SeedKind", "atomic_write", "attempt_record", "run_chains",
            "seed_label"]

@@ -19,7 +19,7 @@ from ..robot import WHEEL
 from ..solve import build_solver, solve_gait
 from ..transcription import CONTACT_NAMES
 from ..transcription.base import GROUP_NAMES
-from .continuation import Solve
+from .execution.continuation import Solve
 
 if TYPE_CHECKING:  # limits imports the elastic verdict, which names its groups from here
     from .limits import FeasibilityLimit

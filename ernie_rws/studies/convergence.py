@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 from ..config import RATE_RULES, ProblemConfig
 from .ordering import ordering_pass
-from .readback import reduction_percent
-from .records import attempt_record
 from .seed_labels import SeedKind, seed_label
-from .store import ResultStore
+from .storage.readback import reduction_percent
+from .storage.records import attempt_record
+from .storage.store import ResultStore
 
 GRIDS = (30, 60, 120, 240)  # waypoints N
 QUICK_GRIDS = (20, 30)

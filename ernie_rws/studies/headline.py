@@ -19,7 +19,7 @@ from .optima import SearchSummary, search_summary
 from .paper import FIG6_SPEED, QUICK_N, REGENS, case_label, point_mass, wheel
 from .search import SearchRun, run_search
 from .seed_labels import SEARCH_SEEDS
-from .store import ResultStore
+from .storage.store import ResultStore
 
 QUICK_SEEDS = 4  # seeds per configuration in quick mode
 # the cases of the search: label -> the fields that fix the gait (None: free)

@@ -31,8 +31,8 @@ counterpart, with the elastic verdict on the hybrid NLP and the seeds of :class:
 built-in seed).
 
 :func:`~ernie_rws.studies.binding.binding_constraints` names the constraint groups that hold the last
-feasible gait back; the section and the figure are in :mod:`~ernie_rws.studies.report` and
-:mod:`~ernie_rws.studies.figures`.
+feasible gait back; the section and the figure are in :mod:`~ernie_rws.studies.reporting.report` and
+:mod:`~ernie_rws.studies.reporting.figures`.
 """
 
 from __future__ import annotations
@@ -48,11 +48,11 @@ from ..result import GaitResult
 from ..solve import hybrid_config, solve_gait, solve_hybrid
 from ..solve.elastic import CONVERGED, ElasticVerdict, elastic_verdict
 from ..transcription.hybrid import double_support
-from .continuation import Solve, solve_best
+from .execution.continuation import Solve, solve_best
 from .paper import QUICK_N, REGENS, case_label, fig7, point_mass, wheel
 from .refinement import as_robot
 from .seed_labels import SeedKind, idle_wheel_seed, seed_label, wheel_seeds
-from .store import ResultStore
+from .storage.store import ResultStore
 
 # [-] d_s / l of the default bracket: from Fig. 7's long steps to Table I's 2.0 m step bound (HI is capped
 # at step_max / l = 2.0 m / 0.72 m = 2.78, so the default is that bound)
@@ -534,7 +534,7 @@ class HybridSeeds:
 
 
 def hybrid_limit_solve(config: ProblemConfig, seed: GaitResult | None = None) -> GaitResult:
-    """The energy problem of a hybrid trial: :func:`~ernie_rws.refine.solve_hybrid` from ``seed`` (a gait),
+    """The energy problem of a hybrid trial: :func:`~ernie_rws.solve.solve_hybrid` from ``seed`` (a gait),
     waiting for the compiled library."""
     if seed is None:
         raise ConfigError("seed", None, "a gait: the hybrid transcription has no built-in seed")

@@ -11,8 +11,8 @@ import numpy as np
 
 from ..config import ProblemConfig
 from ..result import GaitResult
-from .markdown import markdown_table
-from .store import ResultStore
+from .reporting.markdown import markdown_table
+from .storage.store import ResultStore
 
 COST_TOLERANCE = 1e-3  # [-] relative c_et difference below which two results may be one optimum
 # [rad] RMS distance of the joint angles (torso pitch, hips, knees) over a common phase grid below

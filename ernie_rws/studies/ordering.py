@@ -16,9 +16,9 @@ from ..config import ProblemConfig
 from ..model import model_of
 from ..result import GaitResult
 from ..transcription.seeds import FEASIBLE, seed_from_result
-from .continuation import Solve, cost_or_inf, solve_best
+from .execution.continuation import Solve, cost_or_inf, solve_best
 from .seed_labels import SeedKind, idle_wheel_seed, seed_label
-from .store import ResultStore
+from .storage.store import ResultStore
 from .study import Study, without_covered
 
 ORDERING_RTOL = 1e-5  # [-] a bound counts as broken above this relative excess (final relaxation ~1e-6; claims print 0.1 %)

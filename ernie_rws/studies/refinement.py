@@ -5,7 +5,7 @@ Every point of the paper's studies that a reduction is read from (the optimal ga
 same cases on the hybrid transcription, N_h Hermite-Simpson intervals, its own store key through the
 ``transcription`` field). The hybrid transcription has no rate rule, so one hybrid point has a
 source per rate rule its contact-implicit studies were optimised under: it is refined from each
-stored optimum (:func:`~ernie_rws.refine.solve_hybrid`, seed label ``refined:<rule>:<key>:<sha>``) and
+stored optimum (:func:`~ernie_rws.solve.solve_hybrid`, seed label ``refined:<rule>:<key>:<sha>``) and
 keeps the cheapest converged result (a point mass is also solved from each wheel's hybrid optimum with the
 wheel dropped); every attempt is recorded, and a point none of whose attempts
 converged is stored as not converged (with its status), never as an optimum. A point with no
@@ -37,13 +37,13 @@ from ..result import GaitResult
 from ..robot import WHEEL
 from ..solve import hybrid_config, solve_hybrid
 from ..transcription.hybrid import DEFAULT_INTERVALS, double_support
-from .continuation import Solve, cost_or_inf
+from .execution.continuation import Solve, cost_or_inf
 from .optima import search_summary
 from .ordering import ORDERING_RTOL, REGENERATION_COSTS_MORE, WHEEL_ABOVE_POINT_MASS, ordering_groups
-from .records import attempt_record
 from .seed_labels import SeedKind, seed_label
 from .sensitivity import Variant
-from .store import ResultStore
+from .storage.records import attempt_record
+from .storage.store import ResultStore
 from .study import Study, without_covered
 
 REFINE_INTERVALS = DEFAULT_INTERVALS  # N_h of the full pass
@@ -56,7 +56,7 @@ NO_SEED = "no converged source"  # outcome of a point none of whose sources conv
 
 def hybrid_study(study: Study, intervals: int) -> Study:
     """``study`` on the hybrid transcription: the same name, axis, values and cases, every case's
-    configuration its hybrid counterpart on ``intervals`` intervals (:func:`~ernie_rws.refine.hybrid_config`)."""
+    configuration its hybrid counterpart on ``intervals`` intervals (:func:`~ernie_rws.solve.hybrid_config`)."""
     cases = tuple(dataclasses.replace(c, config=hybrid_config(c.config, intervals)) for c in study.cases)
     return dataclasses.replace(study, cases=cases)
 
@@ -144,7 +144,7 @@ def bound_label(bound: ProblemConfig) -> str:
 
 
 def hybrid_solve(config: ProblemConfig, seed: GaitResult | None = None, feasible: bool = False) -> GaitResult:
-    """The pass's default optimiser: :func:`~ernie_rws.refine.solve_hybrid` waiting for the compiled library
+    """The pass's default optimiser: :func:`~ernie_rws.solve.solve_hybrid` waiting for the compiled library
     (``feasible``: the seed is a feasible point of the problem; a solve of the pass takes this keyword)."""
     return solve_hybrid(config, seed, wait=True, feasible=feasible)
 
@@ -205,7 +205,7 @@ class _Point:
 def refine_group(group: Sequence[ProblemConfig], store: ResultStore, solve: Solve, *,
                  sources: dict[str, list[ProblemConfig]]) -> list[dict]:
     """One task of the refine pass (:func:`refine_groups`), the ``solve_chain`` of
-    :func:`~ernie_rws.studies.execution.run_chains`: refine each point from every stored converged
+    :func:`~ernie_rws.studies.execution.runner.run_chains`: refine each point from every stored converged
     contact-implicit optimum of its ``sources`` not tried before, keep the cheapest; the point mass also
     from each wheel's hybrid optimum (:func:`_cross_seed_point_mass`); then make the orderings hold within
     the group (:func:`_order`). Returns one ``{key, outcome, ...}`` per point.
@@ -284,7 +284,7 @@ def _order(group: Sequence[ProblemConfig], points: dict[str, _Point], store: Res
 
 def refine_pass_tasks(pairs: Sequence[tuple[Study, Sequence[Study]]], intervals: int):
     """``(groups, solve_chain)`` of the refine pass over ``pairs`` (a study and its sources under each
-    rate rule): the tasks for :func:`~ernie_rws.studies.execution.run_chains` and the picklable task function."""
+    rate rule): the tasks for :func:`~ernie_rws.studies.execution.runner.run_chains` and the picklable task function."""
     hybrid = [hybrid_study(s, intervals) for s, _ in pairs]
     return refine_groups(hybrid), functools.partial(refine_group, sources=source_map(pairs, intervals))
 
@@ -306,7 +306,7 @@ def refine_search(store: ResultStore, sources: Sequence[ProblemConfig], interval
     configuration's stored multi-start search, re-solved on its hybrid counterpart.
 
     ``sources``: configurations of one hybrid problem (a variant under each rate rule: the hybrid
-    transcription has none, so they share :func:`~ernie_rws.refine.hybrid_config`) whose stored searches
+    transcription has none, so they share :func:`~ernie_rws.solve.hybrid_config`) whose stored searches
     (:meth:`ResultStore.search_records`) are clustered (:func:`~.optima.search_summary`); each distinct
     optimum's cheapest member seeds one hybrid solve. ``cross``: configurations of other robots whose
     optima also seed it, as its robot (:func:`as_robot`: a wheel's optimum with the wheel dropped seeds

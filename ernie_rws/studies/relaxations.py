@@ -26,11 +26,11 @@ from ..errors import ConfigError
 from ..model import model_of
 from ..result import GaitResult
 from ..transcription.seeds import FEASIBLE, Seed, seed_from_result
-from .continuation import Solve, cost_or_inf, solve_best
 from .convergence import scale_time_step
+from .execution.continuation import Solve, cost_or_inf, solve_best
 from .ordering import ORDERING_RTOL
 from .seed_labels import SeedKind, seed_label
-from .store import ResultStore
+from .storage.store import ResultStore
 from .study import Study
 
 RELAXATIONS: dict[str, float] = {"lambda_min": 0.0, "clearance_scale": 1.0, "h_max": 0.1}  # field -> its relaxed value

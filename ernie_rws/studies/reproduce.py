@@ -13,16 +13,13 @@ from pathlib import Path
 from ..config import ProblemConfig
 from ..errors import ConfigError
 from .binding import limit_bindings
-from .continuation import continuation_chain
 from .convergence import GRIDS, QUICK_GRIDS, convergence_chains, convergence_groups, convergence_pass
-from .execution import ChainError, RunReport, default_solve, run_chains
-from .figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
-from .findings import why_section
+from .execution.continuation import continuation_chain
+from .execution.runner import ChainError, RunReport, default_solve, run_chains
 from .headline import run_headline_search
 from .limits import LimitPlan, default_elastic, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
-from .readback import SOLVED
 from .refinement import (
     QUICK_REFINE_INTERVALS,
     REFINE_INTERVALS,
@@ -33,7 +30,9 @@ from .refinement import (
     rule_pairs,
 )
 from .relaxations import relaxation_groups, relaxation_pass, relaxation_section
-from .report import (
+from .reporting.figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
+from .reporting.findings import why_section
+from .reporting.report import (
     convergence_report,
     formulation_table,
     limits_section,
@@ -44,7 +43,8 @@ from .report import (
     write_report,
 )
 from .sensitivity import Variant, formulation_variants, sensitivity_rows, sensitivity_studies, sensitivity_variants
-from .store import ResultStore
+from .storage.readback import SOLVED
+from .storage.store import ResultStore
 from .study import Study, without_covered
 
 STORE_DIR = "store"

@@ -20,12 +20,12 @@ from ..errors import StoreError
 from ..result import GaitResult
 from ..transcription.seeds import Seed
 from ..version import STAMP
-from .continuation import Solve
-from .execution import CONNECT_TIMEOUT
-from .records import attempt_record
+from .execution.continuation import Solve
+from .execution.runner import CONNECT_TIMEOUT
+from .execution.workers import check_stamp, default_solve, format_exception, task_pool, validate_target
 from .seed_labels import SearchSeed, SeedKind, search_seeds, seed_label
-from .store import ResultStore
-from .workers import check_stamp, default_solve, format_exception, task_pool, validate_target
+from .storage.records import attempt_record
+from .storage.store import ResultStore
 
 
 @dataclass(frozen=True)

@@ -53,9 +53,14 @@ def seed_label(kind: SeedKind, *sources) -> str:
     return ":".join([kind.value, *(str(s) for s in sources)])
 
 
+def label_fields(label: str | None) -> list[str]:
+    """A stored label's fields: its kind, then its sources (``seed_label``'s inverse; "unknown" for no label)."""
+    return (label or "unknown").split(":")
+
+
 def label_kind(label: str | None) -> str:
     """The kind of a stored label (its first field), as text: stores may hold kinds of older versions."""
-    return (label or "unknown").split(":")[0]
+    return label_fields(label)[0]
 
 KICK_CENTRE, RECHARGE_CENTRE, WIDTH = 0.85, 0.4, 0.15  # [-] fractions of the step
 AMPLITUDE = 0.6  # of the torque and rate limits

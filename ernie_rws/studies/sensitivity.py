@@ -22,8 +22,8 @@ from dataclasses import dataclass, replace
 
 from ..config import ProblemConfig
 from .paper import LONG_STEP, fig7, optimal_speed
-from .readback import Reduction, optimal_reduction, step_reduction, wheel_case
-from .store import ResultStore
+from .storage.readback import Reduction, optimal_reduction, step_reduction, wheel_case
+from .storage.store import ResultStore
 from .study import Case, Study
 
 # field -> values tried (the default of each is in the paper's studies)

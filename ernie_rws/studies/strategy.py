@@ -19,7 +19,7 @@ from ..robot import WHEEL
 from .headline import headline_search_configs
 from .optima import search_results
 from .paper import FIG6_SPEED
-from .store import ResultStore
+from .storage.store import ResultStore
 
 KICK_WINDOW = 0.8  # [-] the kick must peak after this fraction of the step (its last 20 %)
 KICK_FRACTION = 0.5  # [-] ... above this fraction of the profile's max |u_w|

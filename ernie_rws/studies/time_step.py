@@ -16,16 +16,16 @@ from dataclasses import dataclass, replace
 
 from ..config import RATE_RULES, ProblemConfig
 from ..result import GaitResult
-from .claims import H_MAX_RTOL, h_on_bound
-from .continuation import continuation_chain, cost_or_inf, solve_best
 from .convergence import REFERENCE_N, time_step_bounds
-from .markdown import markdown_table, number
+from .execution.continuation import continuation_chain, cost_or_inf, solve_best
 from .ordering import ORDERING_RTOL
 from .paper import case_label, fig7
-from .readback import kept_seed, reduction_percent
 from .relaxations import relaxation_pass, relaxed
+from .reporting.claims import H_MAX_RTOL, h_on_bound
+from .reporting.markdown import markdown_table, number
 from .seed_labels import SeedKind, label_kind, seed_label
-from .store import ResultStore
+from .storage.readback import kept_seed, reduction_percent
+from .storage.store import ResultStore
 from .study import Study
 
 LONG_FROM = 1.0  # [-] d_s / l from which Fig. 7's optima are re-solved at the relaxed bound
@@ -134,7 +134,7 @@ def hmax_table(rows: Sequence[HmaxRow], rtol: float = ORDERING_RTOL) -> str:
 
 
 def chain_then_relax(chain: Sequence[ProblemConfig], store: ResultStore, solve, start: float = LONG_FROM) -> list[dict]:
-    """A ``solve_chain`` of :func:`~ernie_rws.studies.execution.run_chains`: the studies' continuation along
+    """A ``solve_chain`` of :func:`~ernie_rws.studies.execution.runner.run_chains`: the studies' continuation along
     ``chain``, then each of its points at d_s / l >= ``start`` re-solved at the raised h_max from its optimum."""
     outcomes = list(continuation_chain(chain, store, solve))
     for config in chain:

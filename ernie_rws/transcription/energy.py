@@ -20,8 +20,9 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ConfigError
+from ..robot import WHEEL
 
-WHEEL_JOINT_NAME = "wheel"  # the wheel motor's name among the actuators (coordinate names drop '_joint')
+WHEEL_JOINT_NAME = WHEEL  # the wheel motor's name among the actuators (coordinate names drop '_joint')
 
 
 def _is_symbolic(x) -> bool:

@@ -11,11 +11,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..config import ProblemConfig
-from ..result import GaitResult
-from .paper import FIG6_SPEED, LONG_STEP
+from ...config import ProblemConfig
+from ...result import GaitResult
+from ..paper import FIG6_SPEED, LONG_STEP
+from ..study import Case, Study
 from .store import ResultStore
-from .study import Case, Study
 
 SOLVED, INFEASIBLE, MISSING = "solved", "infeasible", "missing"
 

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from .model import GRAVITY, LEG_LENGTH, build_model
-from .result import GaitResult
-from .robot import WHEEL, load_description
+from ..model import GRAVITY, LEG_LENGTH, build_model
+from ..result import GaitResult
+from ..robot import WHEEL, load_description
 
 
 def _clearance(s, c_max, k):

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ProblemConfig
-from ..errors import StoreError
-from ..result import ARRAYS, GaitResult, json_default
+from ...config import ProblemConfig
+from ...errors import StoreError
+from ...result import ARRAYS, GaitResult, json_default
 
 INDEX_NAME = "index.csv"
 LOCK_NAME = ".lock"

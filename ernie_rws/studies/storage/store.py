@@ -39,11 +39,11 @@ from pathlib import Path
 import filelock
 import pandas as pd
 
-from ..config import ProblemConfig
-from ..errors import GaitFileError, StoreError
-from ..files import atomic_write, file_sha256
-from ..result import GaitResult, load_gait, save_gait
-from ..result import json_default as json_default
+from ...config import ProblemConfig
+from ...errors import GaitFileError, StoreError
+from ...files import atomic_write, file_sha256
+from ...result import GaitResult, load_gait, save_gait
+from ...result import json_default as json_default
 from .integrity import CheckReport, check_store, repair_damage
 from .records import (
     DIAGNOSTICS,
@@ -356,12 +356,12 @@ class ResultStore:
 
     def check(self) -> CheckReport:
         """Verify every gait file against its record's SHA-256 and list what is damaged or missing
-        (:func:`~ernie_rws.studies.integrity.check_store`; reads only, takes no lock)."""
+        (:func:`~ernie_rws.studies.storage.integrity.check_store`; reads only, takes no lock)."""
         return check_store(self)
 
     def repair_damage(self, report: CheckReport | None = None) -> list[Path]:
         """Move every damaged file aside into ``damaged/<UTC time>/`` and rebuild the index
-        (:func:`~ernie_rws.studies.integrity.repair_damage`); returns the paths moved aside."""
+        (:func:`~ernie_rws.studies.storage.integrity.repair_damage`); returns the paths moved aside."""
         return repair_damage(self, report)
 
     def reindex(self) -> int:

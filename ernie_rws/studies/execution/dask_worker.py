@@ -1,6 +1,6 @@
 """What runs on a Dask worker: one chain against a :class:`WorkerStore`, a cache of the client's store.
 
-See :mod:`ernie_rws.studies.execution` for the protocol: the chain asks the client for stored points
+See :mod:`ernie_rws.studies.execution.runner` for the protocol: the chain asks the client for stored points
 and sends it every point it stores, over two :class:`distributed.Queue` (one per run, one per chain attempt).
 """
 
@@ -17,11 +17,11 @@ from pathlib import Path
 import cloudpickle
 import distributed
 
-from ..config import ProblemConfig
-from ..errors import ClusterError, StoreError
-from ..files import atomic_write
-from .records import store_key
-from .store import ResultStore
+from ...config import ProblemConfig
+from ...errors import ClusterError, StoreError
+from ...files import atomic_write
+from ..storage.records import store_key
+from ..storage.store import ResultStore
 from .workers import check_stamp, default_solve
 
 REPLY_TIMEOUT = 120.0  # [s] a chain on a Dask worker waits this long for the client to answer a read

@@ -14,12 +14,12 @@ import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
-from ..config import ProblemConfig
-from ..result import GaitResult
-from .records import attempt_record
-from .seed_labels import SeedKind, seed_label, wheel_seeds
-from .store import ResultStore
-from .study import axis_position
+from ...config import ProblemConfig
+from ...result import GaitResult
+from ..seed_labels import SeedKind, seed_label, wheel_seeds
+from ..storage.records import attempt_record
+from ..storage.store import ResultStore
+from ..study import axis_position
 
 JUMP_TOLERANCE = 0.05  # a point more than 5 % off its neighbours' trend is re-solved from other seeds
 
@@ -72,7 +72,7 @@ def chain_seed_label(seed: GaitResult | None) -> str:
 
 
 def solve_chain(chain: Sequence[ProblemConfig], store: ResultStore, solve: Solve) -> list[dict]:
-    """Solve a chain in order with continuation; the default ``solve_chain`` of :func:`~ernie_rws.studies.execution.run_chains`.
+    """Solve a chain in order with continuation; the default ``solve_chain`` of :func:`~ernie_rws.studies.execution.runner.run_chains`.
 
     A stored point is skipped (and, if converged, seeds the next one); any other point is solved
     from the last converged result of the chain (the built-in seed for the first) and stored at

@@ -42,16 +42,16 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from . import codegen
-from .config import FINAL_EPS_MARGIN, ProblemConfig
-from .errors import ConfigError
-from .model import GRAVITY
-from .result import GaitResult
-from .solve import GaitSolver, build_solver
-from .transcription import ContactImplicitTranscription, transcription_class
-from .transcription.base import OBJECTIVE_SCALE, U_SCALE
-from .transcription.base import PARAMETERS as NLP_PARAMETERS
-from .transcription.energy import WHEEL_JOINT_NAME, motor_reductions
+from ... import codegen
+from ...config import FINAL_EPS_MARGIN, ProblemConfig
+from ...errors import ConfigError
+from ...model import GRAVITY
+from ...result import GaitResult
+from ...solve import GaitSolver, build_solver
+from ...transcription import ContactImplicitTranscription, transcription_class
+from ...transcription.base import OBJECTIVE_SCALE, U_SCALE
+from ...transcription.base import PARAMETERS as NLP_PARAMETERS
+from ...transcription.energy import WHEEL_JOINT_NAME, motor_reductions
 
 PARAMETERS = ("added_mass", "wheel_reduction", "ra_over_kt2")  # the design parameters, in this order
 # the wheel's gear ratio with the wheel's joint-side limits following its motor (whose own torque and speed stay):

@@ -1,7 +1,7 @@
 """The paper's quantitative claims (Section III) beside what a store holds, and the counts of a run, as data.
 
 Each :class:`Claim` holds the measured cell's text (a number with its context, "infeasible ..." or
-"not computed") and the number itself; :mod:`~ernie_rws.studies.report` lays them out as tables.
+"not computed") and the number itself; :mod:`~ernie_rws.studies.reporting.report` lays them out as tables.
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
-from ..robot import WHEEL
-from .paper import LONG_STEP
-from .readback import (
+from ...robot import WHEEL
+from ..paper import LONG_STEP
+from ..seed_labels import label_kind
+from ..storage.readback import (
     INFEASIBLE,
     MISSING,
     SOLVED,
@@ -24,9 +25,8 @@ from .readback import (
     study_reductions,
     wheel_case,
 )
-from .seed_labels import label_kind
-from .store import ResultStore
-from .study import Study
+from ..storage.store import ResultStore
+from ..study import Study
 
 NOT_COMPUTED = "not computed"
 H_MAX_RTOL = 1e-6  # [-] an optimum's time step this close to h_max sits on the bound

@@ -1,6 +1,6 @@
 """The studies' figures, drawn from any results store: Figs. 4-8 of the paper and the further studies'.
 
-Points are read by :mod:`~ernie_rws.studies.readback`: a *solved* point's c_et is plotted, an
+Points are read by :mod:`~ernie_rws.studies.storage.readback`: a *solved* point's c_et is plotted, an
 *infeasible* one is marked with an ``x`` on the bottom of the axes (never plotted as a cost), a
 *missing* one is left out; a reduction is plotted only where both sides converged. Beyond the paper:
 the grid convergence (:func:`plot_convergence`), the feasibility limit (:func:`plot_limits`), the
@@ -23,17 +23,17 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
-from ..config import RATE_RULES
-from ..plots import new_figure, plot_gait
-from .convergence import CASES as CONVERGENCE_CASES
-from .convergence import GRIDS, ROBOTS, convergence_rows
-from .headline import by_case
-from .limits import FIG7_END, FeasibilityLimit
-from .optima import search_summary
-from .readback import INFEASIBLE, MISSING, SOLVED, Point, Reduction, fig6_result, study_points, study_reductions
-from .store import ResultStore
-from .strategy import KICK_WINDOW, STRATEGY_CASES, wheel_strategies, wheel_torque
-from .study import AXES, Study
+from ...config import RATE_RULES
+from ...plots import new_figure, plot_gait
+from ..convergence import CASES as CONVERGENCE_CASES
+from ..convergence import GRIDS, ROBOTS, convergence_rows
+from ..headline import by_case
+from ..limits import FIG7_END, FeasibilityLimit
+from ..optima import search_summary
+from ..storage.readback import INFEASIBLE, MISSING, SOLVED, Point, Reduction, fig6_result, study_points, study_reductions
+from ..storage.store import ResultStore
+from ..strategy import KICK_WINDOW, STRATEGY_CASES, wheel_strategies, wheel_torque
+from ..study import AXES, Study
 
 FORMATS = ("png", "svg")
 DPI = 120

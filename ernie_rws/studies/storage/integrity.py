@@ -2,7 +2,7 @@
 
 :func:`check_store` reads only and takes no lock (``ernie-rws store check DIR``); :func:`repair_damage`
 moves what it found into ``damaged/<UTC time>/`` so that a re-run re-solves exactly those points.
-The store is passed in (any :class:`~ernie_rws.studies.store.ResultStore`); this module knows only its files.
+The store is passed in (any :class:`~ernie_rws.studies.storage.store.ResultStore`); this module knows only its files.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import GaitFileError, StoreError
-from ..files import file_sha256
-from ..result import load_gait
+from ...errors import GaitFileError, StoreError
+from ...files import file_sha256
+from ...result import load_gait
 from .records import DAMAGED_DIR, KEY, SEARCH_DIR, keys_in
 
 if TYPE_CHECKING:  # a type only: the store imports this module

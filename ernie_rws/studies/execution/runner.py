@@ -59,12 +59,12 @@ import cloudpickle
 import distributed
 from tqdm import tqdm  # not tqdm.auto: its notebook bar needs ipywidgets
 
-from ..config import ProblemConfig
-from ..errors import ChainError, ClusterError, ConfigError, ErnieError
-from ..version import STAMP
+from ...config import ProblemConfig
+from ...errors import ChainError, ClusterError, ConfigError, ErnieError
+from ...version import STAMP
+from ..storage.store import ResultStore
 from .continuation import Solve, solve_chain
 from .dask_worker import inbox_name, reply_name, run_chain_on_worker
-from .store import ResultStore
 from .workers import check_stamp, default_solve, format_exception, spawn_pool, validate_target
 
 POLL_INTERVAL = 0.5  # [s] between two looks at the store (or the cluster) for the progress bar

@@ -15,10 +15,23 @@ import os
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..config import RATE_RULES
-from ..solve.elastic import VIOLATION_TOL
-from ..transcription import transcription_class
-from .binding import Binding, binding_summary
+from ...config import RATE_RULES
+from ...solve.elastic import VIOLATION_TOL
+from ...transcription import transcription_class
+from ..binding import Binding, binding_summary
+from ..convergence import CASES as CONVERGENCE_CASES
+from ..convergence import GRIDS, converged_from, convergence_rows
+from ..headline import by_case
+from ..limits import FeasibilityLimit
+from ..optima import COST_TOLERANCE, TRAJECTORY_TOLERANCE, search_summary
+from ..ordering import ORDERING_RTOL, ordering_violations
+from ..paper import LONG_STEP
+from ..seed_labels import SeedKind, label_fields, label_kind
+from ..sensitivity import NAMES, Variant, sensitivity_rows
+from ..storage.readback import INFEASIBLE, MISSING, SOLVED, Point, Reduction, reduction_percent, study_points, study_reductions
+from ..storage.store import ResultStore
+from ..strategy import KICK_FRACTION, KICK_WINDOW, wheel_strategies
+from ..study import AXES, Study
 from .claims import (
     H_MAX_RTOL,
     NOT_COMPUTED,
@@ -30,20 +43,8 @@ from .claims import (
     seed_wins,
     time_step_census,
 )
-from .convergence import CASES as CONVERGENCE_CASES
-from .convergence import GRIDS, converged_from, convergence_rows
 from .figures import figure_paths
-from .headline import by_case
-from .limits import FeasibilityLimit
 from .markdown import markdown_table, number, percent
-from .optima import COST_TOLERANCE, TRAJECTORY_TOLERANCE, search_summary
-from .ordering import ORDERING_RTOL, ordering_violations
-from .paper import LONG_STEP
-from .readback import INFEASIBLE, MISSING, SOLVED, Point, Reduction, reduction_percent, study_points, study_reductions
-from .sensitivity import NAMES, Variant, sensitivity_rows
-from .store import ResultStore
-from .strategy import KICK_FRACTION, KICK_WINDOW, wheel_strategies
-from .study import AXES, Study
 
 CAPTIONS = {
     "fig4": "Fig. 4: minimum c_et of the base biped (point mass at the hip) over the body-to-leg mass ratio, "
@@ -297,7 +298,7 @@ def limits_section(store: ResultStore | str, limits: list[FeasibilityLimit], bin
              "optimum, the built-in seed, and for a wheel the point-mass optimum with an idling wheel and the "
              "wheel-kick seeds. "
              + ("A trial is infeasible when the l1 elastic problem (the constraints' violation minimised, the "
-                "objective off; `studies/elastic.py`) converges with a violation above "
+                "objective off; `solve/elastic.py`) converges with a violation above "
                 f"{VIOLATION_TOL:g} from every seed (at a trial with no nearby feasible optimum among its seeds, the "
                 "first, a refusal is not trusted and the energy problem from every seed decides), feasible when the energy problem converges from a seed whose "
                 "elastic optimum meets the constraints (or from that elastic optimum), undecided otherwise "
@@ -370,7 +371,7 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
     optimised under w_i = v_i (a second column of the claims table); hybrid_studies: the refine pass's
     studies (the hybrid column, first in the claims table); sections: further (title,
     markdown) sections, written before the figures; run: the
-    :class:`~ernie_rws.studies.execution.RunReport` of the run, if any, for its timing.
+    :class:`~ernie_rws.studies.execution.runner.RunReport` of the run, if any, for its timing.
     """
     store = store if isinstance(store, ResultStore) else ResultStore(store)
     out_dir = Path(out_dir)
@@ -497,12 +498,12 @@ def hybrid_seed_table(store: ResultStore, hybrid_studies: list[Study]) -> str:
         if p.state == MISSING:
             continue
         if p.solved:
-            fields = (p.seed or "unknown").split(":")
-            name = ":".join(fields[:2]) if fields[0] == "refined" else fields[0]
+            fields = label_fields(p.seed)
+            name = ":".join(fields[:2]) if fields[0] == SeedKind.REFINED.value else fields[0]
             kept[name] = kept.get(name, 0) + 1
         record = store.record(p.config) or {}
-        n = len({str(a.get("seed", "")).split(":")[1] for a in record.get("attempts", [])
-                 if str(a.get("seed", "")).startswith("refined:")})
+        n = len({label_fields(str(a.get("seed", "")))[1] for a in record.get("attempts", [])
+                 if label_kind(str(a.get("seed", ""))) == SeedKind.REFINED.value})
         sources[n] = sources.get(n, 0) + 1
     rows = [[f"kept result seeded from {k}", n] for k, n in sorted(kept.items())]
     rows += [["points without a contact-implicit source (solved by the ordering check from their bound's hybrid optimum)"

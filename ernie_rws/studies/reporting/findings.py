@@ -11,14 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..convergence import convergence_rows
+from ..headline import by_case, summaries
+from ..paper import LONG_STEP
+from ..storage.readback import SOLVED, optimal_reduction, reduction_percent, step_reduction
+from ..storage.store import ResultStore
+from ..study import Study
 from .claims import claims, time_step_census
-from .convergence import convergence_rows
-from .headline import by_case, summaries
 from .markdown import percent
-from .paper import LONG_STEP
-from .readback import SOLVED, optimal_reduction, reduction_percent, step_reduction
-from .store import ResultStore
-from .study import Study
 
 PAPER_OPTIMAL = 8.0  # [%] the paper's reduction at the optimal gait (eta_neg 1), "about 8 %"
 PAPER_LONG_STEP = 20.0  # [%] the paper's reduction at long steps, "more than 20 %"

@@ -3,14 +3,14 @@ jointly with the gait.
 
 - The wheel motor's gear ratio N_r sets the wheel's resistive term R_a / (k_t N_r)^2 u^2 and, with the
   motor's own torque and speed fixed, its joint-side limits: the torque limit grows as N_r, the rate
-  limit falls as 1 / N_r (``ernie_rws.parametric.WHEEL_MOTOR_RATIO``). A higher ratio wastes less in the
+  limit falls as 1 / N_r (``ernie_rws.studies.design.parametric.WHEEL_MOTOR_RATIO``). A higher ratio wastes less in the
   windings until the rate limit binds.
 - The wheel's mass m adds weight (c_et's denominator, the legs' load) and axle inertia m r^2.
 - Its radius r adds axle inertia alone.
 
 :func:`optimal_parameter` minimises c_et over one of them jointly with the gait: min over p of the gait
 optimum J*(p), by a safeguarded secant search on g = d J* / d ln p, whose every value is the envelope
-derivative at a re-solved optimum (:mod:`ernie_rws.parametric`, verified against central differences in
+derivative at a re-solved optimum (:mod:`ernie_rws.studies.design.parametric`, verified against central differences in
 the tests). J* is the gait NLP's minimum at each p, so the search's minimum is a (local) minimum of the
 joint problem in (gait, p). :func:`optimal_wheel` cycles through the three (coordinate descent) until a
 round lowers c_et by less than :data:`DESIGN_RTOL`.
@@ -22,7 +22,7 @@ as such: there the box, not the robot, decides.
 
 The rotor's reflected inertia J_rotor N_r^2 on the wheel joint grows with the ratio when the configuration has a
 rotor inertia (``ProblemConfig.rotor_inertia``; 0 by default, the paper's model): its share of d c_et / d N_r is
-:func:`~ernie_rws.parametric.wheel_rotor_derivative`.
+:func:`~ernie_rws.studies.design.parametric.wheel_rotor_derivative`.
 """
 
 from __future__ import annotations
@@ -31,10 +31,12 @@ import math
 import time
 from dataclasses import dataclass
 
-from .errors import ConfigError
+from ...errors import ConfigError
+from ...result import GaitResult
+from ...solve import build_solver, hybrid_config, solve_gait, solve_hybrid
+from ...transcription.hybrid import DEFAULT_INTERVALS
+from ..refinement import as_robot
 from .parametric import WHEEL_MOTOR_RATIO, WHEEL_RADIUS, parameter_value, parametric_sensitivities, perturbed
-from .result import GaitResult
-from .solve import build_solver
 
 RATIO_BOUNDS = (10.0, 400.0)  # [-] the searched range of the wheel's gear ratio
 DESIGN_PARAMETERS = (WHEEL_MOTOR_RATIO, "added_mass", WHEEL_RADIUS)  # what optimal_wheel chooses, in this order
@@ -67,7 +69,7 @@ class DesignPoint:
 
     @property
     def ratio(self) -> float:
-        """The value (the gear ratio, for a search of :data:`~ernie_rws.parametric.WHEEL_MOTOR_RATIO`)."""
+        """The value (the gear ratio, for a search of :data:`~ernie_rws.studies.design.parametric.WHEEL_MOTOR_RATIO`)."""
         return self.value
 
 
@@ -114,7 +116,7 @@ def _start(result: GaitResult, parameter: str) -> DesignPoint:
 def optimal_ratio(result: GaitResult, bounds: tuple[float, float] = RATIO_BOUNDS, rtol: float = RATIO_RTOL,
                   max_solves: int = MAX_SOLVES, compiled: bool = False, progress=None) -> DesignSearch:
     """The wheel gear ratio minimising c_et at ``result``'s problem, gait and ratio jointly (limits following the
-    motor): :func:`optimal_parameter` of :data:`~ernie_rws.parametric.WHEEL_MOTOR_RATIO`."""
+    motor): :func:`optimal_parameter` of :data:`~ernie_rws.studies.design.parametric.WHEEL_MOTOR_RATIO`."""
     return optimal_parameter(result, WHEEL_MOTOR_RATIO, bounds, rtol, max_solves, compiled, progress)
 
 
@@ -251,8 +253,6 @@ def point_mass_of(design: GaitResult) -> GaitResult:
     """The point-mass optimum of ``design``'s problem with the wheel replaced by a point mass of its mass: solved
     from the built-in seed and from ``design``'s gait with the wheel dropped, the cheaper converged kept (the
     last attempt if neither converged)."""
-    from .solve import solve_gait
-
     target = design.config.replace(robot="point-mass")
     results = [solve_gait(target), solve_gait(target, design)]
     converged = [r for r in results if r.success]
@@ -262,15 +262,11 @@ def point_mass_of(design: GaitResult) -> GaitResult:
 def hybrid_design(design: GaitResult, point_mass: GaitResult | None = None, intervals: int | None = None,
                   wait: bool | None = None) -> tuple[GaitResult, GaitResult | None]:
     """The design's optimum and its point mass re-solved on the hybrid transcription (physically consistent
-    gaits; ``intervals``: N_h, default :data:`~ernie_rws.refine.DEFAULT_INTERVALS`): the wheel from the design's
+    gaits; ``intervals``: N_h, default :data:`~ernie_rws.transcription.hybrid.DEFAULT_INTERVALS`): the wheel from the design's
     optimum; the point mass (if given: :func:`point_mass_of`'s optimum) from its own optimum and from the
     wheel's hybrid optimum with the wheel dropped, the cheaper converged kept (the last attempt if neither
     converged). The design itself is not re-optimised on the hybrid transcription: ``parametric`` differentiates
-    the contact-implicit NLP only. ``wait``: as :func:`~ernie_rws.refine.solve_hybrid`'s."""
-    from .solve import hybrid_config, solve_hybrid
-    from .studies.refinement import as_robot
-    from .transcription.hybrid import DEFAULT_INTERVALS
-
+    the contact-implicit NLP only. ``wait``: as :func:`~ernie_rws.solve.solve_hybrid`'s."""
     n = DEFAULT_INTERVALS if intervals is None else intervals
     wheel = solve_hybrid(hybrid_config(design.config, n), design, wait=wait)
     if point_mass is None:

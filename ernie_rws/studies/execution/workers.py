@@ -18,10 +18,10 @@ import traceback
 
 import distributed
 
-from ..errors import ClusterError, ConfigError
-from ..processes import die_with_parent
-from ..solve import solve_gait
-from ..version import STAMP
+from ...errors import ClusterError, ConfigError
+from ...processes import die_with_parent
+from ...solve import solve_gait
+from ...version import STAMP
 from .continuation import Solve
 
 

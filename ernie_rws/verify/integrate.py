@@ -35,9 +35,9 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from .model import ErnieModel, build_model
-from .result import GaitResult
-from .robot import load_description
+from ..model import ErnieModel, build_model
+from ..result import GaitResult
+from ..robot import load_description
 
 RTOL = ATOL = 1e-10
 

@@ -1,0 +1,11 @@
+"""Verify: independent checks of a gait that share no code with the NLP that produced it.
+
+- :mod:`~ernie_rws.verify.recheck`: every constraint re-evaluated with numeric Pinocchio and numpy (:func:`check_gait`);
+- :mod:`~ernie_rws.verify.integrate`: the plan's torques integrated forward with numeric Pinocchio and SciPy
+  (:func:`integrate_gait`), and how far they are from those that produce its motion (:func:`plan_inconsistency`).
+"""
+
+from .integrate import IntegrationCheck, integrate_gait, plan_inconsistency
+from .recheck import check_gait
+
+__all__ = ["IntegrationCheck", "check_gait", "integrate_gait", "plan_inconsistency"]
