@@ -12,6 +12,7 @@ end backwards; knee flexion is positive). Pinocchio itself stores the continuous
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +36,7 @@ def cost_of_transport(energy: float, mass: float, distance: float) -> float:
 
 def froude_speed(distance: float, duration: float) -> float:
     """The normalized speed v* = d / (T sqrt(g l)) [-] of distance d [m] covered in T [s]."""
-    return distance / (duration * (GRAVITY * LEG_LENGTH) ** 0.5)
+    return distance / (duration * math.sqrt(GRAVITY * LEG_LENGTH))
 
 
 def planar_root_joint() -> pin.JointModelComposite:

@@ -18,7 +18,7 @@ import numpy as np
 from .config import ProblemConfig
 from .errors import GaitFileError
 from .files import atomic_write
-from .model import GRAVITY, LEG_LENGTH
+from .model import LEG_LENGTH, cost_of_transport, froude_speed
 from .transcription import transcription_class
 
 FORMAT = "ernie-rws-gait"
@@ -97,7 +97,7 @@ class GaitResult:
     @property
     def speed(self) -> float:
         """Normalized speed v* = d_s / (T sqrt(g l)) [-]."""
-        return self.step_length / (self.duration * math.sqrt(GRAVITY * LEG_LENGTH))
+        return froude_speed(self.step_length, self.duration)
 
     @property
     def step_length_normalized(self) -> float:
@@ -114,8 +114,8 @@ class GaitResult:
 
     def cost_of_transport_by_rule(self) -> dict[str, float]:
         """c_et = E / (m g d_s) [-] under each rate rule of ``energy_by_rule``."""
-        weight = self.total_mass * GRAVITY * self.step_length
-        return {rule: (e / weight if self.step_length > 0 else math.nan) for rule, e in self.energy_by_rule.items()}
+        return {rule: (cost_of_transport(e, self.total_mass, self.step_length) if self.step_length > 0 else math.nan)
+                for rule, e in self.energy_by_rule.items()}
 
     def summary(self) -> dict:
         """Scalar figures as plain Python values, JSON-ready."""

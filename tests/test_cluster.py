@@ -172,11 +172,17 @@ def test_a_sweep_on_a_cluster_without_shared_disk_reaches_the_client_store(clust
         assert (cluster.client_dir / "store" / "index.csv").is_file()
 
 
-def test_this_machine_can_hide_the_client_folder_from_the_workers():
-    """The cluster tests run each worker in its own mount namespace with an empty tmpfs over the client's folder."""
-    if not HIDE:
-        pytest.skip("cannot hide the client's folder from the workers here (needs `unshare -m` and mount, i.e. root): "
-                    "the cluster tests ran with workers that could see it")
+def test_a_hidden_folder_is_empty_in_the_namespace_and_intact_outside(tmp_path):
+    """Where the cluster tests hide the client's folder (root, ``unshare -m``), a file in it is not seen from
+    inside the new mount namespace and is still there outside: the hiding the cluster tests rely on holds."""
+    if os.geteuid() != 0 or shutil.which("unshare") is None:
+        pytest.skip("hiding a folder needs root and unshare -m; the cluster tests then run with workers that see it")
+    assert HIDE, "root with unshare -m, yet a tmpfs could not be mounted in a new mount namespace"
+    (tmp_path / "client.txt").write_text("the client's")
+    inside = subprocess.run(["unshare", "-m", "sh", "-c", f"mount -t tmpfs hidden {tmp_path} && ls -A {tmp_path}"],
+                            check=True, capture_output=True, text=True)
+    assert inside.stdout.strip() == ""
+    assert (tmp_path / "client.txt").read_text() == "the client's"
 
 
 @pytest.mark.slow
