@@ -115,14 +115,14 @@ def as_robot(result: GaitResult, config: ProblemConfig) -> GaitResult:
             x = np.atleast_2d(x)
             return np.column_stack([x, -(x[:, ip] - start)])
 
-        impact = None if result.impact is None else {"v_plus": add(result.impact["v_plus"])[0],
-                                                     "impulse": result.impact["impulse"], "a": add(result.impact["a"])}
+        impact = None if result.impact is None else {**result.impact, "v_plus": add(result.impact["v_plus"])[0],
+                                                     "a": add(result.impact["a"])}
         return dataclasses.replace(result, q=add(result.q, result.q[0, ip]), v=add(result.v),
                                    u=np.column_stack([result.u, np.zeros(len(result.u))]), coordinate_names=tuple(names),
                                    actuator_names=(*result.actuator_names, WHEEL), impact=impact, duals=None)
     keep = [j for j, n in enumerate(result.coordinate_names) if n != WHEEL]
     ku = [j for j, n in enumerate(result.actuator_names) if n != WHEEL]
-    impact = None if result.impact is None else {"v_plus": result.impact["v_plus"][keep], "impulse": result.impact["impulse"],
+    impact = None if result.impact is None else {**result.impact, "v_plus": result.impact["v_plus"][keep],
                                                  "a": result.impact["a"][:, keep]}
     return dataclasses.replace(result, q=result.q[:, keep], v=result.v[:, keep], u=result.u[:, ku],
                                coordinate_names=tuple(result.coordinate_names[j] for j in keep),

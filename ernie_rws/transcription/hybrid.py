@@ -5,11 +5,12 @@ paper's, this one is physically consistent (PROBLEM.md, "The physically consiste
 
 - **Single support.** The stance foot (leg 1, the left) is pinned: its contact force lam = (lam_x,
   lam_z) [N] is an algebraic variable of the constrained dynamics M a + b = B u + J_1^T lam,
-  J_1 a + Jdot_1 v = 0, in the friction cone (6) with lam_z >= lambda_min (7). The constraint holds at
-  acceleration level at every collocation point, and at position and velocity level at the first
-  (index reduction, as FROST does): there it follows from the touchdown (the swing foot at z = 0,
-  at rest after the impact) through the leg swap, so it is not imposed twice (that would break the
-  constraints' linear independence).
+  in the friction cone (6) with lam_z >= lambda_min (7). The foot is pinned at position and velocity level
+  at every collocation point but the first, where the touchdown (the swing foot at z = 0, at rest after
+  the impact) and the leg swap put it on the ground at rest (imposing it twice would break the
+  constraints' linear independence), and at acceleration level (J_1 a + Jdot_1 v = 0) at the first; q' = v
+  is relaxed along the pin's normals as Posa, Kuindersma and Tedrake do (:data:`PIN_SLACKS`, reported in
+  the result's ``impact["pin_slack"]``).
 - **Collocation.** Hermite-Simpson, separated form, on ``config.N`` intervals, the half step's duration
   T = N h free: 2 N + 1 points (knots and midpoints), evenly spaced or, with ``config.mesh_grading``,
   closer at the ends of the phase (:func:`mesh`), each with q, v, a, u, lam and the energy
@@ -76,6 +77,19 @@ if TYPE_CHECKING:
     from ..result import GaitResult
 
 A_SCALE = 10.0  # [rad/s^2, m/s^2] accelerations
+# The stance foot's pin. Its position and velocity level hold at every point but the first, where the
+# touchdown and the leg swap put the foot on the ground at rest; its acceleration level holds at the first
+# point, and the stance force lam at every other point is the one that keeps the foot there (FROST's index
+# reduction the other way round; the acceleration level at the other points then holds to the order of the
+# collocation, which :func:`pin_residuals` reports). The Hermite-Simpson polynomials of q meet the pin only to
+# O(h^4): as Posa, Kuindersma and Tedrake (ICRA 2016) relax q' = v by J^T gamma, the two q rows of each
+# interval (interpolation, quadrature) get a correction h J_1(q_m)^T gamma along the pin's normals.
+# Measured (point mass, v* 0.18, N_h 20, from the N = 20 contact-implicit optimum, virtual machine): with the
+# acceleration level at every point and slacks on the v rows as well, 580 IPOPT iterations, c_et 0.08927, local
+# integration errors up to 0.17 rad/s and v-row slacks up to 0.5 m/s^2 in the end intervals (there the slacks
+# moved the robot); so, 251 iterations, c_et 0.09101, up to 0.068 rad/s, q-row slacks up to 3.4e-3 m/s.
+PIN_SLACKS = 4  # per interval: two q rows x (x, z)
+PIN_SLACK_SCALE = 1e-3  # [m/s] measured: the slacks end at up to 3e-3 m/s at the ends of the phase, 1e-5 inside
 IMPULSE_SCALE = 10.0  # [N s] the touchdown impulse
 STANCE, SWING = 0, 1  # feet in the robot's foot_frames order: leg 1 (left) stands, leg 2 (right) swings
 
@@ -88,6 +102,7 @@ class HybridLayout:
     nu: int
     ns: int  # energy-split slacks per point
     slack_motors: tuple[int, ...]
+    intervals: int = 0  # N: the pin's slacks are per interval (PIN_SLACKS each)
 
     @property
     def block(self) -> int:
@@ -126,8 +141,8 @@ class HybridLayout:
         return d
 
     def tail(self) -> int:
-        """Variables after the points: v+ (nv), the impulse Lambda (2), h."""
-        return self.nv + 3
+        """Variables after the points: v+ (nv), the impulse Lambda (2), the pin's slacks (PIN_SLACKS per interval), h."""
+        return self.nv + 3 + PIN_SLACKS * self.intervals
 
 
 DEFAULT_INTERVALS = 20  # Hermite-Simpson intervals of a refined gait (see docs/reproduction for the grid study)
@@ -183,7 +198,7 @@ class HybridTranscription(NLP):
                               "no built-in seed; refine a contact-implicit optimum (ernie_rws.solve.refine_gait)")
         return hybrid_seed(source, config, self.robot)
 
-    def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None) -> np.ndarray:
+    def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None, pin_slack=None) -> np.ndarray:
         """Physical trajectories at the points (time along axis 0) to the decision vector; the split's
         slacks default to max(u w, 0), their value at any optimum."""
         L = self.layout
@@ -192,7 +207,9 @@ class HybridTranscription(NLP):
             mech = u * (v @ self.robot.B)
             s = np.maximum(mech[:, list(L.slack_motors)], 0.0) if L.ns else np.zeros((self.points, 0))
         blocks = np.hstack([q, v, a, u, lam, np.asarray(s, dtype=float).reshape(self.points, L.ns)]) / L.scales()
-        tail = np.concatenate([np.asarray(v_plus, dtype=float), np.asarray(impulse, dtype=float) / IMPULSE_SCALE, [h / H_SCALE]])
+        gamma = np.zeros((self.config.N, PIN_SLACKS)) if pin_slack is None else np.asarray(pin_slack, dtype=float)
+        tail = np.concatenate([np.asarray(v_plus, dtype=float), np.asarray(impulse, dtype=float) / IMPULSE_SCALE,
+                               (gamma / PIN_SLACK_SCALE).ravel(), [h / H_SCALE]])
         return np.concatenate([blocks.ravel(), tail])
 
     def unpack(self, x) -> dict:
@@ -203,15 +220,17 @@ class HybridTranscription(NLP):
         out = {name: blocks[:, getattr(L, name)].copy() for name in ("q", "v", "a", "u", "lam", "s")}
         out["v_plus"] = x[n : n + L.nv].copy()
         out["impulse"] = IMPULSE_SCALE * x[n + L.nv : n + L.nv + 2]
+        out["pin_slack"] = PIN_SLACK_SCALE * x[n + L.nv + 2 : -1].reshape(self.config.N, PIN_SLACKS)  # [m/s] by interval
         out["h"] = float(H_SCALE * x[-1])
         return out
 
     def pack_seed(self, seed: Seed) -> np.ndarray:
-        return self.pack(seed.q, seed.v, seed.a, seed.u, seed.lam, seed.h, seed.v_plus, seed.impulse)
+        return self.pack(seed.q, seed.v, seed.a, seed.u, seed.lam, seed.h, seed.v_plus, seed.impulse, pin_slack=seed.pin_slack)
 
     def as_seed(self, x: np.ndarray, label: str, start: Start = NEIGHBOUR) -> Seed:
         z = self.unpack(x)
-        return Seed(z["q"], z["v"], z["u"], z["lam"], z["h"], label, start, a=z["a"], v_plus=z["v_plus"], impulse=z["impulse"])
+        return Seed(z["q"], z["v"], z["u"], z["lam"], z["h"], label, start, a=z["a"], v_plus=z["v_plus"], impulse=z["impulse"],
+                    pin_slack=z["pin_slack"])
 
     def gait_fields(self, x: np.ndarray, p: np.ndarray, config: ProblemConfig) -> dict:
         """The optimum at the 2 N + 1 points (the stance force as the left foot's), E by Simpson's rule, the impact."""
@@ -225,13 +244,13 @@ class HybridTranscription(NLP):
                     contact_names=C.CONTACT_NAMES, foot_frames=FOOT_FRAMES, complementarity_residual=0.0,
                     violations=self.violations(x, p), energy=energy, energy_per_motor=per_motor, cost_of_transport=cet,
                     cost_of_transport_smooth=cet, energy_by_rule={},
-                    impact={"v_plus": z["v_plus"], "impulse": z["impulse"], "a": z["a"]})
+                    impact={"v_plus": z["v_plus"], "impulse": z["impulse"], "a": z["a"], "pin_slack": z["pin_slack"]})
 
 
 def hybrid_layout(config: ProblemConfig, robot: ErnieModel) -> HybridLayout:
     motors = motor_constants(config, robot)
     slack = tuple(k for k in range(robot.nu) if motors.eta_pos - motors.eta_neg[k] > 0.0)
-    return HybridLayout(robot.nv, robot.nu, len(slack), slack)
+    return HybridLayout(robot.nv, robot.nu, len(slack), slack, config.N)
 
 
 def check_hybrid_config(config: ProblemConfig) -> None:
@@ -283,6 +302,7 @@ def point_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: H
     out = {
         "dynamics": dynamics,
         "stance_acceleration": J1 @ a + J1dot_v,
+        "stance_velocity": J1 @ v,
         "cone": C.friction_cone(lam[0], lam[1], mu),
         "normal": lam[1],
         "feet": feet,
@@ -294,19 +314,24 @@ def point_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics, L: H
     return ca.Function("point", [w, c], list(out.values()), ["w", "c"], list(out.keys()), DERIVATIVE_OPTIONS)
 
 
-def interval_function(L: HybridLayout) -> ca.Function:
+def interval_function(dyn: Dynamics, L: HybridLayout) -> ca.Function:
     """Hermite-Simpson (separated) on one interval of duration h: the midpoint's interpolation and
-    Simpson's quadrature of q' = v, v' = a."""
+    Simpson's quadrature of q' = v, v' = a; the q rows corrected along the pin's normals by h J_1(q_m)^T gamma
+    (:data:`PIN_SLACKS`)."""
     w0, wm, w1, h = ca.SX.sym("w0", L.block), ca.SX.sym("wm", L.block), ca.SX.sym("w1", L.block), ca.SX.sym("h")
+    g = ca.SX.sym("gamma", PIN_SLACKS)  # scaled: physical = PIN_SLACK_SCALE * g
+    gamma = PIN_SLACK_SCALE * g
     q0, v0, a0 = w0[L.q], w0[L.v], A_SCALE * w0[L.a]
     qm, vm, am = wm[L.q], wm[L.v], A_SCALE * wm[L.a]
     q1, v1, a1 = w1[L.q], w1[L.v], A_SCALE * w1[L.a]
-    out = ca.vertcat(qm - (q0 + q1) / 2 - h / 8 * (v0 - v1),
+    J1T = dyn.foot_jacobian(qm)[2 * STANCE : 2 * STANCE + 2, :].T
+    out = ca.vertcat(qm - (q0 + q1) / 2 - h / 8 * (v0 - v1) - h * J1T @ gamma[0:2],
                      vm - (v0 + v1) / 2 - h / 8 * (a0 - a1),
-                     q1 - q0 - h / 6 * (v0 + 4 * vm + v1),
+                     q1 - q0 - h / 6 * (v0 + 4 * vm + v1) - h * J1T @ gamma[2:4],
                      v1 - v0 - h / 6 * (a0 + 4 * am + a1),
                      wm[L.u] - (w0[L.u] + w1[L.u]) / 2)  # u piecewise linear (a free midpoint torque chatters)
-    return ca.Function("hermite_simpson", [w0, wm, w1, h], [out], ["w0", "wm", "w1", "h"], ["defect"], DERIVATIVE_OPTIONS)
+    return ca.Function("hermite_simpson", [w0, wm, w1, h, g], [out], ["w0", "wm", "w1", "h", "gamma"], ["defect"],
+                       DERIVATIVE_OPTIONS)
 
 
 def impact_function(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> ca.Function:
@@ -362,12 +387,13 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     W = ca.reshape(X[: n * L.block], L.block, n)
     v_plus = X[n * L.block : n * L.block + L.nv]
     impulse = IMPULSE_SCALE * X[n * L.block + L.nv : n * L.block + L.nv + 2]
+    gamma = ca.reshape(X[n * L.block + L.nv + 2 : -1], PIN_SLACKS, N)  # the pin's slacks, scaled, an interval a column
     h = H_SCALE * X[-1]
     asm = Assembly(X, p, DERIVATIVE_OPTIONS)  # the maps, and the chain rule through them for the NLP's derivatives
     Pt = asm.map(point_function(config, robot, dyn, L), n, w=W, c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
-    g, groups, lbg, ubg = stack_groups(_phase(config, L, W, h, Pt, asm) + _impact(config, robot, dyn, L, W, v_plus, impulse, p, asm)
+    g, groups, lbg, ubg = stack_groups(_phase(config, dyn, L, W, h, gamma, Pt, asm) + _impact(config, robot, dyn, L, W, v_plus, impulse, p, asm)
                                        + progress(config, d_s, N * h, p[1]))
     E = h / 6.0 * ca.mtimes(Pt["power"], ca.DM(simpson_weights(N, config.mesh_grading)))  # Simpson's rule [J]
     cet = cost_of_transport_of(config, robot, E, d_s, p)
@@ -380,17 +406,22 @@ def build_hybrid_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dy
     return HybridTranscription(config, robot, dyn, mode_of(config), L, nlp, lbx, ubx, lbg, ubg, groups, functions)
 
 
-def _phase(config: ProblemConfig, L: HybridLayout, W, h, Pt, asm: Assembly) -> list:
-    """The single-support phase: collocation, pinned-stance dynamics, contact force (6)-(7), swing
-    clearance (11) and touchdown, Table I's limb angles, the energy split."""
+def _phase(config: ProblemConfig, dyn: Dynamics, L: HybridLayout, W, h, gamma, Pt, asm: Assembly) -> list:
+    """The single-support phase: collocation, pinned-stance dynamics, the pin at position and velocity
+    level (at every point but the first, where the touchdown and the leg swap put the foot on the ground at
+    rest), contact force (6)-(7), swing clearance (11) and touchdown, Table I's limb angles, the energy split."""
     N = config.N
     fractions, times = mesh(N, config.mesh_grading)
-    defects = asm.map(interval_function(L), N, w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2], h=h * ca.DM(fractions).T)["defect"]
+    defects = asm.map(interval_function(dyn, L), N, w0=W[:, 0:-1:2], wm=W[:, 1::2], w1=W[:, 2::2],
+                      h=h * ca.DM(fractions).T, gamma=gamma)["defect"]
+    foot = Pt["feet"][2 * STANCE : 2 * STANCE + 2, :]
     clearance = C.clearance(times, config.clearance_max, config.clearance_scale) if config.clearance else np.zeros(2 * N + 1)
     parts = [
         ("collocation", defects, 0.0, 0.0),
         ("dynamics", Pt["dynamics"], 0.0, 0.0),
-        ("stance_acceleration", Pt["stance_acceleration"], 0.0, 0.0),
+        ("stance_acceleration", Pt["stance_acceleration"][:, 0], 0.0, 0.0),
+        ("stance_position", foot[:, 1:] - ca.repmat(foot[:, 0], 1, 2 * N), 0.0, 0.0),
+        ("stance_velocity", Pt["stance_velocity"][:, 1:], 0.0, 0.0),
         ("friction_cone", Pt["cone"], 0.0, np.inf),
         ("min_normal_force", Pt["normal"], config.lambda_min, np.inf),
         ("swing_clearance", Pt["feet"][2 * SWING + 1, :], clearance, np.inf),
@@ -492,8 +523,11 @@ def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) ->
         M, J2 = _pinned_matrices(robot, q[-1], SWING)
         impulse = np.linalg.lstsq(J2.T, M @ (v_plus - v[-1]), rcond=None)[0]
         impulse[1] = max(impulse[1], 0.0)
+    pin_slack = None
+    if hybrid_source and result.config.N == config.N and "pin_slack" in result.impact:  # the same grid: its slacks as they are
+        pin_slack = result.impact["pin_slack"]
     return Seed(q, v, u, lam, T / config.N, f"refined:{result.config.transcription}:{result.config.key()}", NEIGHBOUR,
-                a=a, v_plus=v_plus, impulse=impulse)
+                a=a, v_plus=v_plus, impulse=impulse, pin_slack=pin_slack)
 
 
 def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np.ndarray, h: float) -> tuple[float, np.ndarray]:

@@ -74,6 +74,7 @@ class Seed:
     a: np.ndarray | None = None
     v_plus: np.ndarray | None = None
     impulse: np.ndarray | None = None
+    pin_slack: np.ndarray | None = None  # (N, 4) the pin's slacks by interval [m/s] (None: zero)
 
 
 def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float, segments: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:

@@ -2,10 +2,11 @@
 
 - :mod:`~ernie_rws.verify.recheck`: every constraint re-evaluated with numeric Pinocchio and numpy (:func:`check_gait`);
 - :mod:`~ernie_rws.verify.integrate`: the plan's torques integrated forward with numeric Pinocchio and SciPy
-  (:func:`integrate_gait`), and how far they are from those that produce its motion (:func:`plan_inconsistency`).
+  (:func:`integrate_gait`), how far they are from those that produce its motion (:func:`plan_inconsistency`), and
+  how well a plan pins its stance foot (:func:`stance_pin`).
 """
 
-from .integrate import IntegrationCheck, integrate_gait, plan_inconsistency
+from .integrate import IntegrationCheck, integrate_gait, plan_inconsistency, stance_pin
 from .recheck import check_gait
 
-__all__ = ["IntegrationCheck", "check_gait", "integrate_gait", "plan_inconsistency"]
+__all__ = ["IntegrationCheck", "check_gait", "integrate_gait", "plan_inconsistency", "stance_pin"]

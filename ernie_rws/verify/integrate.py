@@ -97,6 +97,19 @@ class _Plant:
     def foot(self, q, foot: int = 0) -> np.ndarray:
         return self._kinematics(q, np.zeros(self.robot.nv), foot)[3]
 
+    def foot_jacobian(self, q, foot: int = 0) -> np.ndarray:
+        """The (x, z) Jacobian of ``foot`` at q."""
+        return self._kinematics(q, np.zeros(self.robot.nv), foot)[1]
+
+    def foot_velocity(self, q, v, foot: int = 0) -> np.ndarray:
+        """J v of ``foot`` [m/s]."""
+        return self._kinematics(q, v, foot)[1] @ v
+
+    def foot_acceleration(self, q, v, a, foot: int = 0) -> np.ndarray:
+        """J a + Jdot v of ``foot`` [m/s^2]."""
+        _, J, Jdot_v, _ = self._kinematics(q, v, foot)
+        return J @ a + Jdot_v
+
     def impact(self, q, v_minus, foot: int = 1) -> np.ndarray:
         """v+ of a rigid, perfectly plastic touchdown of ``foot``."""
         qp, J, _, _ = self._kinematics(q, v_minus, foot)
@@ -194,3 +207,27 @@ def plan_inconsistency(result: GaitResult, samples: int = 400, window: tuple[flo
     du, up, res = np.array(du), np.array(up), np.array(res)
     return {"inconsistency": float(np.sqrt((du**2).mean()) / np.sqrt((up**2).mean())),
             "residual": float(np.sqrt((res**2).sum(axis=1).mean()))}
+
+
+def stance_pin(result: GaitResult) -> dict[str, np.ndarray]:
+    """How well a plan pins its stance foot (leg 1), from numeric Pinocchio at each of its points.
+
+    ``drift`` [m]: the foot's displacement from its position at the first point; ``speed`` [m/s]: its
+    velocity's largest component; ``acceleration`` [m/s^2]: the largest component of J a + Jdot v (hybrid
+    plans, which carry a). For a hybrid plan also, per interval, ``relaxation`` [m]: the largest entry of
+    h J_1(q_m)^T gamma, how far the pin's slacks relax its q rows (q' = v) over the interval.
+    """
+    robot = build_model(load_description(result.urdf))
+    plant = _Plant(robot)
+    foot = np.array([plant.foot(q) for q in result.q])
+    out = {"drift": np.abs(foot - foot[0]).max(axis=1), "speed": np.array([np.abs(plant.foot_velocity(q, v)).max()
+                                                                             for q, v in zip(result.q, result.v)])}
+    if result.impact is not None:
+        out["acceleration"] = np.array([np.abs(plant.foot_acceleration(q, v, a)).max()
+                                        for q, v, a in zip(result.q, result.v, result.impact["a"])])
+        gamma = result.impact.get("pin_slack")
+        if gamma is not None:
+            widths = np.diff(result.t[0::2])
+            out["relaxation"] = np.array([np.abs(h * plant.foot_jacobian(qm).T @ g.reshape(-1, 2).T).max()
+                                          for h, qm, g in zip(widths, result.q[1::2], gamma)])
+    return out
