@@ -21,7 +21,7 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.result import cached_gait
 from ernie_rws.solve import refine_gait, solve_gait
 from ernie_rws.studies.reporting.markdown import markdown_table
-from ernie_rws.verify.integrate import integrate_gait
+from ernie_rws.verify.integrate import integrate_gait, stance_pin
 
 CASES = {
     "point-mass": dict(robot="point-mass", added_mass=10.0),
@@ -29,7 +29,8 @@ CASES = {
     "wheel-0.5": dict(robot="wheel", added_mass=10.0, eta_neg_wheel=0.5),
     "wheel-1": dict(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0),
 }
-SPEEDS = {"optimal": None, "v*0.18": 0.18}
+SPEEDS = {"optimal": None, "v*0.18": 0.18, "d_s/l1.0": None}  # the last fixes the step length instead
+STEPS = {"d_s/l1.0": 1.0}
 
 
 def row(label, g, check, seconds) -> dict:
@@ -37,6 +38,9 @@ def row(label, g, check, seconds) -> dict:
          "v*": g.speed, "d_s/l": g.step_length_normalized, "solve s": seconds, **check.summary()}
     r["interior v error"] = float(check.interval_v_errors[2:-1].max())
     r["interior q error"] = float(check.interval_q_errors[2:-1].max())
+    r["interval_q_error_max"] = float(check.interval_q_errors.max())
+    pinned = stance_pin(g)
+    r["stance drift"], r["foot speed"] = float(pinned["drift"].max()), float(pinned["speed"].max())
     return r
 
 
@@ -53,21 +57,22 @@ def main(argv=None) -> int:
     rows = []
     for speed in args.speeds:
         for case in args.cases:
-            cfg = ProblemConfig(speed=SPEEDS[speed], **CASES[case])
+            cfg = ProblemConfig(speed=SPEEDS[speed], step_length=STEPS.get(speed), **CASES[case])
             t0 = time.perf_counter()
-            ci = cached_gait(store / f"{case}_{speed}_ci60.npz", lambda cfg=cfg: solve_gait(cfg, wait=True))
+            tag = speed.replace("/", "")
+            ci = cached_gait(store / f"{case}_{tag}_ci60.npz", lambda cfg=cfg: solve_gait(cfg, wait=True))
             rows.append(row(f"{case} {speed} contact-implicit N=60", ci, integrate_gait(ci, args.amplification), time.perf_counter() - t0))
             print(json.dumps(rows[-1]), flush=True)
             src = ci
             for n in args.grids:
                 t0 = time.perf_counter()
-                g = cached_gait(store / f"{case}_{speed}_hyb{n}.npz", lambda n=n, src=src: refine_gait(src, n, wait=True))
+                g = cached_gait(store / f"{case}_{tag}_hyb{n}.npz", lambda n=n, src=src: refine_gait(src, n, wait=True))
                 rows.append(row(f"{case} {speed} hybrid N_h={n}", g, integrate_gait(g, args.amplification), time.perf_counter() - t0))
                 print(json.dumps(rows[-1]), flush=True)
                 if g.is_optimal():
                     src = g
-    cols = ["gait", "converged", "iterations", "c_et", "v*", "d_s/l", "interval_v_error_max", "interior v error",
-            "interior q error", "v_error", "amplification"]
+    cols = ["gait", "converged", "iterations", "c_et", "v*", "d_s/l", "interval_v_error_max", "interval_q_error_max",
+            "interior v error", "interior q error", "stance drift", "foot speed", "v_error", "solve s"]
     print(markdown_table(cols, [[f"{r[c]:.3g}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))
     return 0
 

@@ -222,3 +222,16 @@ def test_the_pin_check_finds_a_sliding_foot(refined):
     q[-1, refined.coordinate_names.index("x_h")] += 1e-3
     drift = stance_pin(dataclasses.replace(refined, q=q))["drift"]
     assert drift[-1] == pytest.approx(1e-3, rel=1e-6) and drift[:-1].max() <= 1e-6
+
+
+def test_solve_gait_dispatches_a_hybrid_configuration_to_the_hybrid_transcription(refined, point_mass_gait):
+    """The one solver: ``solve_gait`` given the hybrid configuration and the gait to start from solves the hybrid NLP
+    (2 N_h + 1 points, the same optimum as refine_gait to 1e-9); without a gait it refuses, naming the seed."""
+    from ernie_rws.solve import hybrid_config, solve_gait
+
+    cfg = hybrid_config(point_mass_gait.config, N_H)
+    result = solve_gait(cfg, point_mass_gait)
+    assert result.config.transcription == "hybrid" and result.N == 2 * N_H + 1 and result.impact is not None
+    assert result.cost_of_transport == pytest.approx(refined.cost_of_transport, abs=1e-9)
+    with pytest.raises(ConfigError, match="seed"):
+        solve_gait(cfg)

@@ -83,3 +83,13 @@ def test_a_worker_refuses_a_client_of_other_code_naming_both_stamps():
     other = STAMP.split("+")[0] + "+0123456789abcdef"
     with pytest.raises(ClusterError, match=re.escape(f"runs ernie-rws {STAMP}, the client {other}")):
         workers.check_stamp(other)
+
+
+def test_no_branch_on_the_transcription_outside_its_registry():
+    """Every difference between the transcriptions is a method of the transcription: no module of ernie_rws/ but the
+    registry (transcription/__init__.py) compares ``transcription ==`` or ``!=``."""
+    package = TOOL.parents[1] / "ernie_rws"
+    found = [f"{path.relative_to(package)}:{n}" for path in sorted(package.rglob("*.py"))
+             for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+             if re.search(r"transcription\s*[!=]=", line) and path != package / "transcription" / "__init__.py"]
+    assert found == []
