@@ -24,7 +24,11 @@ $(VENV)/.installed-test: pyproject.toml | $(PY)
 	$(PY) -m compileall -q ernie_rws
 	touch $@
 
-.PHONY: demo test test-slow lint bench
+$(VENV)/.installed-docs: pyproject.toml | $(PY)
+	$(UV) -e '.[docs]'
+	touch $@
+
+.PHONY: demo test test-slow lint bench docs
 demo: $(VENV)/.installed
 	$(VENV)/bin/ernie-rws demo --out out
 
@@ -43,6 +47,12 @@ test: $(VENV)/.installed-test
 # start at once, one on each worker; xdist's default reorder puts the files with the most tests first.
 test-slow: $(VENV)/.installed-test
 	$(PY) -m pytest -m slow $(XDIST) --no-loadscope-reorder --timeout=1200 --durations=25
+
+# docs: the documentation site (docs/site, Sphinx) into build/docs, every warning an error (--keep-going: all of
+# them listed before it fails); open build/docs/index.html
+DOCS_OUT ?= build/docs
+docs: $(VENV)/.installed-docs
+	$(VENV)/bin/sphinx-build -b html -W --keep-going -q docs/site $(DOCS_OUT)
 
 lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check .
