@@ -1,5 +1,5 @@
 """The reference past the plan's phase range and the ground-aware swing (issue 18): fast, on the committed
-optimal-speed gaits of docs/reproduction/robustness/gaits (no solve, no walk)."""
+optimal-speed gaits of tests/data/gaits (no solve, no walk)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from ernie_rws.result import load_gait
 from ernie_rws.simulate.controller import ControllerGains, WalkingController
 from ernie_rws.simulate.reference import KNEE_FLOOR, build_reference
 
-GAITS = Path(__file__).resolve().parents[1] / "docs" / "reproduction" / "robustness" / "gaits"
+GAITS = Path(__file__).resolve().parent / "data" / "gaits"
 NAMES = ("point_mass_10kg_optimal", "point_mass_10kg_optimal_hybrid", "wheel_10kg_optimal", "wheel_10kg_optimal_hybrid")
 
 

@@ -12,7 +12,7 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.controller import ControllerGains
 
-GAITS = Path(__file__).resolve().parents[1] / "docs" / "reproduction" / "robustness" / "gaits"
+GAITS = Path(__file__).resolve().parent / "data" / "gaits"
 
 
 @pytest.fixture(scope="module")

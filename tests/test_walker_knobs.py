@@ -12,7 +12,7 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.run import FALL_SLIP, Walker
 
-GAIT = Path(__file__).resolve().parents[1] / "docs" / "reproduction" / "robustness" / "gaits" / "point_mass_10kg_optimal_hybrid.npz"
+GAIT = Path(__file__).resolve().parent / "data" / "gaits" / "point_mass_10kg_optimal_hybrid.npz"
 
 
 @pytest.fixture(scope="module")
