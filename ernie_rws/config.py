@@ -145,8 +145,8 @@ class ProblemConfig:
         return 0.0 if self.robot == "base" else self.added_mass
 
     def ipopt_options(self) -> dict[str, object]:
-        """IPOPT options: the defaults, overridden by ``ipopt``."""
-        return {**dict(DEFAULT_IPOPT), **dict(self.ipopt)}
+        """IPOPT options: the defaults, overridden by ``ipopt``; ``sb`` silences IPOPT's banner (not in the key)."""
+        return {"sb": "yes", **dict(DEFAULT_IPOPT), **dict(self.ipopt)}
 
     def to_dict(self) -> dict:
         d = asdict(self)
