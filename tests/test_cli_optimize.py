@@ -73,15 +73,25 @@ def test_background_compilations_are_finished_before_a_one_off_command_exits(cap
 @pytest.mark.slow
 def test_the_demo_saves_an_optimal_gait_and_its_playback_and_caches_its_library(tmp_path, capsys, monkeypatch):
     """The README's main command (``make demo`` runs ``ernie-rws demo --out out``) from an empty cache: an
-    optimal 10 kg wheel gait at v* 0.18, its gait file and its self-contained playback page, and the
-    compiled library left in the cache for the next run."""
+    optimal 10 kg wheel gait at v* 0.18 and its hybrid refinement, their gait files and one self-contained
+    playback page showing both (each label naming its transcription), and both compiled libraries left in
+    the cache for the next run."""
     import ernie_rws.solve as solve
 
     monkeypatch.setenv("ERNIE_RWS_CACHE", str(tmp_path / "cache"))
     monkeypatch.setattr(solve, "_SOLVERS", {})
+    try:
+        import ernie_rws.refine as refine  # the hybrid solver's own cache, where it has one
+        monkeypatch.setattr(refine, "_SOLVERS", {})
+    except ImportError:
+        pass
     assert main(["demo", "--out", str(tmp_path / "out")]) == 0
     gait = load_gait(tmp_path / "out" / "wheel_gait.npz")
     assert gait.success and gait.speed == pytest.approx(0.18, abs=1e-9)
+    hybrid = load_gait(tmp_path / "out" / "wheel_gait_hybrid.npz")
+    assert hybrid.success and hybrid.config.transcription == "hybrid" and hybrid.speed == pytest.approx(0.18, abs=1e-9)
+    printed = capsys.readouterr().out
+    assert f"contact-implicit {gait.cost_of_transport:.4f}, hybrid {hybrid.cost_of_transport:.4f}" in printed
     html = (tmp_path / "out" / "wheel_gait.html").read_text()
     assert "<html" in html.lower()  # its self-containment: tests/test_playback.py
-    assert len(list((tmp_path / "cache").glob("nlp_*.so"))) == 1
+    assert len(list((tmp_path / "cache").glob("nlp_*.so"))) == 2

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
 import re
 import signal
 import subprocess
@@ -145,6 +146,15 @@ def test_gaits_side_by_side_are_offset_and_labelled(synthetic_wheel, synthetic_p
     assert not any(p.startswith("/meshcat/gaits/1/robot/wheel") for p in drawn)
     assert "/meshcat/ground" in drawn
     assert commands[-1]["type"] == "set_animation", "the animation comes after every object it moves"
+
+
+def test_default_labels_name_the_transcription(synthetic_wheel):
+    """Without labels, each lane reads robot, mass, the gait's transcription and c_et: a hybrid gait beside the
+    contact-implicit one of the same robot is told apart."""
+    hybrid = dataclasses.replace(synthetic_wheel, config=synthetic_wheel.config.replace(transcription="hybrid"))
+    _, info = gait_html([synthetic_wheel, hybrid], steps=2)
+    cet = f"{synthetic_wheel.cost_of_transport:.3f}"
+    assert info.labels == (f"wheel 10 kg, contact-implicit, c_et {cet}", f"wheel 10 kg, hybrid, c_et {cet}")
 
 
 def test_html_is_self_contained(tmp_path, synthetic_wheel):

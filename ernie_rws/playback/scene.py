@@ -142,10 +142,11 @@ def translation(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
 
 
 def default_label(result: GaitResult) -> str:
-    """``wheel 10 kg  c_et 0.214`` (``point-mass``, ``base`` likewise)."""
+    """``wheel 10 kg, hybrid, c_et 0.079``: the robot, its added mass, the transcription the gait comes from
+    (``hybrid`` or ``contact-implicit``: two gaits of one robot side by side are told apart) and its c_et."""
     cfg = result.config
     name = cfg.robot if cfg.robot == "base" else f"{cfg.robot} {cfg.extra_mass:g} kg"
-    return f"{name}  c_et {result.cost_of_transport:.3f}"
+    return f"{name}, {cfg.transcription}, c_et {result.cost_of_transport:.3f}"
 
 
 def draw_ground(vis, x_range: tuple[float, float], y_range: tuple[float, float]) -> None:
