@@ -161,4 +161,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from _report import report  # the script's folder, benchmarks/, is sys.path[0]
+
+    with report("compile"):
+        code = main()
+    raise SystemExit(code)

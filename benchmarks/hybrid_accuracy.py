@@ -74,4 +74,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from _report import report  # the script's folder, benchmarks/, is sys.path[0]
+
+    with report("hybrid_accuracy"):
+        code = main()
+    raise SystemExit(code)

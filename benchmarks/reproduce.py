@@ -66,4 +66,7 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from _report import report  # the script's folder, benchmarks/, is sys.path[0]
+
+    with report("reproduce"):
+        main()
