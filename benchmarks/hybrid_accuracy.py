@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -58,13 +59,13 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             ci = cached_gait(store / f"{case}_{speed}_ci60.npz", lambda cfg=cfg: solve_gait(cfg, wait=True))
             rows.append(row(f"{case} {speed} contact-implicit N=60", ci, integrate_gait(ci, args.amplification), time.perf_counter() - t0))
-            print(json.dumps(rows[-1]), flush=True)
+            print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # progress; the table is the report
             src = ci
             for n in args.grids:
                 t0 = time.perf_counter()
                 g = cached_gait(store / f"{case}_{speed}_hyb{n}.npz", lambda n=n, src=src: refine_gait(src, n, wait=True))
                 rows.append(row(f"{case} {speed} hybrid N_h={n}", g, integrate_gait(g, args.amplification), time.perf_counter() - t0))
-                print(json.dumps(rows[-1]), flush=True)
+                print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # progress; the table is the report
                 if g.is_optimal():
                     src = g
     cols = ["gait", "converged", "iterations", "c_et", "v*", "d_s/l", "interval_v_error_max", "interior v error",

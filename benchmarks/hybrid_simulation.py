@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 
 import numpy as np
 
@@ -63,7 +64,7 @@ def main(argv=None) -> int:
                 mk, _, _ = simulate_gait(gait, args.steps, options=dataclasses.replace(SimOptions(), **opts))
                 row[f"c_et sim, {label}"] = mk.cost_of_transport_sim
         rows.append(row)
-        print(json.dumps(row), flush=True)
+        print(json.dumps(row), file=sys.stderr, flush=True)  # progress; the table is the report
     cols = [c for c in rows[0] if c != "gait"]
     print("| gait | " + " | ".join(cols) + " |")
     print("|" + "---|" * (len(cols) + 1))

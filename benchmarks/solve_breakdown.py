@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             runs[case].append(run)
             print(k, case, {key: round(v, 3) if isinstance(v, float) else v for key, v in run.items()}, file=sys.stderr, flush=True)
     print(f"v* 0.18, 10 kg, N = {args.waypoints}, cold plan, compiled cache warm; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-          f"load average {os.getloadavg()[0]:.2f}; medians of {args.rounds} processes, wall seconds (share of the process)")
+          f"load average {os.getloadavg()[0]:.2f}; medians of {args.rounds} processes, wall seconds (share of the process)\n")
     rows = []
     for case, rs in runs.items():
         med = {key: statistics.median(r[key] for r in rs) for key in ("wall", "functions", "linear", "rest", "outside")}

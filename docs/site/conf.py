@@ -8,6 +8,7 @@ renders the committed notebooks and lets the guide pages be Markdown. The theme 
 
 from __future__ import annotations
 
+import re
 import shutil
 import sys
 import types
@@ -36,6 +37,56 @@ for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
     if not target.exists() or target.read_bytes() != nb.read_bytes():
         shutil.copyfile(nb, target)
 nb_execution_mode = "off"
+
+# the generated results (docs/reproduction, written by the studies' commands) are rendered as they are, from a
+# mirror: a figure the mirror's page names but the repository no longer holds (a superseded run, deleted, in the
+# git history) is replaced by a line saying so, so that the page still builds
+RESULTS = HERE / "results"
+IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)\)")
+
+
+def _mirror_results(source: Path = ROOT / "docs" / "reproduction", target: Path = RESULTS) -> None:
+    for path in sorted(source.rglob("*")):
+        if path.is_dir():
+            continue
+        out = target / path.relative_to(source)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix == ".md":
+            def keep_or_note(m, folder=path.parent):
+                return m.group(0) if (folder / m.group(2)).is_file() else f"*(figure `{m.group(2)}`: not kept, see the git history)*"
+            text = IMAGE.sub(keep_or_note, path.read_text())
+            if not out.exists() or out.read_text() != text:
+                out.write_text(text)
+        elif not out.exists() or out.stat().st_size != path.stat().st_size or out.stat().st_mtime < path.stat().st_mtime:
+            shutil.copy2(path, out)
+
+
+_mirror_results()
+_mirror_results(ROOT / "docs" / "benchmarks", HERE / "benchmarks")  # the maintained benchmarks' reports, likewise
+suppress_warnings = ["myst.header"]  # some generated result pages open at H2
+
+
+def _cli_reference(target: Path = HERE / "cli-reference.md") -> None:
+    """Every subcommand's --help, from the parser itself, so that the page lists every option there is."""
+    import argparse
+    import os
+
+    from ernie_rws.cli import build_parser
+
+    os.environ["COLUMNS"] = "100"  # argparse's wrapping, the same on every machine
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    parts = ["# Command reference", "",
+             "Generated from the command line's own parser when the site is built (`ernie-rws COMMAND --help`).", "",
+             "```text", parser.format_help().rstrip(), "```", ""]
+    for name, command in sub.choices.items():
+        parts += [f"## `ernie-rws {name}`", "", "```text", command.format_help().rstrip(), "```", ""]
+    text = "\n".join(parts)
+    if not target.exists() or target.read_text() != text:
+        target.write_text(text)
+
+
+_cli_reference()
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 
