@@ -88,7 +88,7 @@ def header(name: str, argv: list[str] | None = None, load_before: str | None = N
         "",
         "Written by the benchmark itself (`benchmarks/_report.py`); run it again to replace this file.",
         "",
-        "| | |",
+        "| run | |",
         "|---|---|",
         f"| command | `python {shlex.join([os.path.relpath(argv[0], ROOT) if argv else name, *argv[1:]])}` |",
         f"| commit | {commit()} |",
