@@ -40,11 +40,13 @@ def _git(*args: str) -> str:
 
 
 def commit() -> str:
-    """The checked-out commit, with `` (work tree changed)`` when it differs from the commit, or ``unknown``."""
+    """The checked-out commit, with `` (work tree changed)`` when a tracked file differs from it, or ``unknown``.
+    The reports themselves do not count: a run of several benchmarks rewrites them one after the other."""
     head = _git("rev-parse", "--short=12", "HEAD")
     if not head:
         return "unknown"
-    return head + (" (work tree changed)" if _git("status", "--porcelain", "--untracked-files=no") else "")
+    changed = _git("status", "--porcelain", "--untracked-files=no", "--", ".", f":!{REPORTS.relative_to(ROOT).as_posix()}")
+    return head + (" (work tree changed)" if changed else "")
 
 
 def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:

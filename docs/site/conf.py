@@ -73,7 +73,7 @@ def _cli_reference(target: Path = HERE / "cli-reference.md") -> None:
 
     from ernie_rws.cli import build_parser
 
-    os.environ["COLUMNS"] = "100"  # argparse's wrapping, the same on every machine
+    os.environ["COLUMNS"] = "80"  # argparse's wrapping, the same on every machine
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     parts = ["# Command reference", "",
