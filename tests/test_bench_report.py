@@ -71,3 +71,23 @@ def test_a_benchmark_that_exits_early_writes_no_report(tmp_path):
     out = subprocess.run([sys.executable, str(BENCH / "reproduce.py"), "--help"], capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0 and "usage" in out.stdout
     assert not list(tmp_path.iterdir())  # argparse's exit is no finished run
+
+
+def test_the_commit_ignores_the_reports_a_batch_rewrites(tmp_path, monkeypatch):
+    """A tracked file changed marks the commit; a report rewritten by an earlier benchmark of the batch does not."""
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "docs" / "benchmarks").mkdir(parents=True)
+    (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "docs" / "benchmarks" / "a.md").write_text("old\n")
+    git("add", "-A")
+    git("-c", "user.name=t", "-c", "user.email=t@example.org", "commit", "-qm", "first")
+    monkeypatch.setattr(_report, "ROOT", tmp_path)
+    monkeypatch.setattr(_report, "REPORTS", tmp_path / "docs" / "benchmarks")
+    assert re.fullmatch(r"[0-9a-f]{12}", _report.commit())
+    (tmp_path / "docs" / "benchmarks" / "a.md").write_text("new\n")
+    assert re.fullmatch(r"[0-9a-f]{12}", _report.commit())
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert _report.commit().endswith(" (work tree changed)")
