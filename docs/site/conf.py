@@ -8,6 +8,7 @@ renders the committed notebooks and lets the guide pages be Markdown. The theme 
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shutil
 import sys
@@ -36,6 +37,9 @@ for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
     target = NOTEBOOKS / nb.name
     if not target.exists() or target.read_bytes() != nb.read_bytes():
         shutil.copyfile(nb, target)
+for copy in NOTEBOOKS.glob("*.ipynb"):
+    if not (ROOT / "notebooks" / copy.name).exists():
+        copy.unlink()  # its notebook is gone
 nb_execution_mode = "off"
 
 # the generated results (docs/reproduction, written by the studies' commands) are rendered as they are, from a
@@ -46,6 +50,9 @@ IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)\)")
 
 
 def _mirror_results(source: Path = ROOT / "docs" / "reproduction", target: Path = RESULTS) -> None:
+    for out in sorted(target.rglob("*"), reverse=True) if target.exists() else ():
+        if not (source / out.relative_to(target)).exists():  # deleted from the repository: gone from the site too
+            shutil.rmtree(out) if out.is_dir() else out.unlink()
     for path in sorted(source.rglob("*")):
         if path.is_dir():
             continue
@@ -98,6 +105,16 @@ autosummary_generate = True
 # autosummary imports every submodule to list it, and importing ernie_rws.__main__ runs the command line
 # (python -m ernie_rws): an empty module stands in for it (it holds nothing to document)
 sys.modules.setdefault("ernie_rws.__main__", types.ModuleType("ernie_rws.__main__"))
+# autosummary writes a stub per module and never deletes one: a stub of a module renamed or removed since the last
+# build would be a page outside every toctree (a warning, so an error), and is deleted here
+API_STUBS = HERE / "api" / "generated"
+for stub in API_STUBS.glob("ernie_rws*.rst"):
+    try:
+        found = importlib.util.find_spec(stub.stem) is not None
+    except ImportError:
+        found = False
+    if not found:
+        stub.unlink()
 autosummary_imported_members = False
 autodoc_default_options = {"member-order": "bysource"}
 autodoc_typehints = "signature"
