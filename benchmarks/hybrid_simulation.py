@@ -22,7 +22,7 @@ import numpy as np
 from ernie_rws.integrate import plan_inconsistency
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.measure import simulate_gait
-from ernie_rws.simulate.model import SimOptions
+from ernie_rws.simulate.plant import SimOptions
 
 AFTER_TOUCHDOWN = 0.02  # [s]
 

@@ -89,7 +89,7 @@ NOTEBOOKS = {
                  "gait = solve_gait(ProblemConfig(robot='wheel', added_mass=10.0, eta_neg_wheel=1.0, speed=None))\n"
                  "assert gait.is_optimal(), gait.status\nprint(gait.summary()['speed'], gait.cost_of_transport)"),
         ("md", "## The model equals Pinocchio's\nMass matrix and bias at a random state, MuJoCo against the optimiser's model:"),
-        ("code", "import numpy as np, pinocchio as pin\nfrom ernie_rws.model import build_model\nfrom ernie_rws.simulate.model import build_mujoco\n"
+        ("code", "import numpy as np, pinocchio as pin\nfrom ernie_rws.model import build_model\nfrom ernie_rws.simulate.plant import build_mujoco\n"
                  "robot = build_model(gait.urdf); sim = build_mujoco(robot)\nrng = np.random.default_rng(0)\n"
                  "q, v = rng.uniform(-1, 1, robot.nv), rng.uniform(-2, 2, robot.nv)\nsim.set_state(q, v)\n"
                  "data = robot.model.createData(); qp = robot.to_pinocchio_q(q)\n"
@@ -109,7 +109,7 @@ NOTEBOOKS = {
                  "print(f'wheel motor energy per half step: plan {log_plan.wheel_energy / HALF_STEPS:.2f} J, '\n"
                  "      f'balancing {log_bal.wheel_energy / HALF_STEPS:.2f} J')"),
         ("md", "## Playback: the simulated walk in front, the plan behind"),
-        ("code", "from ernie_rws.playback import show_gaits\nfrom ernie_rws.simulate.playback import simulation_results\n"
+        ("code", "from ernie_rws.playback import show_gaits\nfrom ernie_rws.simulate.replay import simulation_results\n"
                  "show_gaits(simulation_results(gait, walker, log), steps=1, labels=['simulated (MuJoCo)', 'plan'])"),
         ("md", "## Survival curves: does the wheel make walking more robust?\n"
                "Every trial of a grid of disturbances (rough terrain, steps) with its outcome and failure mode, in a resumable "

@@ -19,7 +19,7 @@ from ernie_rws.parametric import finite_difference, parametric_sensitivities, wh
 from ernie_rws.refine import refine_gait
 from ernie_rws.robot import load_description, robot_description, with_motors
 from ernie_rws.simulate.measure import simulate_gait
-from ernie_rws.simulate.model import build_mujoco
+from ernie_rws.simulate.plant import build_mujoco
 from ernie_rws.solve import solve_gait
 
 from problems import case

@@ -8,7 +8,7 @@ import pytest
 
 from ernie_rws.model import build_model
 from ernie_rws.robot import ROBOT_KINDS
-from ernie_rws.simulate.model import build_mujoco
+from ernie_rws.simulate.plant import build_mujoco
 
 
 @pytest.fixture(scope="module", params=ROBOT_KINDS)

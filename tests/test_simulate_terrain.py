@@ -8,7 +8,7 @@ import pytest
 
 from ernie_rws.errors import ConfigError
 from ernie_rws.model import build_model
-from ernie_rws.simulate.model import Ground, SimOptions, add_ground, build_mujoco
+from ernie_rws.simulate.plant import Ground, SimOptions, add_ground, build_mujoco
 
 BALL = 0.05  # [m] radius of the test ball
 

@@ -24,10 +24,7 @@ PACKAGE = ROOT / "ernie_rws"
 LAZY_FREE = PACKAGE / "studies"  # the folder where no function may import
 MAX_LINES = 60
 # function -> why it may be longer (owned by another work package at the time of writing)
-ALLOWED = {
-    "simulate/run.py:Walker.run": "the walking loop of ernie_rws/simulate/, refactored by the simulation work",
-    "simulate/report.py:_markdown": "the stability report of ernie_rws/simulate/, refactored by the simulation work",
-}
+ALLOWED: dict[str, str] = {}
 
 
 def module_name(path: Path) -> str:

@@ -57,7 +57,7 @@ def run(args) -> int:
     if args.robustness:
         return _robustness(args)
     if args.report is not None:
-        from ..simulate.report import write_stability_report
+        from ..simulate.stability_report import write_stability_report
 
         print(f"wrote {write_stability_report(args.report)}")
         return 0
@@ -91,7 +91,7 @@ def run(args) -> int:
         if m.fell:
             reasons.append(f"the controller could not walk the gait: {m.stop_reason}")
         if args.html is not None:
-            from ..simulate.playback import write_simulation_html
+            from ..simulate.replay import write_simulation_html
 
             path = write_simulation_html(gait, walker, log, args.html)
             print(f"wrote {path}: the simulated walk, the plan ghosted beside it")

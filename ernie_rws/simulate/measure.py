@@ -16,10 +16,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..model import cost_of_transport, froude_speed
+from ..model import build_model, cost_of_transport, froude_speed
 from ..result import GaitResult
 from ..transcription.energy import motor_constants, motor_power, motor_rates
-from .run import Walker, WalkLog
+from .reference import build_reference
+from .run import EDGE, Walker, WalkLog
 
 TRANSITION = 0.1  # [-] share of a half step's duration at each end counted as the touchdown transition
 SETTLE_FRACTION = 0.5  # [-] share of the walk's half steps left out of the averages
@@ -93,10 +94,6 @@ def _plan_interval_energy(gait: GaitResult, robot, rule: str) -> np.ndarray:
 def plan_energy_split(gait: GaitResult) -> dict[str, float]:
     """The plan's energy per half step [J], with both rate rules of eq. (14), and the part of each spent in the
     intervals whose end waypoint lies within ``run.EDGE`` of either end of the phase range (near touchdown)."""
-    from ..model import build_model
-    from .reference import build_reference
-    from .run import EDGE
-
     robot = build_model(gait.urdf)
     ref = build_reference(gait, robot)
     s = np.array([ref.progress(th) for th in ref.theta])[1:]
@@ -110,8 +107,6 @@ def plan_energy_split(gait: GaitResult) -> dict[str, float]:
 
 def plan_cost_of_transport_rate_v(gait: GaitResult) -> float:
     """The optimiser's c_et re-evaluated with w_i = B^T v_i instead of the trapezoid rule [-]."""
-    from ..model import build_model
-
     energy = float(_plan_interval_energy(gait, build_model(gait.urdf), "backward-euler").sum())
     return cost_of_transport(energy, gait.total_mass, gait.step_length)
 

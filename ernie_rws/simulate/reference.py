@@ -36,11 +36,13 @@ from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
 from ..errors import ConfigError, GaitFileError
 from ..model import ErnieModel
 from ..result import GaitResult
+from ..robot import WHEEL_JOINT
 
 OUTPUT_JOINTS = ("left_hip", "left_knee", "right_hip", "right_knee")  # the four limb motors' joints
 BEYOND_MODES = ("linear", "continue")
@@ -208,15 +210,11 @@ def build_reference(gait: GaitResult, robot: ErnieModel, feedforward_scale: floa
 
 def wheel_axle_inertia(robot: ErnieModel) -> float:
     """The wheel's moment of inertia about its axle (the y axis) [kg m^2], from the Pinocchio model."""
-    from ..robot import WHEEL_JOINT
-
     return float(robot.model.inertias[robot.model.getJointId(WHEEL_JOINT)].inertia[1, 1])
 
 
 def angular_momentum_about_foot(robot: ErnieModel, q: np.ndarray, v: np.ndarray, data=None) -> float:
     """The robot's angular momentum about its leg-1 (left) foot point, y component [kg m^2/s] (canonical q, v)."""
-    import pinocchio as pin
-
     model = robot.model
     data = data or model.createData()
     qp = robot.to_pinocchio_q(q)

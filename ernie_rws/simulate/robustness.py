@@ -35,8 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, SimulationError
+from ..model import build_model
 from ..result import GaitResult
-from .model import SimOptions
+from .plant import SimOptions, build_mujoco
 from .run import Push, TerrainStep, Walker, rough_terrain
 
 CONTROLLERS = {"point_mass": "none", "wheel_plan": "plan", "wheel_balance": "balance", "wheel_phase": "phase"}
@@ -256,9 +257,6 @@ def landing_excursion(case: Case, trial: Trial, window: float = LANDING_WINDOW) 
 
 def _torso_mass(gait: GaitResult) -> float:
     """The torso's mass [kg] in the gait's URDF."""
-    from ..model import build_model
-    from .model import build_mujoco
-
     return float(build_mujoco(build_model(gait.urdf)).model.body("torso").mass[0])
 
 

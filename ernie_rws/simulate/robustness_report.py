@@ -25,6 +25,7 @@ from .robustness import (
     margins,
     survival,
 )
+from .stability import BOOTSTRAP, NEWTON_TOL, STEP_RATIO, floquet_multipliers, regression_multipliers
 
 NAMES = {"point_mass": "point mass", "wheel_plan": "wheel following its plan", "wheel_balance": "wheel balancing",
          "wheel_phase": "wheel on the phase rate"}
@@ -35,16 +36,12 @@ FIT_FILE = "floquet_fit.json"
 
 def floquet_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
     """Floquet multipliers (``stability.floquet_multipliers``) of every case of ``gaits`` into ``out/floquet.json``."""
-    from .stability import floquet_multipliers
-
     return _per_case(gaits, Path(out) / "floquet.json", "Floquet", floquet_multipliers, floquet_record, progress)
 
 
 def floquet_fit_cases(gaits: dict[str, GaitResult], out: Path, progress=print) -> Path:
     """Floquet multipliers from least-squares fits of the stride map (``stability.regression_multipliers``) of every
     case of ``gaits`` into ``out/floquet_fit.json``."""
-    from .stability import regression_multipliers
-
     return _per_case(gaits, Path(out) / FIT_FILE, "Floquet (fit)", regression_multipliers, fit_record, progress)
 
 
@@ -81,8 +78,6 @@ def _listed(pairs) -> str:
 
 def fit_record(r) -> dict:
     """A ``stability.RegressionResult`` as the JSON record of ``floquet_fit.json``."""
-    from .stability import BOOTSTRAP
-
     return {"fits": [{"scale": f.scale, "multipliers": _pairs(f.multipliers), "max_modulus": f.max_modulus,
                       "modulus_ci": list(f.modulus_ci), "r2": list(map(float, f.r2)), "r2_all": f.r2_all, "samples": f.samples,
                       "falls": f.falls} for f in r.fits],
@@ -92,8 +87,6 @@ def fit_record(r) -> dict:
 
 def floquet_record(f) -> dict:
     """A ``stability.FloquetResult`` as the JSON record of ``floquet.json``."""
-    from .stability import NEWTON_TOL, STEP_RATIO
-
     return {"multipliers": _pairs(f.multipliers), "multipliers_fine": _pairs(f.multipliers_fine),
             "max_modulus": f.max_modulus, "max_modulus_fine": f.max_modulus_fine, "spread": f.spread,
             "residual": f.residual, "residuals": f.residuals, "newton_tol": NEWTON_TOL, "converged": f.converged,

@@ -33,7 +33,7 @@ the stride map is a continuous function of the state (``stability.py`` needs tha
   touchdown after ``MAX_STEP_FACTOR`` T), a shuffle (a half step under ``MIN_STEP_FRACTION`` of the
   plan's length), the wheel beyond ``WHEEL_RATE_FACTOR`` times its rate limit.
 
-Model errors of the controller's view (the plant's errors are in :class:`~.model.SimOptions`):
+Model errors of the controller's view (the plant's errors are in :class:`~.plant.SimOptions`):
 Gaussian noise on the joint rates it reads (``rate_noise`` [rad/s], seeded), and an actuation delay
 (``delay`` [s], whole simulation steps) between its torque command and the motors.
 """
@@ -51,7 +51,7 @@ from ..model import ErnieModel, build_model
 from ..result import GaitResult
 from ..transcription.energy import motor_constants
 from .controller import WHEEL_MODES, BalanceReference, ControllerGains, WalkingController
-from .model import MujocoRobot, SimOptions, build_mujoco
+from .plant import MujocoRobot, SimOptions, build_mujoco
 from .reference import Reference, angular_momentum_about_foot, build_reference, wheel_axle_inertia
 
 CONTROL_PERIOD = 5  # simulation steps per control update (1 kHz at the default 2e-4 s step)
@@ -169,6 +169,40 @@ class WalkLog:
     fall_step: int = 0
     energy: float = 0.0  # [J] all motors, eqs. (12)-(13), over the whole walk (also a partial last half step)
     wheel_energy: float = 0.0  # [J] the wheel motor's share
+
+
+@dataclass(eq=False)
+class _Loop:
+    """The running state of one call of :meth:`Walker.run`: the log, the simulation step dt [s], the impact window
+    in steps, the pushes still to come and the terrain by half step, the delayed commands; the energies [J], peak
+    torques [N m] and rates [rad/s] of the half step; the phase progress now and one step before [-]; the push's
+    force [N] and end time [s]; slip [m], peak pitch [rad] and scuff time [s] of the half step; the simulation
+    steps since the last control update's schedule; the state and time before the last step; the command and the
+    applied torques [N m]."""
+
+    log: WalkLog
+    dt: float
+    impact_steps: int
+    pushes: list
+    terrain_at: dict
+    commands: deque
+    energy: np.ndarray
+    energy_edge: np.ndarray
+    peak_u: np.ndarray
+    peak_w: np.ndarray
+    command: np.ndarray
+    u: np.ndarray
+    s: float
+    prev_s: float
+    qpos0: np.ndarray
+    qvel0: np.ndarray
+    t0: float
+    push_force: float = 0.0
+    push_until: float = -1.0
+    slip: float = 0.0
+    peak_pitch: float = 0.0
+    scuff_time: float = 0.0
+    k: int = 0
 
 
 def torque_scales(torque_scale: float | dict, names) -> np.ndarray:
@@ -386,164 +420,202 @@ class Walker:
         ``stop_at_section``: stop at the section of that half step instead (its snapshot, interpolated at the
         crossing, is the last of ``log.mid_stance``; the walk is left at the step after the crossing).
         """
-        log = log or WalkLog()
-        m, d, sim = self.sim.model, self.data, self.sim
-        dt = float(m.opt.timestep)
-        T = self.ref.duration
-        push_force, push_until = 0.0, -1.0
-        pending_pushes = [p for p in pushes if p.step >= self.step]
-        terrain_at = {ts.step: ts.height for ts in terrain}
-        s = prev_s = self.progress()
-        u = np.zeros(self.robot.nu)
-        energy, energy_edge = np.zeros(self.robot.nu), np.zeros(self.robot.nu)
-        peak_u, peak_w = np.zeros(self.robot.nu), np.zeros(self.robot.nu)
-        slip, peak_pitch, scuff_time = 0.0, 0.0, 0.0
-        k = 0
-        wheel_rate_limit = self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR
-        commands = deque([np.zeros(self.robot.nu)] * self.delay_steps, maxlen=self.delay_steps + 1)
-        impact_steps = int(round(IMPACT_WINDOW / dt)) + 1
-        i_x, i_z, i_p = sim.qpos_index[self.ix], sim.qpos_index[self.iz], sim.qpos_index[self.ipitch]
-        qpos0, qvel0, t0, fraction = d.qpos.copy(), d.qvel.copy(), float(d.time), 1.0
-        command = np.zeros(self.robot.nu)
+        lp = self._loop(log or WalkLog(), pushes, terrain)
+        m, d = self.sim.model, self.data
         while self.step < half_steps:
             mujoco.mj_step1(m, d)  # kinematics, contacts and velocities at the current state
-            s = self._progress(d.qpos)
-            for p in list(pending_pushes):
-                if p.step == self.step and prev_s < p.phase <= s:
-                    push_force, push_until = p.impulse / PUSH_DURATION, float(d.time) + PUSH_DURATION
-                    pending_pushes.remove(p)
-            if not self.section_seen and prev_s < MID_STANCE <= s:
-                a = (MID_STANCE - prev_s) / (s - prev_s)  # the crossing, linearly between the two steps
-                qpos_c, qvel_c = qpos0 + a * (d.qpos - qpos0), qvel0 + a * (d.qvel - qvel0)
-                log.mid_stance.append(self.snapshot(qpos_c, qvel_c, t0 + a * (float(d.time) - t0)))
-                self._at_section(qpos_c, qvel_c)
-                if self.step in terrain_at:
-                    foot_x = float(d.xpos[sim.foot_bodies[self.stance]][0])
-                    sim.set_ground_ahead(foot_x + 0.5 * self.ref.step_length, terrain_at[self.step], d)
-                if stop_at_section is not None and self.step == stop_at_section:
-                    log.stop_reason = "section"
-                    return self._book(log, energy)
-            prev_s = s
-            # falls --------------------------------------------------------------------------
-            if self.since_touchdown == impact_steps:  # slip is measured from where the foot is after the impact
-                self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
-            if k % CONTROL_PERIOD == 0:  # at the control rate (1 kHz): cheap enough, fine enough
-                stance_foot = d.xpos[sim.foot_bodies[self.stance]]
-                ground = sim.ground_at(float(stance_foot[0]), d)
-                pitch = float(d.qpos[i_p])
-                peak_pitch = max(peak_pitch, abs(pitch))
-                hip = float(d.qpos[i_z]) - ground
-                if hip < FALL_HIP_HEIGHT:
-                    return self._book(self._fall(log, "hip_low", f"hip {hip:.3f} m above the ground"), energy)
-                if abs(pitch) > FALL_PITCH:
-                    return self._book(self._fall(log, "pitch", f"torso pitch {pitch:.3f} rad"), energy)
-                if self.foot_falls and self.since_touchdown >= impact_steps:  # the impact's skid and bounce are not yet a slip
-                    slip = max(slip, abs(float(stance_foot[0]) - self.foot_x0))
-                    if slip > self.fall_slip:
-                        return self._book(self._fall(log, "slip", f"stance foot slid {1e3 * slip:.1f} mm"), energy)
-                    lift = float(stance_foot[2]) - ground
-                    if lift > FALL_LIFT:
-                        return self._book(self._fall(log, "lift_off", f"stance foot {1e3 * lift:.1f} mm above the ground"), energy)
-                knee = min(float(d.qpos[self.knee_q[0]]), float(d.qpos[self.knee_q[1]]))
-                if knee < -FALL_KNEE:
-                    return self._book(self._fall(log, "knee_stop", f"knee at {knee:.3f} rad, beyond its stop at 0"), energy)
-                if self.iw is not None and abs(d.qvel[sim.dof_index[self.iw]]) > wheel_rate_limit:
-                    return self._book(self._fall(log, "wheel_runaway", f"wheel at {d.qvel[sim.dof_index[self.iw]]:.1f} rad/s"), energy)
-                if d.time - self.step_t0 > MAX_STEP_FACTOR * T:
-                    return self._book(self._fall(log, "stall", f"no touchdown after {MAX_STEP_FACTOR:g} T"), energy)
+            lp.s = self._progress(d.qpos)
+            self._push_events(lp)
+            if self._section_event(lp, stop_at_section):
+                return self._book(lp.log, lp.energy)
+            lp.prev_s = lp.s
+            fall = self._fall_check(lp)
             contact = self.swing_contact()
-            armed = self.swing_lifted and s > TOUCHDOWN_ARM
-            if contact and self.swing_lifted and not armed:
-                scuff_time += float(d.time) - t0
-                if scuff_time >= SCUFF_STALL:
-                    return self._book(self._fall(log, "scuff", f"swing foot on the ground for {1e3 * scuff_time:.0f} ms "
-                                                               f"at phase {s:.2f}, before touchdown"), energy)
-            else:
-                scuff_time = 0.0
+            armed = self.swing_lifted and lp.s > TOUCHDOWN_ARM
+            fall = fall or self._scuff_check(lp, contact, armed)
+            if fall:
+                return self._book(self._fall(lp.log, *fall), lp.energy)
             self.swing_lifted = self.swing_lifted or not contact
             if armed and contact:  # touchdown (located by the partial step before, when the foot came down in the air)
-                x = float(d.qpos[i_x])
-                if x - self.step_x0 < MIN_STEP_FRACTION * self.ref.step_length:
-                    return self._book(self._fall(log, "shuffle", f"a step of {x - self.step_x0:.3f} m "
-                                                                 f"(plan {self.ref.step_length:.3f} m)"), energy)
-                log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, energy.copy(),
-                                               energy_edge.copy(), peak_u.copy(), peak_w.copy(), slip, peak_pitch))
-                self._book(log, energy)
-                energy_edge[:], peak_u[:], peak_w[:] = 0.0, 0.0, 0.0
-                slip, peak_pitch, scuff_time = 0.0, 0.0, 0.0
-                self._forget_ground(float(d.xpos[sim.foot_bodies[self.stance]][0]))  # the old stance foot swings next
-                self.stance, self.step = 1 - self.stance, self.step + 1
-                self.step_t0, self.step_x0, self.since_touchdown = float(d.time), x, 0
-                self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
-                self.controller.foot_target = np.array([self.foot_x0, sim.ground_at(self.foot_x0, d)])
-                self.swing_lifted = False
-                self.section_seen = False
-                # the new stance's first torques one simulation step after the located touchdown (TOUCHDOWN_HOLD),
-                # then every control period; the step in between keeps the last command
-                k = CONTROL_PERIOD - TOUCHDOWN_HOLD
-                prev_s = s = self._progress(d.qpos)
+                fall = self._touchdown(lp)
+                if fall:
+                    return self._book(self._fall(lp.log, *fall), lp.energy)
                 if self.step >= half_steps:
                     break
                 armed = False
-            # control --------------------------------------------------------------------------
-            if k % CONTROL_PERIOD == 0:
-                q, v = sim.q(d), sim.v(d)
-                v_read = v
-                if self.rate_noise:
-                    v_read = v.copy()
-                    v_read[self.joint_coords] += self.rng.normal(0.0, self.rate_noise, len(self.joint_coords))
-                if self.controller.gains.swing == "sensed":
-                    self.sense_ground(s)
-                if self.since_touchdown - TOUCHDOWN_HOLD < impact_steps:  # from the first update; counted in steps (a time comparison flips with rounding)
-                    self.controller.start_step(self.canonical(q), self.canonical(v_read))
-                self.controller.since_touchdown = self.since_touchdown * dt
-                self.controller.foot_contact = self.stance_contact()
-                uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
-                command = self.Pu @ uc if self.stance else uc
-                if record:
-                    log.t.append(float(d.time))
-                    log.q.append(q)
-                    log.v.append(v)
-                    log.u.append(command.copy())
-                    log.u_ff.append(self.Pu @ uffc if self.stance else uffc)
-                    log.stance.append(self.stance)
-            if self.delay_steps:
-                commands.append(command)
-                u = commands[0]
-            else:
-                u = command
-            d.ctrl[sim.actuator_index] = u
-            d.qfrc_applied[sim.dof_index[self.ix]] = push_force if d.time < push_until else 0.0
-            # the step; shortened so that an armed swing foot arriving within it stops just below the surface
-            fraction = 1.0
-            if armed:
-                swing = sim.foot_bodies[1 - self.stance]
-                h_swing = float(d.xpos[swing][2]) - sim.ground_at(float(d.xpos[swing][0]), d)
-                vz = self._swing_vz(swing)
-                if vz < 0.0 and h_swing > 0.0 and h_swing + vz * dt < -TOUCHDOWN_DEPTH:
-                    fraction = (h_swing + TOUCHDOWN_DEPTH) / (-vz * dt)
-            qpos0, qvel0, t0 = d.qpos.copy(), d.qvel.copy(), float(d.time)
-            if fraction < 1.0:
-                m.opt.timestep = fraction * dt
-                try:
-                    mujoco.mj_step2(m, d)
-                finally:
-                    m.opt.timestep = dt
-            else:
+            if lp.k % CONTROL_PERIOD == 0:
+                self._control(lp, record)
+            self._advance(lp, armed)
+        lp.log.stop_reason = f"walked {self.step} half steps"
+        return self._book(lp.log, lp.energy)
+
+    def _loop(self, log: WalkLog, pushes: tuple[Push, ...], terrain: tuple[TerrainStep, ...]) -> _Loop:
+        """The running state of a call of :meth:`run`, at the current state of the plant."""
+        d, nu = self.data, self.robot.nu
+        dt = float(self.sim.model.opt.timestep)
+        s = self.progress()
+        return _Loop(log=log, dt=dt, impact_steps=int(round(IMPACT_WINDOW / dt)) + 1,
+                     pushes=[p for p in pushes if p.step >= self.step], terrain_at={ts.step: ts.height for ts in terrain},
+                     commands=deque([np.zeros(nu)] * self.delay_steps, maxlen=self.delay_steps + 1),
+                     energy=np.zeros(nu), energy_edge=np.zeros(nu), peak_u=np.zeros(nu), peak_w=np.zeros(nu),
+                     command=np.zeros(nu), u=np.zeros(nu), s=s, prev_s=s, qpos0=d.qpos.copy(), qvel0=d.qvel.copy(),
+                     t0=float(d.time))
+
+    def _push_events(self, lp: _Loop) -> None:
+        """A pending push whose phase the progress crossed in this step starts now."""
+        for p in list(lp.pushes):
+            if p.step == self.step and lp.prev_s < p.phase <= lp.s:
+                lp.push_force, lp.push_until = p.impulse / PUSH_DURATION, float(self.data.time) + PUSH_DURATION
+                lp.pushes.remove(p)
+
+    def _section_event(self, lp: _Loop, stop_at_section: int | None) -> bool:
+        """The section crossing (snapshot interpolated at it, the controller's update, the terrain ahead laid);
+        True if the walk stops there (``stop_at_section``)."""
+        d, sim = self.data, self.sim
+        if self.section_seen or not (lp.prev_s < MID_STANCE <= lp.s):
+            return False
+        a = (MID_STANCE - lp.prev_s) / (lp.s - lp.prev_s)  # the crossing, linearly between the two steps
+        qpos_c, qvel_c = lp.qpos0 + a * (d.qpos - lp.qpos0), lp.qvel0 + a * (d.qvel - lp.qvel0)
+        lp.log.mid_stance.append(self.snapshot(qpos_c, qvel_c, lp.t0 + a * (float(d.time) - lp.t0)))
+        self._at_section(qpos_c, qvel_c)
+        if self.step in lp.terrain_at:
+            foot_x = float(d.xpos[sim.foot_bodies[self.stance]][0])
+            sim.set_ground_ahead(foot_x + 0.5 * self.ref.step_length, lp.terrain_at[self.step], d)
+        if stop_at_section is not None and self.step == stop_at_section:
+            lp.log.stop_reason = "section"
+            return True
+        return False
+
+    def _fall_check(self, lp: _Loop) -> tuple[str, str] | None:
+        """The fall criteria at the control rate (cheap enough, fine enough): (mode, text) of a fall, or None."""
+        d, sim = self.data, self.sim
+        if self.since_touchdown == lp.impact_steps:  # slip is measured from where the foot is after the impact
+            self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
+        if lp.k % CONTROL_PERIOD != 0:
+            return None
+        stance_foot = d.xpos[sim.foot_bodies[self.stance]]
+        ground = sim.ground_at(float(stance_foot[0]), d)
+        pitch = float(d.qpos[sim.qpos_index[self.ipitch]])
+        lp.peak_pitch = max(lp.peak_pitch, abs(pitch))
+        hip = float(d.qpos[sim.qpos_index[self.iz]]) - ground
+        if hip < FALL_HIP_HEIGHT:
+            return "hip_low", f"hip {hip:.3f} m above the ground"
+        if abs(pitch) > FALL_PITCH:
+            return "pitch", f"torso pitch {pitch:.3f} rad"
+        if self.foot_falls and self.since_touchdown >= lp.impact_steps:  # the impact's skid and bounce are not yet a slip
+            lp.slip = max(lp.slip, abs(float(stance_foot[0]) - self.foot_x0))
+            if lp.slip > self.fall_slip:
+                return "slip", f"stance foot slid {1e3 * lp.slip:.1f} mm"
+            lift = float(stance_foot[2]) - ground
+            if lift > FALL_LIFT:
+                return "lift_off", f"stance foot {1e3 * lift:.1f} mm above the ground"
+        knee = min(float(d.qpos[self.knee_q[0]]), float(d.qpos[self.knee_q[1]]))
+        if knee < -FALL_KNEE:
+            return "knee_stop", f"knee at {knee:.3f} rad, beyond its stop at 0"
+        if self.iw is not None and abs(d.qvel[sim.dof_index[self.iw]]) > self.gait.config.wheel_rate_max * WHEEL_RATE_FACTOR:
+            return "wheel_runaway", f"wheel at {d.qvel[sim.dof_index[self.iw]]:.1f} rad/s"
+        if d.time - self.step_t0 > MAX_STEP_FACTOR * self.ref.duration:
+            return "stall", f"no touchdown after {MAX_STEP_FACTOR:g} T"
+        return None
+
+    def _scuff_check(self, lp: _Loop, contact: bool, armed: bool) -> tuple[str, str] | None:
+        """A swing foot on the ground before the touchdown arm for ``SCUFF_STALL``: (mode, text), or None."""
+        if contact and self.swing_lifted and not armed:
+            lp.scuff_time += float(self.data.time) - lp.t0
+            if lp.scuff_time >= SCUFF_STALL:
+                return "scuff", f"swing foot on the ground for {1e3 * lp.scuff_time:.0f} ms at phase {lp.s:.2f}, before touchdown"
+        else:
+            lp.scuff_time = 0.0
+        return None
+
+    def _touchdown(self, lp: _Loop) -> tuple[str, str] | None:
+        """The legs swap roles at a touchdown: the half step is booked and the new stance begins; a shuffle's
+        (mode, text) instead, or None."""
+        d, sim = self.data, self.sim
+        x = float(d.qpos[sim.qpos_index[self.ix]])
+        if x - self.step_x0 < MIN_STEP_FRACTION * self.ref.step_length:
+            return "shuffle", f"a step of {x - self.step_x0:.3f} m (plan {self.ref.step_length:.3f} m)"
+        lp.log.half_steps.append(HalfStep(self.step_t0, float(d.time), self.step_x0, x, self.stance, lp.energy.copy(),
+                                          lp.energy_edge.copy(), lp.peak_u.copy(), lp.peak_w.copy(), lp.slip, lp.peak_pitch))
+        self._book(lp.log, lp.energy)
+        lp.energy_edge[:], lp.peak_u[:], lp.peak_w[:] = 0.0, 0.0, 0.0
+        lp.slip, lp.peak_pitch, lp.scuff_time = 0.0, 0.0, 0.0
+        self._forget_ground(float(d.xpos[sim.foot_bodies[self.stance]][0]))  # the old stance foot swings next
+        self.stance, self.step = 1 - self.stance, self.step + 1
+        self.step_t0, self.step_x0, self.since_touchdown = float(d.time), x, 0
+        self.foot_x0 = float(d.xpos[sim.foot_bodies[self.stance]][0])
+        self.controller.foot_target = np.array([self.foot_x0, sim.ground_at(self.foot_x0, d)])
+        self.swing_lifted = False
+        self.section_seen = False
+        # the new stance's first torques one simulation step after the located touchdown (TOUCHDOWN_HOLD),
+        # then every control period; the step in between keeps the last command
+        lp.k = CONTROL_PERIOD - TOUCHDOWN_HOLD
+        lp.prev_s = lp.s = self._progress(d.qpos)
+        return None
+
+    def _control(self, lp: _Loop, record: bool) -> None:
+        """A control update: the controller's torques from the (noisy) state it reads, recorded."""
+        sim, d, log = self.sim, self.data, lp.log
+        q, v = sim.q(d), sim.v(d)
+        v_read = v
+        if self.rate_noise:
+            v_read = v.copy()
+            v_read[self.joint_coords] += self.rng.normal(0.0, self.rate_noise, len(self.joint_coords))
+        if self.controller.gains.swing == "sensed":
+            self.sense_ground(lp.s)
+        if self.since_touchdown - TOUCHDOWN_HOLD < lp.impact_steps:  # from the first update; counted in steps (a time comparison flips with rounding)
+            self.controller.start_step(self.canonical(q), self.canonical(v_read))
+        self.controller.since_touchdown = self.since_touchdown * lp.dt
+        self.controller.foot_contact = self.stance_contact()
+        uc, uffc, _ = self.controller.compute(self.canonical(q), self.canonical(v_read))
+        lp.command = self.Pu @ uc if self.stance else uc
+        if record:
+            log.t.append(float(d.time))
+            log.q.append(q)
+            log.v.append(v)
+            log.u.append(lp.command.copy())
+            log.u_ff.append(self.Pu @ uffc if self.stance else uffc)
+            log.stance.append(self.stance)
+
+    def _advance(self, lp: _Loop, armed: bool) -> None:
+        """One simulation step under the (delayed) command and the push, shortened so that an armed swing foot
+        arriving within it stops just below the surface; its energy (eqs. 12-13) and peaks booked."""
+        m, d, sim, dt = self.sim.model, self.data, self.sim, lp.dt
+        if self.delay_steps:
+            lp.commands.append(lp.command)
+            lp.u = lp.commands[0]
+        else:
+            lp.u = lp.command
+        u = lp.u
+        d.ctrl[sim.actuator_index] = u
+        d.qfrc_applied[sim.dof_index[self.ix]] = lp.push_force if d.time < lp.push_until else 0.0
+        fraction = 1.0
+        if armed:
+            swing = sim.foot_bodies[1 - self.stance]
+            h_swing = float(d.xpos[swing][2]) - sim.ground_at(float(d.xpos[swing][0]), d)
+            vz = self._swing_vz(swing)
+            if vz < 0.0 and h_swing > 0.0 and h_swing + vz * dt < -TOUCHDOWN_DEPTH:
+                fraction = (h_swing + TOUCHDOWN_DEPTH) / (-vz * dt)
+        lp.qpos0, lp.qvel0, lp.t0 = d.qpos.copy(), d.qvel.copy(), float(d.time)
+        if fraction < 1.0:
+            m.opt.timestep = fraction * dt
+            try:
                 mujoco.mj_step2(m, d)
-            step_dt = float(d.time) - t0
-            k += 1
-            self.since_touchdown += 1
-            w = d.qvel[self.act_dofs]
-            mech = u * w
-            power = self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech  # eqs. (12)-(13) [W]
-            energy += step_dt * power
-            np.maximum(peak_u, np.abs(u), out=peak_u)
-            np.maximum(peak_w, np.abs(w), out=peak_w)
-            if s < EDGE or s > 1.0 - EDGE:
-                energy_edge += step_dt * power
-        log.stop_reason = f"walked {self.step} half steps"
-        return self._book(log, energy)
+            finally:
+                m.opt.timestep = dt
+        else:
+            mujoco.mj_step2(m, d)
+        step_dt = float(d.time) - lp.t0
+        lp.k += 1
+        self.since_touchdown += 1
+        w = d.qvel[self.act_dofs]
+        mech = u * w
+        power = self.resistive * u * u + np.where(mech > 0.0, self.eta_pos, self.eta_neg) * mech  # eqs. (12)-(13) [W]
+        lp.energy += step_dt * power
+        np.maximum(lp.peak_u, np.abs(u), out=lp.peak_u)
+        np.maximum(lp.peak_w, np.abs(w), out=lp.peak_w)
+        if lp.s < EDGE or lp.s > 1.0 - EDGE:
+            lp.energy_edge += step_dt * power
 
     def _book(self, log: WalkLog, energy: np.ndarray) -> WalkLog:
         """Add the energy spent since the last booking (``energy`` is then cleared by the caller or left behind)."""

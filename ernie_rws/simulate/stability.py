@@ -56,7 +56,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..errors import SimulationError
 from ..result import GaitResult
-from .model import SimOptions
+from .plant import SimOptions
 from .run import Snapshot, Walker, WalkLog
 
 STEPS = {"angle": 1e-3, "rate": 1e-2, "push": 1e-3, "bias": 1e-3}  # [rad], [rad/s], [rad], [kg m^2/s]

@@ -3,7 +3,7 @@ import json
 import sys
 
 from ernie_rws.result import load_gait
-from ernie_rws.simulate.model import SimOptions
+from ernie_rws.simulate.plant import SimOptions
 from ernie_rws.simulate.robustness import Case, SweepPlan, Trial, run_trial
 from ernie_rws.simulate.run import Walker
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ernie_rws.result import load_gait
-from ernie_rws.simulate.model import SimOptions
+from ernie_rws.simulate.plant import SimOptions
 from ernie_rws.simulate.robustness import Case, SweepPlan
 from ernie_rws.simulate.stability import TOLERANCE, regression_multipliers
 

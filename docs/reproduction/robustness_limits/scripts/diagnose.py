@@ -41,7 +41,7 @@ import numpy as np
 from ernie_rws.result import load_gait
 from ernie_rws.simulate import run as run_module
 from ernie_rws.simulate.controller import ControllerGains
-from ernie_rws.simulate.model import SimOptions
+from ernie_rws.simulate.plant import SimOptions
 from ernie_rws.simulate.robustness import REDUCED_PLAN, Case, Trial, run_trial
 
 VARIANTS = {

@@ -18,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import ProblemConfig
 from ..result import GaitResult, json_default
+from ..solve import solve_gait
 from .controller import WHEEL_MODES
 from .measure import SimMeasurement, simulate_gait
 from .stability import STEP_RATIO, STEPS, FloquetResult, floquet_multipliers
@@ -28,9 +30,6 @@ HALF_STEPS = 50
 
 def issue_gaits() -> dict[str, GaitResult]:
     """The four gaits of the issue, solved now."""
-    from ..config import ProblemConfig
-    from ..solve import solve_gait
-
     configs = {
         "point mass 10 kg, optimal speed": ProblemConfig(robot="point-mass", added_mass=10.0, speed=None),
         "wheel 10 kg, optimal speed": ProblemConfig(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0, speed=None),
@@ -101,6 +100,11 @@ def _case_json(c: Case) -> dict:
 
 
 def _markdown(cases: list[Case], elapsed: float) -> str:
+    """The section's markdown: the walks, the energy split, the Floquet multipliers."""
+    return "\n".join(_walks_table(cases, elapsed) + _energy_table(cases) + _floquet_table(cases))
+
+
+def _walks_table(cases: list[Case], elapsed: float) -> list[str]:
     L = ["## Stability and robustness (beyond the paper)", "",
          ("Each optimal gait walked in MuJoCo (soft contact, 2e-4 s step, friction 0.9, elliptic cones, impratio 10; the "
          "model built from the optimiser's URDF text, its M(q) and bias equal to Pinocchio's to 1e-13) under the "
@@ -121,7 +125,11 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
         L.append(f"| {c.name} | {m.half_steps_walked} | {'fell' if m.fell else 'walked'} | {_f(m.mean_speed)} | {_f(m.planned_speed)} | "
                  f"{_f(m.cost_of_transport_sim)} | {_f(m.cost_of_transport_plan)} | {_f(m.cost_of_transport_plan_rate_v)} | "
                  f"{_f(m.feedback_effort, '.2f')} | {_f(m.feedback_effort_mid_stance, '.2f')} | {pu} | {pw} |")
-    L += ["", "Energy per half step [J], and in brackets the part spent near touchdown (phase progress within 10 % of either end):", "",
+    return L
+
+
+def _energy_table(cases: list[Case]) -> list[str]:
+    L = ["", "Energy per half step [J], and in brackets the part spent near touchdown (phase progress within 10 % of either end):", "",
           "| gait | simulated | plan, trapezoid | plan, w = v_i |", "|---|---|---|---|"]
     for c in cases:
         m = c.measurement
@@ -150,8 +158,12 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
                "Which of the two dominates was not measured."),
           ("The feedback effort RMS(u - u_ff) / RMS(u_ff) is listed over the whole walk and over mid-stance only (the first "
            "and last 10 % of each half step left out): the difference between the two columns is what the touchdowns "
-           "cost, where the plan's torques are those of its one-interval impulse and the controller's saturate."), "",
-          "### Floquet multipliers of the stride map", "",
+           "cost, where the plan's torques are those of its one-interval impulse and the controller's saturate."), ""]
+    return L
+
+
+def _floquet_table(cases: list[Case]) -> list[str]:
+    L = ["### Floquet multipliers of the stride map", "",
           (f"Section: mid-stance of the left-leg stance (theta at half its planned range, the state interpolated at the "
           f"crossing). State: torso pitch, the four joint angles, their rates (and the wheel's), and the controller's "
           f"push-off integral (and the balance mode's washout). Fixed point by Newton on the stride map; Jacobian by central "
@@ -168,7 +180,7 @@ def _markdown(cases: list[Case], elapsed: float) -> str:
         L.append(f"| {c.name} | {f.max_modulus:.3f} | {f.max_modulus_fine:.3f} | {f.spread:.3f} | "
                  f"{'yes' if max(f.max_modulus, f.max_modulus_fine) < 1 else 'no'} | {f.residual:.1e} | {big} |")
     L += ["", "![Floquet multipliers](stability_floquet.png)", ""]
-    return "\n".join(L)
+    return L
 
 
 def _plot_floquet(cases: list[Case], path: Path) -> None:
