@@ -9,7 +9,7 @@ import sys
 from ..errors import ErnieError
 
 # optional dependencies, by the extra of pyproject.toml that installs them
-EXTRAS = {"mujoco": "sim", "scipy": "sim"}
+EXTRAS = {"mujoco": "sim", "scipy": "sim", "proxsuite": "sim"}
 # subcommand modules, in the order of the pipeline
 COMMANDS = ("urdf", "variants", "optimize", "parametric", "codesign", "demo", "sweep", "search", "figures", "reproduce", "convergence", "store", "simulate", "play",
             "plot")

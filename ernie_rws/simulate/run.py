@@ -52,6 +52,7 @@ from ..result import GaitResult
 from ..transcription.energy import motor_constants
 from .controller import WHEEL_MODES, BalanceReference, ControllerGains, WalkingController
 from .plant import MujocoRobot, SimOptions, build_mujoco
+from .qp import QPController, QPGains
 from .reference import Reference, angular_momentum_about_foot, build_reference, wheel_axle_inertia
 
 CONTROL_PERIOD = 5  # simulation steps per control update (1 kHz at the default 2e-4 s step)
@@ -72,6 +73,7 @@ WHEEL_RATE_FACTOR = 2.0  # [-] the wheel beyond twice its rate limit has run awa
 MIN_STEP_FRACTION = 0.5  # [-] a half step shorter than this share of the planned step length is a shuffle: a fall
 PUSH_DURATION = 0.01  # [s] a push of impulse p [N s] is a force p / PUSH_DURATION on x_h for this long
 BALANCE_SETTLE = 10  # half steps of the nominal walk before the one the balance reference is taken from
+CONTROLLER_KINDS = ("hzd", "qp")  # the virtual-constraint law of .controller, the whole-body QP of .qp
 FALL_MODES = ("hip_low", "pitch", "slip", "lift_off", "knee_stop", "scuff", "stall", "shuffle", "wheel_runaway")
 
 
@@ -220,6 +222,20 @@ def torque_scales(torque_scale: float | dict, names) -> np.ndarray:
     return np.array([float(by_name.get(n, 1.0)) for n in names])
 
 
+def _check_walker_options(controller: str, wheel_mode: str, rate_noise: float, delay: float, fall_slip: float) -> None:
+    """Refuse a Walker option out of its range, naming it, its value and what is allowed."""
+    if controller not in CONTROLLER_KINDS:
+        raise ConfigError("controller", controller, f"one of {CONTROLLER_KINDS}")
+    if wheel_mode not in WHEEL_MODES:
+        raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
+    if not (isinstance(rate_noise, (int, float)) and 0.0 <= rate_noise < 10.0):
+        raise ConfigError("rate_noise", rate_noise, "a standard deviation in [0, 10) rad/s")
+    if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
+        raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
+    if not (isinstance(fall_slip, (int, float)) and fall_slip > 0.0):
+        raise ConfigError("fall_slip", fall_slip, "a distance > 0 m")
+
+
 class Walker:
     """The closed loop: plant, controller, hybrid state. See the module docstring.
 
@@ -234,22 +250,17 @@ class Walker:
     torque_scale: every motor's torque limit times this, in the plant (MuJoCo's ctrlrange) and the controller's
     clip alike (a counterfactual of what limits the margins; 1 = Table I); or a dict of factors by actuator name
     (``{"wheel": 2.0}``: the wheel's only; a name not given keeps its limit). fall_slip [m]: the stance-foot slip
-    that is a fall (default ``FALL_SLIP``; another value only as a diagnostic).
+    that is a fall (default ``FALL_SLIP``; another value only as a diagnostic). controller: one of
+    ``CONTROLLER_KINDS``: ``"hzd"`` the virtual constraints' computed torque (:mod:`.controller`), ``"qp"`` the
+    whole-body QP on the same reference (:mod:`.qp`, its weights ``qp_gains``).
     """
 
     def __init__(self, gait: GaitResult, options: SimOptions | None = None, gains: ControllerGains | None = None,
                  wheel_mode: str = "phase", feedforward_scale: float = 1.0, robot: ErnieModel | None = None,
                  speed_correction: bool = True, rate_noise: float = 0.0, delay: float = 0.0, seed: int = 0,
                  balance: BalanceReference | None = None, foot_falls: bool = True, torque_scale: float | dict = 1.0,
-                 fall_slip: float = FALL_SLIP):
-        if wheel_mode not in WHEEL_MODES:
-            raise ConfigError("wheel_mode", wheel_mode, f"one of {WHEEL_MODES}")
-        if not (isinstance(rate_noise, (int, float)) and 0.0 <= rate_noise < 10.0):
-            raise ConfigError("rate_noise", rate_noise, "a standard deviation in [0, 10) rad/s")
-        if not (isinstance(delay, (int, float)) and 0.0 <= delay <= 0.02):
-            raise ConfigError("delay", delay, "an actuation delay in [0, 0.02] s")
-        if not (isinstance(fall_slip, (int, float)) and fall_slip > 0.0):
-            raise ConfigError("fall_slip", fall_slip, "a distance > 0 m")
+                 fall_slip: float = FALL_SLIP, controller: str = "hzd", qp_gains: QPGains | None = None):
+        _check_walker_options(controller, wheel_mode, rate_noise, delay, fall_slip)
         self.fall_slip = float(fall_slip)
         self.gait = gait
         self.foot_falls = bool(foot_falls)
@@ -266,9 +277,14 @@ class Walker:
         rate_limit = cfg.wheel_rate_max if self.robot.has_wheel else None
         self.wheel_mode = wheel_mode if self.robot.has_wheel else "none"
         if self.wheel_mode == "balance" and balance is None:
-            balance = balance_reference(gait, gains)
-        self.controller = WalkingController(self.robot, self.ref, self.limits, gains, wheel_mode, wheel_rate_max=rate_limit,
-                                            balance=balance)
+            balance = balance_reference(gait, gains, controller=controller, qp_gains=qp_gains)
+        self.controller_kind = controller
+        if controller == "qp":
+            self.controller = QPController(self.robot, self.ref, self.limits, gains, wheel_mode, wheel_rate_max=rate_limit,
+                                           balance=balance, qp_gains=qp_gains)
+        else:
+            self.controller = WalkingController(self.robot, self.ref, self.limits, gains, wheel_mode, wheel_rate_max=rate_limit,
+                                                balance=balance)
         self.P = self.robot.swap_legs()
         self.swing_x0, self._sensed = None, None  # the sensed ground (sense_ground)
         names = self.robot.actuator_names
@@ -651,16 +667,16 @@ class _PiecewiseLinear:
 _BALANCE_CACHE: dict = {}
 
 
-def balance_reference(gait: GaitResult, gains: ControllerGains | None = None, options: SimOptions | None = None
-                      ) -> BalanceReference:
+def balance_reference(gait: GaitResult, gains: ControllerGains | None = None, options: SimOptions | None = None,
+                      controller: str = "hzd", qp_gains: QPGains | None = None) -> BalanceReference:
     """The nominal orbit of the balance controller: the ``"plan"`` mode walked on the nominal plant
-    (``options``, default ``SimOptions()``) for ``BALANCE_SETTLE`` half steps; from the next (left-stance) half
-    step, every 5th control sample of theta, the body's angular momentum about the stance foot without
-    the wheel's spin, and the wheel's rate. Cached per gait object."""
-    key = (id(gait), gains, options)
+    (``options``, default ``SimOptions()``) for ``BALANCE_SETTLE`` half steps under the same ``controller``
+    (``CONTROLLER_KINDS``); from the next (left-stance) half step, every 5th control sample of theta, the body's
+    angular momentum about the stance foot without the wheel's spin, and the wheel's rate. Cached per gait object."""
+    key = (id(gait), gains, options, controller, qp_gains)
     if key in _BALANCE_CACHE:
         return _BALANCE_CACHE[key][1]
-    walker = Walker(gait, options=options, gains=gains, wheel_mode="plan")
+    walker = Walker(gait, options=options, gains=gains, wheel_mode="plan", controller=controller, qp_gains=qp_gains)
     walker.reset_to_plan()
     settle = BALANCE_SETTLE + BALANCE_SETTLE % 2  # an even count: the next half step is a left stance
     log = walker.run(settle + 1)
