@@ -85,6 +85,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from ..errors import ConfigError
     from ..result import load_gait
+    from ..simulate.measure import simulate_gait  # the sim extra: a missing one is named before any other check
 
     if args.robustness:
         return _robustness(args)
@@ -108,7 +109,7 @@ def run(args) -> int:
                "cost_of_transport_plan": gait.cost_of_transport, "feedback_effort": None, "max_floquet_modulus": None,
                "controller": args.controller}
     if not reasons:
-        _walk(args, gait, reasons, payload)
+        _walk(args, gait, reasons, payload, simulate_gait)
     for r in reasons:
         print(f"ernie-rws simulate: {r}", file=sys.stderr)
     if args.json:
@@ -116,10 +117,10 @@ def run(args) -> int:
     return 1 if reasons else 0
 
 
-def _walk(args, gait, reasons: list, payload: dict) -> None:
-    """Walk the gait with the pushes and terrain of the arguments, print the table; the figures into ``payload``."""
+def _walk(args, gait, reasons: list, payload: dict, simulate_gait) -> None:
+    """Walk the gait (``measure.simulate_gait``) with the pushes and terrain of the arguments, print the table; the
+    figures into ``payload``."""
     from ..errors import SimulationError
-    from ..simulate.measure import simulate_gait
     from ..simulate.run import Push
 
     disturb = min(DISTURB_STEP, args.steps // 2)

@@ -83,12 +83,12 @@ class QPGains:
     w_output: float = 1.0
     w_wheel: float = 1.0
     w_torque: float = 1e-4
-    w_computed: float = 0.0
+    w_computed: float = 100.0
     w_force: float = 1e-8
     w_accel: float = 1e-8
     foot_damping: float = 20.0
     landing_window: float = 0.03
-    normal_min_landing: float = 20.0
+    normal_min_landing: float = 150.0
     knee_floor: float = 0.01
     knee_rate: float = 30.0
     landing_kp: float = 2500.0
