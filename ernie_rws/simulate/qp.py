@@ -70,8 +70,8 @@ class QPGains:
     foot_damping [1/s]: the stance foot's acceleration is -foot_damping times its velocity (0: pinned).
     landing_window [s]: after a touchdown, the landing task applies while the foot is off the ground.
     normal_min_landing [N]: the least normal force within ``landing_window`` of a touchdown.
-    knee_floor [rad], knee_rate [1/s]: each knee's acceleration keeps it off its stop (a critically damped approach
-        at that rate to that angle; the stop is at 0).
+    knee_floor [rad], knee_horizon [s]: each knee's acceleration keeps it above that angle (the stop is at 0) over
+        that horizon.
     landing_kp [1/s^2], landing_kd [1/s]: the landing task's PD on the foot point (to its touchdown point).
     w_landing [(m/s^2)^-2]: weight of the landing task.
     w_contact [(m/s^2)^-2]: weight of the foot's acceleration when it cannot be an equality (infeasible QP).
@@ -90,7 +90,7 @@ class QPGains:
     landing_window: float = 0.03
     normal_min_landing: float = 150.0
     knee_floor: float = 0.01
-    knee_rate: float = 30.0
+    knee_horizon: float = 0.02
     landing_kp: float = 2500.0
     landing_kd: float = 100.0
     w_landing: float = 10.0
@@ -100,7 +100,7 @@ class QPGains:
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
-            positive = f.name in ("mu", "eps_abs", "landing_window")
+            positive = f.name in ("mu", "eps_abs", "landing_window", "knee_horizon")
             if not (isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
                     and (value > 0 if positive else value >= 0)):
                 raise ConfigError(f"QPGains.{f.name}", value, "a finite number " + ("> 0" if positive else ">= 0"))
@@ -140,7 +140,7 @@ class QPController(WalkingController):
         nv, nu = robot.nv, robot.nu
         self.n = nv + 2 + nu
         self.ia, self.il, self.iu = slice(0, nv), slice(nv, nv + 2), slice(nv + 2, self.n)
-        self._solvers = {}  # pinned -> -> a proxsuite dense QP of that shape, warm-started from its last solution
+        self._solvers = {}  # pinned -> [a proxsuite dense QP of that shape (warm-started from its last solution), initialised]
         self.last: QPSolution | None = None
         self.record_times = False
         self.solve_times: list[float] = []
@@ -151,6 +151,12 @@ class QPController(WalkingController):
         self._rows_u = np.zeros((nu, self.n))
         self._rows_u[:, self.iu] = np.eye(nu)
         self._C = self._inequalities()
+
+    def clear_step(self) -> None:
+        """A walk restarts (``Walker.reset_to_plan``, ``Walker.restore``): besides the post-impact correction, the
+        solvers' warm starts are dropped, so that a trial's torques do not depend on the trials walked before it."""
+        super().clear_step()
+        self._solvers.clear()  # a new QP object: init() of an old one still starts from its previous result
 
     def _solver(self, pinned: bool):
         if pinned not in self._solvers:
@@ -243,11 +249,11 @@ class QPController(WalkingController):
         return u, u_ff, theta
 
     def _knee_floor(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The least acceleration of each knee [rad/s^2] that keeps it off its stop: a critically damped approach
-        (rate ``knee_rate`` [1/s]) to ``knee_floor`` [rad], a_k >= -r^2 (q_k - floor) - 2 r v_k."""
+        """The least acceleration of each knee [rad/s^2] that keeps it above ``knee_floor`` [rad] over the next
+        ``knee_horizon`` tau [s] at constant acceleration: q + v tau + a tau^2 / 2 >= floor."""
         w = self.qp_gains
-        r = w.knee_rate
-        return -r * r * (q[self._knees] - w.knee_floor) - 2.0 * r * v[self._knees]
+        tau = w.knee_horizon
+        return 2.0 * (w.knee_floor - q[self._knees] - v[self._knees] * tau) / (tau * tau)
 
     def _computed_torque(self, M, b, J, foot_acc, tasks) -> np.ndarray:
         """u_ct [N m]: the torques that give the output (and wheel) tasks exactly on the pinned model, J a = foot_acc
@@ -301,7 +307,7 @@ class QPController(WalkingController):
         elapsed = time.perf_counter() - t0
         res = solver.results
         if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            entry[1] = False  # the next solve starts afresh (its warm start is an infeasible iterate)
+            del self._solvers[pinned]  # the next solve starts afresh (its warm start is an infeasible iterate)
             return None
         x = np.array(res.x)
         return QPSolution(x[self.ia], x[self.il], x[self.iu], pinned, normal_min is not None, int(res.info.iter), elapsed, 0.0)
