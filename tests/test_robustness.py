@@ -276,3 +276,38 @@ def test_per_case_floquet_records_are_resumable_and_a_fall_is_a_record(tmp_path)
     _per_case({"w": _Gait(), "w2": _Gait()}, path, "test", compute, dict, progress=lambda *_: None)
     assert len(calls) == 4 and set(json.loads(path.read_text())) == {"w | wheel_plan", "w | wheel_balance",
                                                                      "w2 | wheel_plan", "w2 | wheel_balance"}
+
+
+def test_the_qp_report_compares_the_same_trials_and_reads_the_targets(tmp_path):
+    """The QP run's report counts only trials both stores walked, and reads issue 40's targets from the store: 20 mm
+    steps walked or not, a push margin against twice the baseline's best at that phase, rough survival by its interval."""
+    from ernie_rws.simulate.robustness import QP_PLAN, Case, Outcome
+    from ernie_rws.simulate.robustness_report import write_robustness_report
+
+    class _Gait:
+        class config:
+            robot, has_wheel = "point-mass", False
+        speed, step_length, cost_of_transport = 0.17, 0.6, 0.08
+
+    def add(store, trial, survived, mode="slip"):
+        store.add(Case("pm", _Gait(), "point_mass", QP_PLAN), trial,
+                  Outcome(survived, "" if survived else mode, 0 if survived else 1, 20 if survived else 0, 14.0, 0.0, "", 1.0))
+
+    qp, hzd = TrialStore(tmp_path / "qp"), TrialStore(tmp_path / "hzd")
+    for seed in range(3):
+        add(qp, Trial("rough", 0.005, seed=seed), True)
+        add(hzd, Trial("rough", 0.005, seed=seed), seed == 0)
+    add(hzd, Trial("rough", 0.005, seed=7), True)  # walked by the baseline only: left out of the comparison
+    for h in (0.0, 0.01, 0.02):
+        add(qp, Trial("step_down", h), True)
+        add(hzd, Trial("step_down", h), h == 0.0)
+    for p in (2.5, 5.0, 7.5):
+        add(qp, Trial("push_forward", p, phase=0.5), p <= 5.0)
+        add(hzd, Trial("push_forward", p, phase=0.5), p <= 2.5)
+    text = write_robustness_report(qp, tmp_path / "qp", plan=QP_PLAN, grid="qp", baseline=hzd).read_text()
+    assert "| pm | point mass | rough sigma 5 mm: survived | - | 1/3 | 3/3 | 3 |" in text
+    assert "| pm | point mass | step down margin [mm] | - | 0 | >= 20 | 3 |" in text
+    assert "| pm | point mass | 20 mm step down walked | walked | met |" in text
+    assert "| pm | point mass | push forward at 0.5: >= 5 N s (2 x 2.5) | 5 | met |" in text
+    assert "QP_PLAN" in text and "model errors: none walked" in text
+    assert "3/3 (95 % CI 0.29-1.00) | not determined |" in text

@@ -56,6 +56,12 @@ def register(sub) -> None:
                    help="the robustness sweeps of issue 18 (steps, pushes, rough terrain, model errors) for each GAIT and controller, "
                         "every trial into --store DIR (resumable); then the report section into DIR")
     p.add_argument("--store", default=None, metavar="DIR", help="the trial store of --robustness (and where its report goes)")
+    p.add_argument("--grid", choices=("full", "reduced", "qp"), default=None,
+                   help="--robustness: the grid (robustness.GRIDS): the issue's full grids (default), the reduced run's "
+                        "(REDUCED_PLAN, as --reduced), or the QP controller's committed run (QP_PLAN)")
+    p.add_argument("--baseline", default=None, metavar="DIR",
+                   help="--robustness: another trial store (the hzd controller's) whose trials on the same grid points the "
+                        "report compares with")
     p.add_argument("--kinds", default=None, metavar="K1,K2", help="--robustness: only these disturbance kinds")
     p.add_argument("--workers", type=int, default=1, metavar="N", help="--robustness: trials in N processes")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
@@ -180,7 +186,7 @@ def _robustness(args) -> int:
 
     from ..errors import ConfigError
     from ..result import load_gait
-    from ..simulate.robustness import KINDS, REDUCED_PLAN, SweepPlan, reduced_trials, run_sweep
+    from ..simulate.robustness import GRIDS, KINDS, TrialStore, qp_trials, reduced_trials, run_sweep
     from ..simulate.robustness_report import write_robustness_report
 
     if not args.gait:
@@ -189,13 +195,18 @@ def _robustness(args) -> int:
         raise ConfigError("--store", None, "a folder for the trial store with --robustness")
     if not (isinstance(args.workers, int) and args.workers >= 1):
         raise ConfigError("--workers", args.workers, "an integer >= 1")
+    if args.baseline is not None and not (Path(args.baseline) / "trials.jsonl").is_file():
+        raise ConfigError("--baseline", args.baseline, "a folder holding a trial store (trials.jsonl)")
     gaits = {}
     for path in args.gait:
         gait = load_gait(path)
         if not gait.is_optimal():
             raise ConfigError(f"GAIT.npz {path}", gait.status, "an optimal gait (converged, complementarity within tolerance)")
         gaits[Path(path).stem] = gait
-    plan = REDUCED_PLAN if args.reduced else SweepPlan()
+    grid = args.grid or ("reduced" if args.reduced else "full")
+    if args.reduced and grid != "reduced":
+        raise ConfigError("--grid", grid, "'reduced' with --reduced (or leave out --reduced)")
+    plan = GRIDS[grid]
     if args.kinds:
         kinds = tuple(k.strip() for k in args.kinds.split(","))
         for k in kinds:
@@ -204,7 +215,7 @@ def _robustness(args) -> int:
         from dataclasses import replace
 
         plan = replace(plan, kinds=kinds)
-    trials = reduced_trials(plan) if args.reduced else None
+    trials = {"reduced": reduced_trials, "qp": qp_trials}[grid](plan) if grid in ("reduced", "qp") else None
     from ..simulate.controller import ControllerGains
 
     gains = _gains(args)
@@ -220,5 +231,6 @@ def _robustness(args) -> int:
 
         floquet_cases(gaits, Path(args.floquet_dir))
         floquet_fit_cases(gaits, Path(args.floquet_dir))
-    print(f"wrote {write_robustness_report(store, Path(args.store), plan=plan, reduced=args.reduced)}")
+    baseline = TrialStore(args.baseline) if args.baseline else None
+    print(f"wrote {write_robustness_report(store, Path(args.store), plan=plan, reduced=grid == 'reduced', grid=grid, baseline=baseline)}")
     return 0

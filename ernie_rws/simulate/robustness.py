@@ -488,7 +488,27 @@ REDUCED_PLAN = SweepPlan(
     rough_sigmas=(0.002, 0.005, 0.010), rough_seeds=20, rough_half_steps=20,
     torso_mass=(-0.2, 0.2), com_offsets=(-0.01, 0.01), friction=(0.3, 0.6), rate_noise=(0.05,), delays=(0.002, 0.005),
     settle=10, survive=10)
-REDUCED_SEEDS = {0.002: 10, 0.005: 20, 0.010: 10}  # rough-terrain seeds per sigma in the reduced run
+REDUCED_SEEDS = {0.002: 10, 0.005: 20, 0.010: 10}
+# The grid of the QP controller's committed run (docs/reproduction/robustness_qp/): what one process on two shared
+# cores walks in about 45 minutes for three cases under the QP. Its points are points of the full grids, so the
+# hzd controller's committed full run (robustness_full/) answers for the same trials.
+QP_PLAN = SweepPlan(
+    step_heights=(0.0, 0.005, 0.010, 0.015, 0.020), push_impulses=(2.5, 5.0, 7.5, 10.0), push_phases=(0.1, 0.3, 0.5, 0.7, 0.9),
+    rough_sigmas=(0.005,), rough_seeds=20, rough_half_steps=50, settle=10, survive=20,
+    kinds=("rough", "step_down", "step_up", "push_forward", "push_backward"))
+GRIDS = {"full": SweepPlan(), "reduced": REDUCED_PLAN, "qp": QP_PLAN}
+
+
+def qp_trials(plan: SweepPlan = QP_PLAN) -> list[Trial]:
+    """The QP run's trials in the order that a time limit cuts least of: rough terrain seeds 0-9, the steps, the pushes
+    at mid-stance, rough seeds 10 on, the pushes at the other phases."""
+    def priority(t: Trial) -> int:
+        if t.kind == "rough":
+            return 0 if t.seed < 10 else 3
+        if t.kind in ("step_down", "step_up"):
+            return 1
+        return 2 if abs(t.phase - 0.5) < 1e-12 else 4
+    return sorted(plan.trials(), key=priority)  # rough-terrain seeds per sigma in the reduced run
 
 
 def reduced_trials(plan: SweepPlan = REDUCED_PLAN) -> list[Trial]:

@@ -116,16 +116,20 @@ def _cases(store: TrialStore) -> list[tuple[str, str]]:
     return sorted(store.cases(), key=lambda c: (c[0], order.index(c[1])))
 
 
-def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | None = None, reduced: bool = False) -> Path:
-    """``out_dir/robustness.md`` and its figures from the trials in ``store``; returns the markdown's path."""
+def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | None = None, reduced: bool = False,
+                            grid: str | None = None, baseline: TrialStore | None = None) -> Path:
+    """``out_dir/robustness.md`` and its figures from the trials in ``store``; returns the markdown's path. ``grid``: the
+    name of the plan in ``robustness.GRIDS``; ``baseline``: another controller's store, compared on the same trials."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cases = _cases(store)
-    L = _intro(store, cases, plan, reduced)
+    L = _intro(store, cases, plan, reduced, grid)
     for section in (_rough_section, _margins_section, _model_errors_section, _energy_section):
         L += section(store, cases)
     L += _floquet_section(out)
     L += _floquet_fit_section(out)
+    if baseline is not None:
+        L += comparison_section(store, baseline, cases)
     _plot_survival(store, cases, out / FIGURE)
     L += ["", f"![Survival over rough terrain and steps]({FIGURE})", ""]
     path = out / "robustness.md"
@@ -133,7 +137,106 @@ def write_robustness_report(store: TrialStore, out_dir: Path, plan: SweepPlan | 
     return path
 
 
-def _intro(store: TrialStore, cases, plan: SweepPlan | None, reduced: bool) -> list[str]:
+SIGMA_TARGET, SURVIVAL_TARGET = 0.005, 0.9  # issue 40: at sigma 5 mm at least 90 of 100 seeds walk
+STEP_TARGET = 0.020  # [m] issue 40: a 20 mm step down and a 20 mm step up walked
+PUSH_FACTOR = 2.0  # issue 40: push margins at least twice today's best at every phase
+
+
+def comparison_section(store: TrialStore, baseline: TrialStore, cases) -> list[str]:
+    """This store's controller against ``baseline``'s (the hzd controller's committed run) on the same trials (the
+    same trial keys), and issue 40's targets read from this store."""
+    L = ["", "### The same trials under the virtual-constraint (hzd) and the QP controllers", "",
+         ("Each row counts only trials walked by both (the same trial key: kind, magnitude, phase, seed); the hzd "
+          f"column from the baseline store `{baseline.root.name}/trials.jsonl`. Margins as above, on this grid's points."), "",
+         "| case | controller | disturbance | phase | hzd | qp | trials |", "|---|---|---|---|---|---|---|"]
+    for lab, c in cases:
+        mine = store.of_case(lab, c)
+        keys = {r["trial_key"] for r in mine}
+        base = [r for r in baseline.of_case(lab, c) if r["trial_key"] in keys]
+        both = {r["trial_key"] for r in base}
+        mine = [r for r in mine if r["trial_key"] in both]
+        for sigma in sorted({r["magnitude"] for r in mine if r["kind"] == "rough"}):
+            a, b = survival(base, sigma), survival(mine, sigma)
+            L.append(f"| {lab} | {NAMES.get(c, c)} | rough sigma {1e3 * sigma:.0f} mm: survived | - | {a.k}/{a.n} | {b.k}/{b.n} | {b.n} |")
+        for kind in ("step_down", "step_up"):
+            a, b = margins(base, kind), margins(mine, kind)
+            if b.trials:
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} margin [mm] | - | {a.text(1e3)} | {b.text(1e3)} | {b.trials} |")
+        for kind in ("push_forward", "push_backward"):
+            for ph in sorted({r["phase"] for r in mine if r["kind"] == kind}):
+                a, b = margins(base, kind, ph), margins(mine, kind, ph)
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} margin [N s] | {ph:g} | {a.text()} | {b.text()} | {b.trials} |")
+    return L + _targets(store, baseline, cases)
+
+
+def _targets(store: TrialStore, baseline: TrialStore, cases) -> list[str]:
+    """Issue 40's targets, each met, missed or not determined by this store's trials."""
+    L = ["", "### Issue 40's targets on this grid", "",
+         (f"Rough terrain: met if the 95 % interval of the survival at sigma {1e3 * SIGMA_TARGET:.0f} mm lies at or above "
+          f"{SURVIVAL_TARGET:g}, missed if below. Steps: the {1e3 * STEP_TARGET:.0f} mm trials walked. Pushes: the margin at "
+          f"least {PUSH_FACTOR:g} times today's best (the largest of the baseline's controllers on the baseline's full grid) "
+          "at that phase; not determined where this grid's top survived and lies below that."), "",
+         "| case | controller | target | measured | verdict |", "|---|---|---|---|---|"]
+    best = _best_push_margins(baseline)
+    for lab, c in cases:
+        recs = store.of_case(lab, c)
+        sv = survival(recs, SIGMA_TARGET)
+        if sv.n:
+            verdict = "met" if sv.ci[0] >= SURVIVAL_TARGET else ("missed" if sv.ci[1] < SURVIVAL_TARGET else "not determined")
+            L.append(f"| {lab} | {NAMES.get(c, c)} | sigma {1e3 * SIGMA_TARGET:.0f} mm: >= {SURVIVAL_TARGET:.0%} walk | "
+                     f"{sv.k}/{sv.n} (95 % CI {sv.ci[0]:.2f}-{sv.ci[1]:.2f}) | {verdict} |")
+        for kind in ("step_down", "step_up"):
+            rows = [r for r in recs if r["kind"] == kind and abs(r["magnitude"] - STEP_TARGET) < 1e-9]
+            if rows:
+                ok = all(r["survived"] for r in rows)
+                L.append(f"| {lab} | {NAMES.get(c, c)} | {1e3 * STEP_TARGET:.0f} mm {kind.replace('_', ' ')} walked | "
+                         f"{'walked' if ok else 'fell (' + rows[0]['fall_mode'] + ')'} | {'met' if ok else 'missed'} |")
+        for (kind, ph), target in sorted(best.items()):
+            m = margins(recs, kind, ph)
+            if not m.trials:
+                continue
+            need = PUSH_FACTOR * target
+            verdict = "met" if m.contiguous >= need else ("not determined" if m.first_fall is None and m.top < need else "missed")
+            L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} at {ph:g}: >= {need:g} N s "
+                     f"({PUSH_FACTOR:g} x {target:g}) | {m.text()} | {verdict} |")
+    return L
+
+
+def _best_push_margins(baseline: TrialStore) -> dict:
+    """(kind, phase) -> the largest contiguous push margin [N s] of the baseline's controllers."""
+    best: dict = {}
+    for lab, c in baseline.cases():
+        recs = baseline.of_case(lab, c)
+        for kind in ("push_forward", "push_backward"):
+            for ph in {r["phase"] for r in recs if r["kind"] == kind}:
+                m = margins(recs, kind, ph)
+                best[(kind, ph)] = max(best.get((kind, ph), 0.0), m.contiguous)
+    return best
+
+
+def _grid_words(plan: SweepPlan, reduced: bool, grid: str | None) -> str:
+    """The grid run in words, with the plan's model errors (or that none were walked)."""
+    if grid == "qp":
+        name = ("the QP run's grid `QP_PLAN` of `ernie_rws/simulate/robustness.py` (points of the issue's full grids, so "
+                "that the baseline's trials answer for the same points), every case under the whole-body QP controller "
+                "(`--controller qp`, `ernie_rws/simulate/qp.py`, its default `QPGains`)")
+    elif reduced:
+        name = ("the **reduced** grid `REDUCED_PLAN` of `ernie_rws/simulate/robustness.py`, not the issue's "
+                "full grids (which are `SweepPlan()`'s defaults and the CLI's without `--reduced`)")
+    else:
+        name = "the issue's full grids (`SweepPlan()`)"
+    errors = ("model errors: none walked" if not set(MODEL_ERRORS) & set(plan.kinds) else
+              f"model errors torso mass {', '.join(f'{x:+.0%}' for x in plan.torso_mass)}, CoM offsets "
+              f"{', '.join(f'{1e3 * x:+.0f} mm' for x in plan.com_offsets)}, mu {', '.join(f'{x:g}' for x in plan.friction)}, "
+              f"rate noise {', '.join(f'{x:g}' for x in plan.rate_noise)} rad/s, delays {', '.join(f'{1e3 * x:g}' for x in plan.delays)} ms "
+              f"(each for the whole walk, {plan.settle + plan.survive} half steps from the plan's touchdown state)")
+    return (f"Grid run: {name}: steps {_steps(plan.step_heights)}, survive {plan.survive} half steps; pushes "
+            f"{', '.join(f'{p:g}' for p in plan.push_impulses)} N s at phases {', '.join(f'{p:g}' for p in plan.push_phases)}; "
+            f"rough terrain sigma {', '.join(_mm(s) for s in plan.rough_sigmas)} mm, {plan.rough_half_steps} half steps per "
+            f"trial; {errors}. A grid point missing below was not walked (the run's time limit).")
+
+
+def _intro(store: TrialStore, cases, plan: SweepPlan | None, reduced: bool, grid: str | None = None) -> list[str]:
     L = ["## Does the wheel make walking more robust?", ""]
     L += [("Every trial of a grid, not a bisection: each row below counts trials that were all walked, each with its "
            "outcome and failure mode stored in `trials.jsonl` (resumable). A trial starts from the case's settled walk "
@@ -146,17 +249,7 @@ def _intro(store: TrialStore, cases, plan: SweepPlan | None, reduced: bool) -> l
     trials_run = sum(len(store.of_case(*c)) for c in cases)
     L += [f"Cases: {', '.join(f'{lab} ({NAMES.get(c, c)})' for lab, c in cases)}; {trials_run} trials in the store."]
     if plan is not None:
-        L += ["", ("Grid run: " + ("the **reduced** grid `REDUCED_PLAN` of `ernie_rws/simulate/robustness.py`, not the issue's "
-                                   "full grids (which are `SweepPlan()`'s defaults and the CLI's without `--reduced`)"
-                                   if reduced else "the issue's full grids (`SweepPlan()`)") + ": "
-                  f"steps {_steps(plan.step_heights)}, survive {plan.survive} half steps; pushes {', '.join(f'{p:g}' for p in plan.push_impulses)} N s at "
-                  f"phases {', '.join(f'{p:g}' for p in plan.push_phases)}; rough terrain sigma "
-                  f"{', '.join(_mm(s) for s in plan.rough_sigmas)} mm, {plan.rough_half_steps} half steps per trial; model errors "
-                  f"torso mass {', '.join(f'{x:+.0%}' for x in plan.torso_mass)}, CoM offsets "
-                  f"{', '.join(f'{1e3 * x:+.0f} mm' for x in plan.com_offsets)}, mu {', '.join(f'{x:g}' for x in plan.friction)}, "
-                  f"rate noise {', '.join(f'{x:g}' for x in plan.rate_noise)} rad/s, delays {', '.join(f'{1e3 * x:g}' for x in plan.delays)} ms "
-                  f"(each for the whole walk, {plan.settle + plan.survive} half steps from the plan's touchdown state). "
-                  "A grid point missing below was not walked (the run's time limit).")]
+        L += ["", _grid_words(plan, reduced, grid)]
     return L
 
 
