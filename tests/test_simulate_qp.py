@@ -106,6 +106,17 @@ def test_qp_walks_the_hybrid_gait_undisturbed(gait):
     assert np.all(lam[:, 1] >= g.normal_min - 1e-3) and np.all(np.abs(lam[:, 0]) <= g.mu * lam[:, 1] + 1e-3)
 
 
+def test_a_restarted_walk_repeats_itself_exactly(gait):
+    """A walk restarted from the plan gives the same torques to the last bit: the QP's warm starts do not carry over
+    from one walk (or robustness trial) to the next."""
+    walker = Walker(gait, controller="qp")
+    runs = []
+    for _ in range(2):
+        walker.reset_to_plan()
+        runs.append(np.array(walker.run(2).u))
+    assert runs[0].shape == runs[1].shape and np.array_equal(runs[0], runs[1])
+
+
 def test_qp_bad_input_names_the_field():
     """A QP weight out of range and an unknown controller are refused with the field, its value and what is allowed."""
     with pytest.raises(ConfigError, match="QPGains.mu"):
