@@ -14,29 +14,41 @@ force (x, z) [N] on the robot, the motor torques [N m] (nu);
   acceleration J a + Jdot v = -k_f J v (pinned; ``foot_damping`` k_f stops a foot that still moves after the
   soft impact);
 - inequalities: the friction pyramid |lam_x| <= mu lam_z with the controller's ``mu`` (below the plant's 0.9:
-  a margin for the model's errors), lam_z >= ``normal_min`` (the foot stays loaded), |u| <= the torque limits;
+  a margin for the model's errors), lam_z >= ``normal_min`` (the foot stays loaded; ``normal_min_landing`` for
+  ``landing_window`` after a touchdown, where the soft contact's rebound otherwise unloaded the landing foot and it
+  slid on 10 mm steps down), |u| <= the torque limits, and a knee-stop barrier (each knee's acceleration keeps it
+  above ``knee_floor`` over ``knee_horizon``);
 - cost: the virtual constraints' output accelerations of :class:`.controller.WalkingController` (the plan as a
   function of its phase theta = x_h - x_stance foot: the four limb joints, i.e. the hip and torso posture and
   the swing foot's path in joint space, shifted for the sensed ground), ydd = -kp y - kd yd, with weight
   ``w_output``; for the wheel robot the wheel's acceleration task of its wheel mode with weight ``w_wheel``
   (in the ``"balance"`` mode the one that takes up the body's angular-momentum error about the stance foot,
-  :meth:`.controller.WalkingController._wheel_acceleration`); the torques' distance from the plan's at the same
-  phase (``w_torque``: the plan's torques are the energy-optimal ones, so the QP only departs from them where a
-  task needs it); tiny regularisations of a and lam (a strictly convex problem).
+  :meth:`.controller.WalkingController._wheel_acceleration`); the torques' distance from that law's computed
+  torque u_ct on the pinned model (``w_computed``, the dominant term); the torques' distance from the plan's at the
+  same phase (``w_torque``); tiny regularisations of a and lam (a strictly convex problem).
+
+Where no constraint binds, the optimum is u_ct: the QP is the computed-torque law, and spends nothing on its own.
+Why the computed torque's distance dominates rather than the output tasks alone: where only a torque limit binds
+(the stance knee's push-off at its limit), least squares on the output accelerations moved the other joints'
+torques to make up for it (the stance hip to its limit in the last 3 % of the stance) and the point mass spent
+about a fifth more energy per half step in 10 half steps; the torque-space distance keeps the others where the law
+puts them, as the hzd law's clip does, and leaves the output tasks to resolve ties.
 
 The touchdown switch is the walker's (the swing foot's sensed contact ends the half step, the legs swap roles).
 For ``landing_window`` after it, while the plant has the landing foot in the air (the soft contact's rebound)
 the contact rows become lam = 0 and a landing task drives the foot back to its touchdown point (weight
 ``w_landing``). Where the constraints cannot all be met (the robot is falling: no torque within the limits keeps
 the pinned foot's force in the cone), the foot's acceleration moves from the equalities into the cost with
-weight ``w_contact`` and the QP is solved again, so a torque is always returned.
+weight ``w_contact`` and the QP is solved again (``relaxed_updates`` counts these); if that does not solve either,
+the computed torque, clipped (``fallback_updates``), so a torque is always returned.
 
-Why proxsuite (ProxQP, dense backend) and not TSID: both install from PyPI here (``uv pip install proxsuite``,
-``uv pip install tsid``; proxsuite is a 1.4 MB wheel with numpy as its only dependency). TSID would bring its
-own Pinocchio build and its own task and contact formulations (a 6-D or 3-D contact of a floating base) that
-would have to be adapted to the planar composite root and the point foot of this model; the QP here is 13-14
-variables, which the existing Pinocchio calls of the controller fill directly, and ProxQP's dense solver
-re-solves it warm-started in tens of microseconds (``benchmarks/qp_controller.py``).
+Why proxsuite (ProxQP, dense backend) and not TSID: both resolve from PyPI on this machine (``uv pip install
+proxsuite``: one wheel, numpy its only dependency; ``uv pip install --dry-run tsid``: tsid with libtsid and
+eiquadprog on the installed Pinocchio). TSID brings its own task, contact and solver layers, formulated for a
+floating base with 6-D or 3-D contacts; this model's root is a planar composite joint and its foot a point with a
+2-D force, and the reference and wheel laws already live in :mod:`.controller`. The QP here has 13-14 variables,
+which the controller's own Pinocchio calls fill directly, and ProxQP re-solves it warm-started well inside the
+control period (measured by ``benchmarks/qp_controller.py``).
 """
 
 from __future__ import annotations
