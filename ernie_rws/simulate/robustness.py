@@ -361,7 +361,7 @@ def run_sweep(gaits: dict[str, GaitResult], plan: SweepPlan, store: TrialStore |
     t_start = time.time()
     if workers <= 1:
         for k, (case, trial) in enumerate(todo):
-            if time_limit is not None and time.time() - t_start > time_limit:
+            if time_limit is not None and time.time() - t_start >= time_limit:  # 0: walk nothing, only report
                 progress(f"time limit reached after {k} trials")
                 break
             out = run_trial(case, trial)
