@@ -22,7 +22,7 @@ import numpy as np
 
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.measure import simulate_gait
-from ernie_rws.simulate.model import SimOptions
+from ernie_rws.simulate.plant import SimOptions
 from ernie_rws.verify.integrate import plan_inconsistency
 
 AFTER_TOUCHDOWN = 0.02  # [s]

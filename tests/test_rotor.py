@@ -16,7 +16,7 @@ from ernie_rws.errors import ConfigError, RobotDescriptionError
 from ernie_rws.model import model_of
 from ernie_rws.robot import load_description, robot_description, with_motors
 from ernie_rws.simulate.measure import simulate_gait
-from ernie_rws.simulate.model import build_mujoco
+from ernie_rws.simulate.plant import build_mujoco
 from ernie_rws.solve import refine_gait, solve_gait
 from ernie_rws.studies.design.parametric import finite_difference, parametric_sensitivities, wheel_resistive_energy
 from ernie_rws.verify.integrate import plan_inconsistency
