@@ -4,8 +4,8 @@ For the four 10 kg cases (point mass; wheel with eta_neg 0, 0.5, 1) at the optim
 the contact-implicit optimum on N = 60 waypoints (the paper's grid), then refine_gait on N_h
 Hermite-Simpson intervals, each grid seeded from the previous one. Per gait it prints c_et, the forward
 integration of its torques (ernie_rws.verify.integrate: the largest local error over the intervals, the same
-without the first two and the last, the end-of-phase gap of one whole-phase integration) and the
-half step's error amplification (--amplification).
+without the first two and the last), the stance foot's pin (drift, speed), the energy lost at touchdown and the
+motors' positive work as the dynamics do it and as the trapezoid rule books it (ernie_rws.verify.touchdown).
 
     python benchmarks/hybrid_accuracy.py [--grids 10 20 40 80] [--cases point-mass wheel-1] [--store DIR]
 """
@@ -22,7 +22,7 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.result import cached_gait
 from ernie_rws.solve import refine_gait, solve_gait
 from ernie_rws.studies.reporting.markdown import markdown_table
-from ernie_rws.verify.integrate import integrate_gait, stance_pin
+from ernie_rws.verify import booked_work, integrate_gait, stance_pin, touchdown_energy
 
 CASES = {
     "point-mass": dict(robot="point-mass", added_mass=10.0),
@@ -42,6 +42,10 @@ def row(label, g, check, seconds) -> dict:
     r["interval_q_error_max"] = float(check.interval_q_errors.max())
     pinned = stance_pin(g)
     r["stance drift"], r["foot speed"] = float(pinned["drift"].max()), float(pinned["speed"].max())
+    touchdown, work = touchdown_energy(g), booked_work(g)
+    r["touchdown lost J"], r["touchdown motor work J"] = touchdown["lost"], touchdown["motor_work"]
+    r["positive work J"] = work["dynamics_positive"]
+    r["trapezoid books J"] = work.get("trapezoid_positive", float("nan"))
     return r
 
 
@@ -73,7 +77,8 @@ def main(argv=None) -> int:
                 if g.is_optimal():
                     src = g
     cols = ["gait", "converged", "iterations", "c_et", "v*", "d_s/l", "interval_v_error_max", "interval_q_error_max",
-            "interior v error", "interior q error", "stance drift", "foot speed", "v_error", "solve s"]
+            "interior v error", "interior q error", "stance drift", "foot speed", "touchdown lost J", "touchdown motor work J",
+            "positive work J", "trapezoid books J", "solve s"]
     print(markdown_table(cols, [[f"{r[c]:.3g}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))
     return 0
 

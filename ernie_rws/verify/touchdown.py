@@ -1,0 +1,71 @@
+"""Where a gait's energy goes at touchdown, and the work each rate rule books against the work the dynamics do.
+
+Both from numeric Pinocchio and the gait's own arrays (no code of the NLP):
+
+- :func:`touchdown_energy`: the kinetic energy before and after the touchdown. A hybrid gait's touchdown is a
+  rigid, perfectly plastic impact (v- at its last point, v+ in ``impact["v_plus"]``), so the energy lost there is
+  1/2 (v- - v+)' M (v- - v+) >= 0. A contact-implicit gait's touchdown is its last backward-Euler interval
+  (waypoints N - 1 to N), in which the motors act: the kinetic energy before and after it, the motors' work over it
+  as the dynamics do it (u_N B' v_N h, since q_N - q_{N-1} = h v_N) and as the trapezoid rule books it, and what
+  the contact forces took (the mechanical energy's drop, kinetic and potential, plus the motors' work).
+- :func:`booked_work`: the motors' positive and net mechanical work over the half step under each rate rule and
+  as the dynamics do it [J] (for a hybrid gait, Simpson's rule along its polynomials; there is no rate rule).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..model import build_model
+from ..result import GaitResult
+from ..robot import load_description
+from ..transcription.hybrid import simpson_weights
+
+
+def _mass(robot, q) -> np.ndarray:
+    M = pin.crba(robot.model, robot.model.createData(), robot.to_pinocchio_q(q))
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def _kinetic(M: np.ndarray, v: np.ndarray) -> float:
+    return float(0.5 * v @ M @ v)
+
+
+def _potential(robot, q) -> float:
+    return float(pin.computePotentialEnergy(robot.model, robot.model.createData(), robot.to_pinocchio_q(q)))
+
+
+def touchdown_energy(result: GaitResult) -> dict[str, float]:
+    """Kinetic energy [J] before and after the touchdown and what became of the difference (see the module)."""
+    robot = build_model(load_description(result.urdf))
+    if result.impact is not None:
+        M = _mass(robot, result.q[-1])
+        v_minus, v_plus = result.v[-1], np.asarray(result.impact["v_plus"])
+        dv = v_minus - v_plus
+        return {"before": _kinetic(M, v_minus), "after": _kinetic(M, v_plus), "lost": _kinetic(M, dv),
+                "motor_work": 0.0, "motor_work_booked": 0.0}
+    q0, q1, v0, v1 = result.q[-2], result.q[-1], result.v[-2], result.v[-1]
+    before, after = _kinetic(_mass(robot, q0), v0), _kinetic(_mass(robot, q1), v1)
+    work = float(result.h * result.u[-1] @ (robot.B.T @ v1))
+    booked = float(result.h * result.u[-1] @ (robot.B.T @ (v0 + v1) / 2.0))
+    drop = before + _potential(robot, q0) - after - _potential(robot, q1)
+    return {"before": before, "after": after, "lost": drop + work, "motor_work": work, "motor_work_booked": booked}
+
+
+def booked_work(result: GaitResult) -> dict[str, float]:
+    """The motors' mechanical work over the half step [J]: positive and net, as the dynamics do it and, for a
+    contact-implicit gait, as the trapezoid rule books it."""
+    robot = build_model(load_description(result.urdf))
+    if result.impact is not None:
+        power = result.u * (result.v @ robot.B)  # (points, nu) [W]
+        weights = result.h / 6.0 * simpson_weights(result.config.N, result.config.mesh_grading)
+        return {"dynamics_positive": float(weights @ np.maximum(power, 0.0).sum(axis=1)),
+                "dynamics_net": float(weights @ power.sum(axis=1))}
+    u, v, h = result.u[1:], result.v, result.h
+    rates = {"dynamics": v[1:] @ robot.B, "trapezoid": (v[:-1] + v[1:]) / 2.0 @ robot.B}
+    out = {}
+    for name, w in rates.items():
+        out[f"{name}_positive"] = float(h * np.maximum(u * w, 0.0).sum())
+        out[f"{name}_net"] = float(h * (u * w).sum())
+    return out
