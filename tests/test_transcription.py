@@ -34,14 +34,14 @@ def test_every_constraint_group_is_present(robot):
 
 
 def test_group_sizes_match_the_formulation():
-    """N-1 backward-Euler steps; cone, height and complementarity at every waypoint; periodicity without x_h and wheel angle."""
+    """N-1 backward-Euler steps; cone, height and complementarity at waypoints 2..N (waypoint 1 repeats N); periodicity without x_h and wheel angle."""
     cfg, robot, tr = _build(robot="wheel")
     N, nv, nu = cfg.N, robot.nv, robot.nu
     size = {g.name: g.stop - g.start for g in tr.groups}
     assert size["dynamics_position"] == size["dynamics_momentum"] == (N - 1) * nv
-    assert size["friction_cone"] == 4 * N and size["min_normal_force"] == N
-    assert size["complementarity_height"] == 2 * N and size["complementarity_knee"] == 2 * N
-    assert size["complementarity_slip"] == 2 * 2 * 2 * N  # two feet, two components, two sides
+    assert size["friction_cone"] == 4 * (N - 1) and size["min_normal_force"] == N - 1  # waypoint 1 repeats N
+    assert size["complementarity_height"] == 2 * (N - 1) and size["complementarity_knee"] == 2 * (N - 1)
+    assert size["complementarity_slip"] == 2 * 2 * 2 * (N - 1)  # two feet, two components, two sides
     assert size["periodicity"] == (nv - 2) + nv + nu + len(CONTACT_NAMES)
     # the exact split: one slack constraint per limb motor (eta_neg 0 < eta_pos) and interval; the
     # wheel at eta_neg = eta_pos = 1 needs none

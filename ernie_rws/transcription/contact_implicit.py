@@ -15,6 +15,15 @@ order of the constraint vector.
 
 Leg 1 (the stance leg of the half step) is the left leg. Waypoint 1 is just after the transfer of
 support; waypoint N equals waypoint 1 with the legs swapped (periodicity).
+
+Waypoint 1's own rows are not stated (issue 41): under the periodicity (q_N = P q_1, v_N = P v_1 but x_h
+and the wheel angle, u_1 = P u_N, lam_1 = P lam_N) its friction cone, normal force, foot heights, swing
+clearance (c(0) = c(1) = 0), complementarity products (eq. (10)'s slip, whose predecessor is waypoint N-1
+through the leg swap, included) and limb angles repeat waypoint N's with the legs swapped. Stated twice
+they make the active constraints' Jacobian rank deficient (LICQ fails; IPOPT regularizes): measured by the
+developers at N = 60, 140 instead of 182 iterations for the wheel. ``build_transcription(...,
+duplicates=True)`` builds the full form with them (the tests show that the optimum without them
+satisfies every row of it).
 """
 
 from __future__ import annotations
@@ -338,10 +347,11 @@ class _Grid:
     h: ca.MX
     eps: ca.MX
     target: ca.MX
-    P: dict  # waypoint outputs, (n, N) each
+    P: dict  # waypoint outputs of waypoints first + 1..N, (n, N - first) each
     Iv: dict  # interval outputs, (n, N - 1) each
-    slip: ca.MX  # (4, N)
+    slip: ca.MX  # (4, N - first)
     d_s: ca.MX
+    first: int  # 0-based index of the first waypoint whose per-waypoint rows are stated (1: waypoint 1's dropped)
 
 
 def _dynamics(g: _Grid):
@@ -352,8 +362,8 @@ def _dynamics(g: _Grid):
 def _contact(g: _Grid):
     """(6) friction cone, (7) minimum normal force, (8) foot heights, (11) swing clearance."""
     cfg, N = g.config, g.config.N
-    s = np.linspace(0.0, 1.0, N)
-    c = C.clearance(s, cfg.clearance_max, cfg.clearance_scale) if cfg.clearance else np.zeros(N)
+    s = np.linspace(0.0, 1.0, N)[g.first :]
+    c = C.clearance(s, cfg.clearance_max, cfg.clearance_scale) if cfg.clearance else np.zeros(s.size)
     return [("friction_cone", g.P["cone"], 0.0, np.inf), ("min_normal_force", g.P["normal"], cfg.lambda_min, np.inf),
             ("foot_height", g.P["feet"][1, :], 0.0, np.inf), ("swing_clearance", g.P["feet"][3, :], c, np.inf)]
 
@@ -427,23 +437,27 @@ def _bounds(config: ProblemConfig, robot: ErnieModel, L: Layout) -> tuple[np.nda
             np.concatenate([ub.ravel(), [config.h_max / H_SCALE]]))
 
 
-def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> ContactImplicitTranscription:
-    """Build the NLP of ``config`` (eqs. 3-14 of the paper as pinned down in PROBLEM.md)."""
+def build_transcription(config: ProblemConfig, robot: ErnieModel, dyn: Dynamics,
+                        duplicates: bool = False) -> ContactImplicitTranscription:
+    """Build the NLP of ``config`` (eqs. 3-14 of the paper as pinned down in PROBLEM.md); ``duplicates``:
+    with waypoint 1's per-waypoint rows, which repeat waypoint N's (the module's docstring; not the default)."""
     N = config.N
+    first = 0 if duplicates else 1
     L = layout_of(config, robot)
     X = ca.MX.sym("x", N * L.block + 1)
     p = ca.MX.sym("p", len(PARAMETERS))
     W = ca.reshape(X[:-1], L.block, N)
     h = H_SCALE * X[-1]
     asm = Assembly(X, p, DERIVATIVE_OPTIONS)  # the maps, and the chain rule through them for the NLP's derivatives
-    P = asm.map(waypoint_function(config, robot, dyn, L), N, w=W, mu=p[PARAMETERS.index("mu")])
+    P = asm.map(waypoint_function(config, robot, dyn, L), N - first, w=W[:, first:], mu=p[PARAMETERS.index("mu")])
     Iv = asm.map(interval_function(config, robot, dyn, L), N - 1, w_prev=W[:, :-1], w=W[:, 1:], h=h, delta=p[2], c=p[3:])
     ix = robot.index("x_h")
     d_s = W[ix, -1] - W[ix, 0]
     # predecessor of waypoint 1: waypoint N-1 through the leg swap, shifted back by d_s (its feet swap)
     q_before = ca.DM(robot.swap_legs()) @ W[L.q, N - 2] - d_s * ca.DM(np.eye(L.nv)[:, ix])
-    slip = asm.map(slip_of_blocks(dyn, L), N, q_prev=ca.horzcat(q_before, W[L.q, :-1]), w=W, h=h)["slip"]
-    grid = _Grid(config, robot, L, W, h, p[0], p[1], P, Iv, slip, d_s)
+    q_prev = ca.horzcat(q_before, W[L.q, :-1])[:, first:]
+    slip = asm.map(slip_of_blocks(dyn, L), N - first, q_prev=q_prev, w=W[:, first:], h=h)["slip"]
+    grid = _Grid(config, robot, L, W, h, p[0], p[1], P, Iv, slip, d_s, first)
 
     parts = [part for builder in GROUPS for part in builder(grid)]
     g, groups, lbg, ubg = stack_groups(parts)
