@@ -41,6 +41,7 @@ from .cache import structure_key, transcription_and_library
 
 FIRST_BAND = 15.0  # [W] eta-blend half-width delta of the first stage of a cold start (energy="blend" only)
 DUAL_STARTS = (Start.DUAL, Start.DUAL_FEASIBLE)  # the plans of a start from an optimum with its IPOPT multipliers
+WITH_DUALS = {Start.NEIGHBOUR: Start.DUAL, Start.FEASIBLE: Start.DUAL_FEASIBLE}  # a seed's start, given its multipliers
 SUCCESS = ("Solve_Succeeded",)
 RESUMABLE = ("Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")  # stalled close to a solution
 # [s] IPOPT's max_cpu_time for each stage unless config.ipopt sets its own limit. A normal stage takes
@@ -63,6 +64,15 @@ WARM = {  # later homotopy stages: primal and dual warm start, small barrier par
     "perturb_dec_fact": 0.1,  # inertia correction: try a 10x smaller regularization first (fewer iterations)
 }
 REFINE = {**ADAPTIVE, "bound_push": 1e-6, "bound_frac": 1e-6}  # a primal start close to the optimum
+# a primal-dual start from a hybrid neighbour (issue 41). Measured (N_h = 10, point mass and wheel, from the v* 0.18
+# optimum to 0.20, 0.16 and 0.19; cold: the REFINE stage from the same point, 49-52 iterations): pushes of 1e-5
+# took 36, 25, 36 (point mass) and 28, 18, 22 (wheel) iterations to the cold solves' optima (within 5e-12);
+# WARM's 1e-9 took 96 and 63 (point mass: the steps cut by the fraction to the boundary); 1e-3 or a multiplier push
+# of 1e-6 fewer, but the point mass at 0.16 then ended on another optimum (3.7e-5 dearer); the monotone barrier
+# ended 3e-9 off the cold optima (and once, 1e-3 / 1e-4, on another)
+REFINE_WARM = {**ADAPTIVE, "warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-5,
+               "warm_start_bound_frac": 1e-5, "warm_start_slack_bound_push": 1e-5, "warm_start_slack_bound_frac": 1e-5,
+               "warm_start_mult_bound_push": 1e-5}
 STAGE_OPTIONS = {
     StageKind.COLD: {**ADAPTIVE},
     StageKind.WARM: WARM,
@@ -76,6 +86,8 @@ STAGE_OPTIONS = {
     # a start at a feasible point of known cost (a bound of an ordering): a small barrier, so that the solve
     # does not leave it for the interior first (as the contact-implicit ordering pass's feasible starts)
     StageKind.REFINE_FEASIBLE: {**REFINE, "mu_init": 1e-6, "bound_push": 1e-9, "bound_frac": 1e-9},
+    # a problem without relaxation from a neighbouring optimum with its multipliers (the hybrid chain's step)
+    StageKind.REFINE_WARM: REFINE_WARM,
 }
 
 
@@ -180,15 +192,16 @@ class GaitSolver:
         tr = self.numeric
         guess = tr.seed(seed, cfg)
         x0 = np.clip(tr.pack_seed(guess), tr.lbx, tr.ubx)
-        duals = guess.duals if guess.start in (Start.NEIGHBOUR, Start.FEASIBLE) and self._fits(guess.duals) else None
-        start = Start(guess.start) if duals is None else Start.DUAL if guess.start == Start.NEIGHBOUR else Start.DUAL_FEASIBLE
+        # a neighbour's multipliers are taken where the transcription has a plan for that start
+        dual_start = WITH_DUALS.get(Start(guess.start))
+        duals = guess.duals if dual_start in tr.HOMOTOPY and self._fits(guess.duals) else None
+        start = Start(guess.start) if duals is None else dual_start
         if start not in tr.HOMOTOPY:
             raise ConfigError("seed.start", start.value, f"one of {[s.value for s in tr.HOMOTOPY]} for the {tr.KIND.value} transcription")
         t0 = time.perf_counter()
         records: list[Stage] = []
         x, status, done, plan, duals = self._run(cfg, start, stages, x0, duals, records, progress)
-        if (tr.PRIMAL_FALLBACK and start in (*DUAL_STARTS, Start.FEASIBLE) and not (status in SUCCESS and done == len(plan))
-                and stages is None):
+        if start in tr.PRIMAL_FALLBACK and not (status in SUCCESS and done == len(plan)) and stages is None:
             # the neighbour's duals did not carry over (another active set), or the final stage failed
             # from the feasible point: the primal neighbour plan
             x, status, done, plan, duals = self._run(cfg, Start.NEIGHBOUR, None, x0, None, records, progress)
@@ -222,7 +235,9 @@ class GaitSolver:
         converged = duals is not None  # whether (x, lam_x, lam_g) is a converged point to continue from
         while queue:
             eps, delta = queue.pop(0)
-            kind = first if not converged and done == 0 else StageKind.FINAL if not queue else StageKind.WARM
+            # the declared first stage: of a primal start, and of a start with multipliers whose plan is that stage alone
+            declared = done == 0 and (not converged or (not queue and start in DUAL_STARTS))
+            kind = first if declared else StageKind.FINAL if not queue else StageKind.WARM
             rec, x_new, lam_x_new, lam_g_new = self._stage(kind, cfg, x, lam_x, lam_g, eps, delta)
             records.append(rec)
             status = rec.status
@@ -273,7 +288,7 @@ class GaitSolver:
         tr = self.numeric
         p = tr.parameters(eps, cfg, delta)
         args = {"x0": x, "lbx": tr.lbx, "ubx": tr.ubx, "lbg": tr.lbg, "ubg": tr.ubg, "p": p}
-        if kind in (StageKind.WARM, StageKind.FINAL):
+        if STAGE_OPTIONS[kind].get("warm_start_init_point") == "yes":  # the primal-dual kinds
             args.update(lam_x0=lam_x, lam_g0=lam_g)
         self.adopt_library()
         solver = self.nlpsol(kind)

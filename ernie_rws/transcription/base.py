@@ -7,7 +7,8 @@ A transcription is a subclass of :class:`NLP` registered under its :class:`~erni
 (:mod:`ernie_rws.solve`) asks of it: ``build`` (the NLP of a configuration), ``seed`` (an initial guess
 from nothing, a gait or a :class:`~ernie_rws.transcription.seeds.Seed`), ``pack_seed`` / ``unpack`` (one
 seed object to and from the decision vector), ``gait_fields`` (the result's trajectories and energy),
-and, as class attributes, its homotopy (``HOMOTOPY``, ``FIRST_STAGE``, ``MAX_RETRIES``, ``PRIMAL_FALLBACK``).
+and, as class attributes, its homotopy (``HOMOTOPY``, ``FIRST_STAGE``, ``MAX_RETRIES``, ``PRIMAL_FALLBACK``);
+a start from a neighbour's multipliers is taken where ``HOMOTOPY`` has a plan for it (``Start.DUAL``).
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ class StageKind(str, Enum):
     FEASIBLE = "feasible"  # the first stage from a point feasible as it is
     REFINE = "refine"  # the one stage of a problem without relaxation, from a nearby gait
     REFINE_FEASIBLE = "refine-feasible"  # the same from a feasible point of known cost (a small barrier)
+    REFINE_WARM = "refine-warm"  # the same from a neighbouring optimum with its multipliers (primal-dual warm start)
 
 
 @dataclass
@@ -102,9 +104,12 @@ class NLP:
     # -- what a transcription declares --------------------------------------------------------
     KIND: ClassVar[TranscriptionKind]
     HOMOTOPY: ClassVar[dict]  # Start -> eps of the homotopy stages before the final one
-    FIRST_STAGE: ClassVar[dict]  # Start -> the StageKind of the first stage
+    # Start -> the StageKind of the first stage. A start with multipliers (Start.DUAL, Start.DUAL_FEASIBLE; taken
+    # where HOMOTOPY has a plan for it) uses it when its plan is that one stage; its longer plans run WARM stages,
+    # then the FINAL one
+    FIRST_STAGE: ClassVar[dict]
     MAX_RETRIES: ClassVar[int] = 0  # per solve: a stalled stage resumed, a failed one repeated
-    PRIMAL_FALLBACK: ClassVar[bool] = False  # a failed start from a neighbour's duals (or a feasible point) re-run primal
+    PRIMAL_FALLBACK: ClassVar[tuple] = ()  # the starts whose failed plan is re-run as the primal neighbour plan
     BUILT_IN_SEED: ClassVar[bool] = False  # whether ``seed(None, ...)`` constructs a guess
     EAGER_STAGES: ClassVar[tuple] = ()  # the StageKinds whose IPOPT instances are built with the solver
 

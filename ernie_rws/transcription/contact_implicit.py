@@ -140,7 +140,7 @@ class ContactImplicitTranscription(NLP):
                                    Start.FEASIBLE: StageKind.FEASIBLE, Start.DUAL: StageKind.FINAL,
                                    Start.DUAL_FEASIBLE: StageKind.FINAL}
     MAX_RETRIES: ClassVar[int] = 2  # resume a stalled stage, or repeat a failed one from the last converged point
-    PRIMAL_FALLBACK: ClassVar[bool] = True
+    PRIMAL_FALLBACK: ClassVar[tuple] = (Start.DUAL, Start.DUAL_FEASIBLE, Start.FEASIBLE)
     BUILT_IN_SEED: ClassVar[bool] = True
     EAGER_STAGES: ClassVar[tuple] = (StageKind.COLD, StageKind.WARM, StageKind.FINAL)  # IPOPT instances built with the solver
 

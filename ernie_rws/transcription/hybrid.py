@@ -38,6 +38,7 @@ resampled onto the collocation points (:meth:`HybridTranscription.seed`): it has
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
@@ -140,10 +141,14 @@ class HybridTranscription(NLP):
     LAYOUT: ClassVar[type] = HybridLayout
     NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ("cost_of_transport", "energy")
     KIND: ClassVar[TranscriptionKind] = TranscriptionKind.HYBRID
-    HOMOTOPY: ClassVar[dict] = {Start.NEIGHBOUR: (), Start.FEASIBLE: ()}  # one stage: nothing to relax
+    # one stage: nothing to relax. From a hybrid neighbour with its multipliers (a chain's step) a primal-dual
+    # warm start (issue 41); a feasible point is started primal whatever it carries
+    HOMOTOPY: ClassVar[dict] = {Start.NEIGHBOUR: (), Start.FEASIBLE: (), Start.DUAL: ()}
     # from a nearby gait a primal start close to it; from a feasible point of known cost (a bound of an
     # ordering) a small barrier, so that the solve does not leave it for the interior first
-    FIRST_STAGE: ClassVar[dict] = {Start.NEIGHBOUR: StageKind.REFINE, Start.FEASIBLE: StageKind.REFINE_FEASIBLE}
+    FIRST_STAGE: ClassVar[dict] = {Start.NEIGHBOUR: StageKind.REFINE, Start.FEASIBLE: StageKind.REFINE_FEASIBLE,
+                                   Start.DUAL: StageKind.REFINE_WARM}
+    PRIMAL_FALLBACK: ClassVar[tuple] = (Start.DUAL,)  # a warm start that fails is re-run cold from the same point
 
     @property
     def points(self) -> int:
@@ -181,7 +186,10 @@ class HybridTranscription(NLP):
         if source is None:
             raise ConfigError("seed", None, "a gait to start from (a GaitResult or a Seed): the hybrid transcription has "
                               "no built-in seed; refine a contact-implicit optimum (ernie_rws.solve.refine_gait)")
-        return hybrid_seed(source, config, self.robot)
+        seed = hybrid_seed(source, config, self.robot)
+        # a hybrid neighbour's multipliers where it is this problem's structure (the solver checks the sizes)
+        same_grid = source.impact is not None and source.config.N == config.N and source.config.mesh_grading == config.mesh_grading
+        return dataclasses.replace(seed, duals=source.duals) if same_grid else seed
 
     def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None) -> np.ndarray:
         """Physical trajectories at the points (time along axis 0) to the decision vector; the split's
