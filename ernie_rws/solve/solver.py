@@ -235,9 +235,7 @@ class GaitSolver:
         converged = duals is not None  # whether (x, lam_x, lam_g) is a converged point to continue from
         while queue:
             eps, delta = queue.pop(0)
-            # the declared first stage: of a primal start, and of a start with multipliers whose plan is that stage alone
-            declared = done == 0 and (not converged or (not queue and start in DUAL_STARTS))
-            kind = first if declared else StageKind.FINAL if not queue else StageKind.WARM
+            kind = first if self._declared(done, converged, queue, start) else StageKind.FINAL if not queue else StageKind.WARM
             rec, x_new, lam_x_new, lam_g_new = self._stage(kind, cfg, x, lam_x, lam_g, eps, delta)
             records.append(rec)
             status = rec.status
@@ -279,6 +277,12 @@ class GaitSolver:
                 x = x_new
             break
         return x, status, done, plan, (lam_x, lam_g)
+
+    @staticmethod
+    def _declared(done: int, converged: bool, queue: list, start: Start) -> bool:
+        """Whether the next stage is the plan's declared first (``NLP.FIRST_STAGE``): of a primal start, and of a
+        start with multipliers whose plan is that one stage."""
+        return done == 0 and (not converged or (not queue and start in DUAL_STARTS))
 
     def _stage(self, kind: StageKind, cfg: ProblemConfig, x, lam_x, lam_g, eps: float, delta: float):
         """One IPOPT solve at (eps, delta) from x (and, for the warm kinds, IPOPT's duals lam_x, lam_g).
