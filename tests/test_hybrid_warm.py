@@ -55,3 +55,17 @@ def test_a_feasible_start_stays_primal(neighbour):
     assert Start.DUAL_FEASIBLE not in HybridTranscription.HOMOTOPY
     again = solve_hybrid(neighbour.config, neighbour, feasible=True)
     assert again.success and again.cost_of_transport == pytest.approx(neighbour.cost_of_transport, rel=0, abs=1e-7)
+
+
+def test_the_warm_seed_is_the_neighbours_path_retimed_to_the_new_speed(neighbour):
+    """From v* 0.18 to 0.20 the seed keeps q, scales h by 0.9: the collocation rows and the fixed speed hold at it
+    (to IPOPT's tolerance at the neighbour), while the neighbour's own point violates the new speed."""
+    cfg = neighbour.config.replace(speed=0.20)
+    tr = build_solver(cfg).numeric
+    p = tr.parameters(0.0, cfg)
+    seed = tr.seed(neighbour, cfg)
+    assert seed.h == pytest.approx(neighbour.duration / cfg.N * 0.18 / 0.20, rel=1e-12)
+    v = tr.violations(tr.pack_seed(seed), p)
+    assert v["collocation"] < 1e-7 and v["speed"] < 1e-9
+    primal = tr.violations(tr.pack_seed(tr.seed(dataclasses.replace(neighbour, duals=None), cfg)), p)
+    assert primal["speed"] > 1e-3

@@ -187,9 +187,14 @@ class HybridTranscription(NLP):
             raise ConfigError("seed", None, "a gait to start from (a GaitResult or a Seed): the hybrid transcription has "
                               "no built-in seed; refine a contact-implicit optimum (ernie_rws.solve.refine_gait)")
         seed = hybrid_seed(source, config, self.robot)
-        # a hybrid neighbour's multipliers where it is this problem's structure (the solver checks the sizes)
+        # a hybrid neighbour's multipliers where it is this problem's structure (the solver checks the sizes), its
+        # motion retimed to this speed (issue 41; measured, N_h = 10, point mass and wheel, v* 0.18 to 0.20, 0.16
+        # and 0.19: 11-24 iterations against 18-36 unretimed, the same optima; retimed without the multipliers
+        # 26-92 against 49-52, so a primal start keeps the neighbour's timing)
         same_grid = source.impact is not None and source.config.N == config.N and source.config.mesh_grading == config.mesh_grading
-        return dataclasses.replace(seed, duals=source.duals) if same_grid else seed
+        if not same_grid or source.duals is None:
+            return seed
+        return dataclasses.replace(retimed(seed, speed_ratio(source.config, config)), duals=source.duals)
 
     def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None) -> np.ndarray:
         """Physical trajectories at the points (time along axis 0) to the decision vector; the split's
@@ -502,6 +507,21 @@ def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) ->
         impulse[1] = max(impulse[1], 0.0)
     return Seed(q, v, u, lam, T / config.N, f"refined:{result.config.transcription}:{result.config.key()}", NEIGHBOUR,
                 a=a, v_plus=v_plus, impulse=impulse)
+
+
+def speed_ratio(source: ProblemConfig, target: ProblemConfig) -> float:
+    """v*_target / v*_source of two fixed-speed problems, else 1."""
+    if source.speed is None or target.speed is None or source.speed <= 0.0:
+        return 1.0
+    return float(target.speed) / float(source.speed)
+
+
+def retimed(seed: Seed, c: float) -> Seed:
+    """``seed``'s path at c times its speed: the same q, v and v+ times c, a times c^2, h over c, the impulse times
+    c (the collocation rows and the speed constraint hold as they held; the dynamics' torques are the seed's)."""
+    if c == 1.0:
+        return seed
+    return dataclasses.replace(seed, v=seed.v * c, a=seed.a * c * c, h=seed.h / c, v_plus=seed.v_plus * c, impulse=seed.impulse * c)
 
 
 def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np.ndarray, h: float) -> tuple[float, np.ndarray]:
