@@ -39,6 +39,7 @@ resampled onto the collocation points (:meth:`HybridTranscription.seed`): it has
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
@@ -155,10 +156,14 @@ class HybridTranscription(NLP):
     LAYOUT: ClassVar[type] = HybridLayout
     NUMERIC_FUNCTIONS: ClassVar[tuple[str, ...]] = ("cost_of_transport", "energy")
     KIND: ClassVar[TranscriptionKind] = TranscriptionKind.HYBRID
-    HOMOTOPY: ClassVar[dict] = {Start.NEIGHBOUR: (), Start.FEASIBLE: ()}  # one stage: nothing to relax
+    # one stage: nothing to relax. From a hybrid neighbour with its multipliers (a chain's step) a primal-dual
+    # warm start (issue 41); a feasible point is started primal whatever it carries
+    HOMOTOPY: ClassVar[dict] = {Start.NEIGHBOUR: (), Start.FEASIBLE: (), Start.DUAL: ()}
     # from a nearby gait a primal start close to it; from a feasible point of known cost (a bound of an
     # ordering) a small barrier, so that the solve does not leave it for the interior first
-    FIRST_STAGE: ClassVar[dict] = {Start.NEIGHBOUR: StageKind.REFINE, Start.FEASIBLE: StageKind.REFINE_FEASIBLE}
+    FIRST_STAGE: ClassVar[dict] = {Start.NEIGHBOUR: StageKind.REFINE, Start.FEASIBLE: StageKind.REFINE_FEASIBLE,
+                                   Start.DUAL: StageKind.REFINE_WARM}
+    PRIMAL_FALLBACK: ClassVar[tuple] = (Start.DUAL,)  # a warm start that fails is re-run cold from the same point
 
     @property
     def points(self) -> int:
@@ -196,7 +201,15 @@ class HybridTranscription(NLP):
         if source is None:
             raise ConfigError("seed", None, "a gait to start from (a GaitResult or a Seed): the hybrid transcription has "
                               "no built-in seed; refine a contact-implicit optimum (ernie_rws.solve.refine_gait)")
-        return hybrid_seed(source, config, self.robot)
+        seed = hybrid_seed(source, config, self.robot)
+        # a hybrid neighbour's multipliers where it is this problem's structure (the solver checks the sizes), its
+        # motion retimed to this speed (issue 41; measured, N_h = 10, point mass and wheel, v* 0.18 to 0.20, 0.16
+        # and 0.19: 11-24 iterations against 18-36 unretimed, the same optima; retimed without the multipliers
+        # 26-92 against 49-52, so a primal start keeps the neighbour's timing)
+        same_grid = source.impact is not None and source.config.N == config.N and source.config.mesh_grading == config.mesh_grading
+        if not same_grid or source.duals is None:
+            return seed
+        return dataclasses.replace(retimed(seed, speed_ratio(source.config, config)), duals=source.duals)
 
     def pack(self, q, v, a, u, lam, h, v_plus, impulse, s=None, pin_slack=None) -> np.ndarray:
         """Physical trajectories at the points (time along axis 0) to the decision vector; the split's
@@ -528,6 +541,21 @@ def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) ->
         pin_slack = result.impact["pin_slack"]
     return Seed(q, v, u, lam, T / config.N, f"refined:{result.config.transcription}:{result.config.key()}", NEIGHBOUR,
                 a=a, v_plus=v_plus, impulse=impulse, pin_slack=pin_slack)
+
+
+def speed_ratio(source: ProblemConfig, target: ProblemConfig) -> float:
+    """v*_target / v*_source of two fixed-speed problems, else 1."""
+    if source.speed is None or target.speed is None or source.speed <= 0.0:
+        return 1.0
+    return float(target.speed) / float(source.speed)
+
+
+def retimed(seed: Seed, c: float) -> Seed:
+    """``seed``'s path at c times its speed: the same q, v and v+ times c, a times c^2, h over c, the impulse times
+    c (the collocation rows and the speed constraint hold as they held; the dynamics' torques are the seed's)."""
+    if c == 1.0:
+        return seed
+    return dataclasses.replace(seed, v=seed.v * c, a=seed.a * c * c, h=seed.h / c, v_plus=seed.v_plus * c, impulse=seed.impulse * c)
 
 
 def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np.ndarray, h: float) -> tuple[float, np.ndarray]:
