@@ -77,11 +77,14 @@ def test_the_cli_prints_each_derivative_of_a_gait_file(wheel_gait_file, wheel_ga
 
 
 def test_a_gear_ratio_whose_limits_follow_the_motor_adds_the_rate_bounds_share():
-    """The 1 kg wheel saturates its rate bound: with the wheel's limits following its motor (torque ~ N_r, rate ~
+    """The 0.5 kg wheel saturates its rate bound: with the wheel's limits following its motor (torque ~ N_r, rate ~
     1 / N_r) the rate bound's multipliers add to d c_et / d N_r, and a central difference of re-solved optima
-    (every limit moved with the ratio) agrees. Measured (N = 20, v* 0.18): -2.743e-4 against -3.019e-4 for
-    the resistive term alone, the difference 1.2e-5 relative; 1e-4 is 900x below the bound's 9 % share."""
-    light = solve_gait(case("wheel").replace(added_mass=1.0))
+    (every limit moved with the ratio) agrees. Measured (N = 20, v* 0.18) on the 1 kg wheel while waypoint 1's
+    duplicate rows were stated: -2.743e-4 against -3.019e-4 for the resistive term alone, the difference 1.2e-5
+    relative; 1e-4 is 900x below the bound's 9 % share. Without them (issue 41) the 1 kg wheel ends on an optimum
+    7 % lower (c_et 0.0512 against 0.0551) inside its rate bound (21.3 of 25.1 rad/s); the 0.5 kg one saturates it:
+    -2.207e-4 against -2.694e-4 for the resistive term alone (an 18 % share), the difference 4.9e-6 relative."""
+    light = solve_gait(case("wheel").replace(added_mass=0.5))
     assert light.is_optimal()
     sens = parametric_sensitivities(light, ("wheel_reduction", WHEEL_MOTOR_RATIO))
     limits = sens[WHEEL_MOTOR_RATIO].derivative - sens["wheel_reduction"].derivative
