@@ -1,4 +1,4 @@
-"""Benchmark (issue 41): how fast a gait is solved, cold and warm, on both transcriptions, and the stage-wise form.
+"""Benchmark (issue 41): how fast a gait is solved, cold and warm, on both transcriptions.
 
 Each measurement runs in a new process on the compiled library with the cache warm (the first round of each
 structure compiles it, outside the table), IPOPT's ``print_timing_statistics`` on (an output option: the iterates
@@ -11,13 +11,15 @@ N = 60, N_h = 20):
 - hybrid from a hybrid neighbour (the optimum refined at v* 0.20) to 0.18: cold (primal, StageKind.REFINE) and warm
   (its multipliers, StageKind.REFINE_WARM), from the same point;
 - the one-off command ``ernie-rws optimize --robot wheel --wheel-mass 10 --regen 1 --speed 0.18 --transcription
-  hybrid`` from start to exit (wall);
-- the stage-wise hybrid form (point mass, N_h = 20, CasADi's virtual machine: it is not compiled) under IPOPT and
-  under Fatrop (in its own process, ``--fatrop-timeout`` seconds), beside the full form on the virtual machine.
+  hybrid`` from start to exit (wall).
+
+(A stage-wise hybrid form under Fatrop and IPOPT was measured on the hybrid transcription before its stance foot
+was pinned at every point, docs/benchmarks/fast_solve.md of that commit: Fatrop never returned, IPOPT took 121
+iterations against the full form's 46; it was removed, the git history keeps it.)
 
 Writes ``docs/benchmarks/fast_solve.md`` (``--out``) with a generated header (commit, date, CPU, cores, load).
 
-    python benchmarks/fast_solve.py [--rounds 3] [--cpu 1] [--fatrop-timeout 120]
+    python benchmarks/fast_solve.py [--rounds 3] [--cpu 1]
 """
 
 from __future__ import annotations
@@ -102,46 +104,6 @@ def one_off(cpu: int | None) -> float:
     return time.perf_counter() - t0
 
 
-STAGEWISE = r"""
-import json, os, sys, time
-os.environ["ERNIE_RWS_COMPILE"] = "0"
-import numpy as np
-from ernie_rws.config import ProblemConfig
-from ernie_rws.solve import build_solver, refine_gait, solve_gait, solve_hybrid
-from ernie_rws.solve.stagewise import solve_stagewise, stagewise_solver
-from ernie_rws.transcription.hybrid_stagewise import build_stagewise
-cfg = ProblemConfig(robot="point-mass", added_mass=10.0, speed=0.18, N=60)
-hy = refine_gait(solve_gait(cfg), 20)
-hy20 = solve_hybrid(hy.config.replace(speed=0.20), hy)
-tr = build_solver(hy.config).transcription
-x0 = np.clip(tr.pack_seed(tr.seed(hy20, hy.config)), tr.lbx, tr.ubx)
-plugin = sys.argv[1]
-if plugin == "full":
-    import dataclasses
-    r = solve_hybrid(hy.config, dataclasses.replace(hy20, duals=None))
-    out = dict(status=r.status, iterations=r.iterations, seconds=r.solve_time, c_et=r.cost_of_transport, violation=max(r.violations.values()))
-else:
-    form = build_stagewise(tr)
-    solver = stagewise_solver(form, plugin, hy.config)
-    run = solve_stagewise(tr, x0, hy.config, plugin, form, solver)
-    out = dict(status=run.status, iterations=run.iterations, seconds=run.seconds, c_et=run.cost_of_transport, violation=run.violation)
-print("RESULT", json.dumps(out), flush=True)
-"""
-
-
-def run_stagewise(plugin: str, cpu: int | None, timeout: float) -> dict:
-    """The point mass's hybrid step v* 0.20 -> 0.18 (N_h = 20, virtual machine, primal start) by ``plugin``."""
-    try:
-        proc = subprocess.run([*_taskset(cpu), sys.executable, "-c", STAGEWISE, plugin], capture_output=True, text=True,
-                              check=False, cwd=ROOT, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return {"status": f"did not return within {timeout:.0f} s (killed)"}
-    line = next((row for row in proc.stdout.splitlines() if row.startswith("RESULT ")), None)
-    if line is None:
-        return {"status": f"exit code {proc.returncode}: {proc.stderr[-300:]}"}
-    return json.loads(line[7:])
-
-
 def header() -> str:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True).stdout
@@ -185,7 +147,6 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--cpu", type=int, default=1, help="taskset -c CPU for every child (-1: none)")
-    ap.add_argument("--fatrop-timeout", type=float, default=120.0)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks" / "fast_solve.md")
     args = ap.parse_args(argv)
     cpu = None if args.cpu < 0 else args.cpu
@@ -199,25 +160,12 @@ def main(argv: list[str] | None = None) -> int:
             runs[label].append(run_robot(robot, cpu))
             print(k, label, {n: (r["iterations"], round(r["seconds"], 2)) for n, r in runs[label][-1].items()}, file=sys.stderr, flush=True)
         offs.append(one_off(cpu))
-    stage = {plugin: run_stagewise(plugin, cpu, args.fatrop_timeout) for plugin in ("full", "ipopt", "fatrop")}
     text = header() + REPORT.format(rounds=args.rounds, cpu=cpu, table=solve_table(runs),
-                                    offs=" ".join(f"{s:.2f}" for s in offs), off=statistics.median(offs),
-                                    stage=stage_table(stage))
+                                    offs=" ".join(f"{s:.2f}" for s in offs), off=statistics.median(offs))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
     print(text)
     return 0
-
-
-def stage_table(stage: dict[str, dict]) -> str:
-    names = {"full": "IPOPT + MUMPS, full form (the default)", "ipopt": "IPOPT + MUMPS, stage-wise form", "fatrop": "Fatrop, stage-wise form"}
-    rows = []
-    for plugin, r in stage.items():
-        its = r.get("iterations")
-        per = f"{1000 * r['seconds'] / its:.1f}" if its else "-"
-        rows.append([names[plugin], r["status"], its if its is not None else "-", f"{r['seconds']:.2f}" if "seconds" in r else "-", per,
-                     f"{r['c_et']:.9f}" if "c_et" in r else "-", f"{r['violation']:.1e}" if "violation" in r else "-"])
-    return _table(["solver, form", "status", "iterations", "seconds", "ms / iteration", "c_et", "largest violation (full form)"], rows)
 
 
 REPORT = """
@@ -236,12 +184,6 @@ load); the IPOPT columns sum its timing statistics (wall) over the stages.
 `ernie-rws optimize --robot wheel --wheel-mass 10 --regen 1 --speed 0.18 --transcription hybrid`, start to exit,
 cache warm: {offs} s (median {off:.2f} s).
 
-## The stage-wise hybrid form
-
-The point mass, hybrid neighbour v* 0.20 -> 0.18, primal start, N_h = 20, on CasADi's virtual machine (the
-stage-wise form is not compiled; the full form's row on the virtual machine too, for the same footing):
-
-{stage}
 """
 
 
