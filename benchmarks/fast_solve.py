@@ -32,6 +32,7 @@ import re
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -95,10 +96,11 @@ def run_robot(robot: str, cpu: int | None) -> dict[str, dict]:
 
 def one_off(cpu: int | None) -> float:
     """Wall seconds of the one-off hybrid command from start to exit."""
-    cmd = [*_taskset(cpu), str(Path(sys.executable).with_name("ernie-rws")), "optimize", "--robot", "wheel", "--wheel-mass", "10",
-           "--regen", "1", "--speed", "0.18", "--transcription", "hybrid", "--out", "/tmp/fast_solve_one_off.npz"]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=ROOT)
+    with tempfile.TemporaryDirectory() as folder:
+        cmd = [*_taskset(cpu), str(Path(sys.executable).with_name("ernie-rws")), "optimize", "--robot", "wheel", "--wheel-mass",
+               "10", "--regen", "1", "--speed", "0.18", "--transcription", "hybrid", "--out", str(Path(folder) / "one_off.npz")]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=ROOT)
     if proc.returncode != 0:
         raise RuntimeError(f"one-off: exit code {proc.returncode}: {proc.stderr[-800:]}")
     return time.perf_counter() - t0

@@ -551,11 +551,14 @@ def speed_ratio(source: ProblemConfig, target: ProblemConfig) -> float:
 
 
 def retimed(seed: Seed, c: float) -> Seed:
-    """``seed``'s path at c times its speed: the same q, v and v+ times c, a times c^2, h over c, the impulse times
-    c (the collocation rows and the speed constraint hold as they held; the dynamics' torques are the seed's)."""
+    """``seed``'s path at c times its speed: the same q, v and v+ times c, a times c^2, h over c, the impulse and the
+    pin's slacks (velocities) times c (the collocation rows, the pin and the speed constraint hold as they held; the
+    dynamics' torques are the seed's)."""
     if c == 1.0:
         return seed
-    return dataclasses.replace(seed, v=seed.v * c, a=seed.a * c * c, h=seed.h / c, v_plus=seed.v_plus * c, impulse=seed.impulse * c)
+    pin_slack = None if seed.pin_slack is None else seed.pin_slack * c
+    return dataclasses.replace(seed, v=seed.v * c, a=seed.a * c * c, h=seed.h / c, v_plus=seed.v_plus * c, impulse=seed.impulse * c,
+                               pin_slack=pin_slack)
 
 
 def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np.ndarray, h: float) -> tuple[float, np.ndarray]:
