@@ -36,7 +36,7 @@ STEPS = {"d_s/l1.0": 1.0}
 
 def row(label, g, check, seconds) -> dict:
     r = {"gait": label, "converged": g.is_optimal(), "iterations": g.iterations, "c_et": g.cost_of_transport,
-         "v*": g.speed, "d_s/l": g.step_length_normalized, "solve s": seconds, **check.summary()}
+         "v*": g.speed, "d_s/l": g.step_length_normalized, "solve s": g.solve_time, **check.summary()}
     r["interior v error"] = float(check.interval_v_errors[2:-1].max())
     r["interior q error"] = float(check.interval_q_errors[2:-1].max())
     r["interval_q_error_max"] = float(check.interval_q_errors.max())
