@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,10 +14,12 @@ from ernie_rws.errors import ConfigError
 from ernie_rws.result import load_gait
 from ernie_rws.simulate.controller import WalkingController
 from ernie_rws.simulate.qp import QPGains
-from ernie_rws.simulate.run import Push, Walker, rough_terrain
+from ernie_rws.simulate.robustness import QP_PLAN, Trial, TrialStore, build_cases, run_trial
+from ernie_rws.simulate.run import Push, Walker
 
 GAITS = Path(__file__).resolve().parents[1] / "docs" / "reproduction" / "robustness" / "gaits"
 POINT_MASS = GAITS / "point_mass_10kg_optimal_hybrid.npz"
+ROBUSTNESS_FULL = GAITS.parents[1] / "robustness_full"
 
 
 @pytest.fixture(scope="module")
@@ -154,8 +157,14 @@ def test_simulate_help_hides_the_experiment_switches(capsys):
 
 @pytest.mark.slow
 def test_qp_walks_a_rough_terrain_seed(gait):
-    """The QP walks 50 half steps of sigma 2 mm rough terrain (seed 0) from the tenth half step on."""
-    walker = Walker(gait, controller="qp")
-    walker.reset_to_plan()
-    log = walker.run(60, terrain=rough_terrain(0.002, 0, 10, 50), record=False)
-    assert not log.fell, log.stop_reason
+    """The QP walks the point mass 50 half steps over sigma 5 mm rough terrain (seed 10, a trial of the committed
+    robustness_qp store) from its settled walk, where the hzd law's stance foot slid in the committed full run."""
+    plan = replace(QP_PLAN, kinds=("rough",))
+    trial = Trial("rough", 0.005, seed=10)
+    base = [r for r in TrialStore(ROBUSTNESS_FULL).of_case("point_mass_10kg_optimal_hybrid", "point_mass")
+            if r["trial_key"] == trial.key()]
+    assert base and not base[0]["survived"]  # the hzd controller fell on this terrain
+    case = build_cases({"point_mass_10kg_optimal_hybrid": gait}, plan, extra={"controller": "qp"})[0]
+    outcome = run_trial(case, trial)
+    assert outcome.survived, outcome.stop_reason
+    assert outcome.half_steps == plan.rough_half_steps
