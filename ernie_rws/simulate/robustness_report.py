@@ -175,7 +175,8 @@ def _targets(store: TrialStore, baseline: TrialStore, cases) -> list[str]:
          (f"Rough terrain: met if the 95 % interval of the survival at sigma {1e3 * SIGMA_TARGET:.0f} mm lies at or above "
           f"{SURVIVAL_TARGET:g}, missed if below. Steps: the {1e3 * STEP_TARGET:.0f} mm trials walked. Pushes: the margin at "
           f"least {PUSH_FACTOR:g} times today's best (the largest of the baseline's controllers on the baseline's full grid) "
-          "at that phase; not determined where this grid's top survived and lies below that."), "",
+          "at that phase; missed where a push at or below that fell; not determined where the first fall lies above it "
+          "(or none fell) and the margin below it (the grid's points are 2.5 N s apart)."), "",
          "| case | controller | target | measured | verdict |", "|---|---|---|---|---|"]
     best = _best_push_margins(baseline)
     for lab, c in cases:
@@ -196,7 +197,9 @@ def _targets(store: TrialStore, baseline: TrialStore, cases) -> list[str]:
             if not m.trials:
                 continue
             need = PUSH_FACTOR * target
-            verdict = "met" if m.contiguous >= need else ("not determined" if m.first_fall is None and m.top < need else "missed")
+            # missed only where a magnitude at or below the target fell; between the grid's points it is not known
+            verdict = "met" if m.contiguous >= need else ("missed" if m.first_fall is not None and m.first_fall <= need
+                                                          else "not determined")
             L.append(f"| {lab} | {NAMES.get(c, c)} | {kind.replace('_', ' ')} at {ph:g}: >= {need:g} N s "
                      f"({PUSH_FACTOR:g} x {target:g}) | {m.text()} | {verdict} |")
     return L
