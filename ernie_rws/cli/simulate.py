@@ -57,8 +57,8 @@ def register(sub) -> None:
                         "every trial into --store DIR (resumable); then the report section into DIR")
     p.add_argument("--store", default=None, metavar="DIR", help="the trial store of --robustness (and where its report goes)")
     p.add_argument("--grid", choices=("full", "reduced", "qp"), default=None,
-                   help="--robustness: the grid (robustness.GRIDS): the issue's full grids (default), the reduced run's "
-                        "(REDUCED_PLAN, as --reduced), or the QP controller's committed run (QP_PLAN)")
+                   help="--robustness: the grid (robustness.GRIDS): the issue's full grids (default), the earlier reduced run's "
+                        "(REDUCED_PLAN), or the QP controller's committed run (QP_PLAN)")
     p.add_argument("--baseline", default=None, metavar="DIR",
                    help="--robustness: another trial store (the hzd controller's) whose trials on the same grid points the "
                         "report compares with")
