@@ -11,8 +11,10 @@ from ..errors import ErnieError
 # optional dependencies, by the extra of pyproject.toml that installs them
 EXTRAS = {"mujoco": "sim", "scipy": "sim"}
 # subcommand modules, in the order of the pipeline
-COMMANDS = ("urdf", "variants", "optimize", "parametric", "codesign", "demo", "sweep", "search", "figures", "reproduce", "convergence", "store", "simulate", "play",
-            "plot")
+COMMANDS = ("urdf", "variants", "optimize", "parametric", "codesign", "demo", "sweep", "search", "figures", "reproduce", "report",
+            "convergence", "store", "simulate", "play", "plot")
+# a command whose module has another name (two modules of one name are not allowed: studies/reporting/report.py)
+MODULES = {"report": "documents"}
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -21,10 +23,11 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ernie-rws", description="Energy-optimal gaits of the biped ERNIE, with and without a reaction wheel.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS if only not in COMMANDS else (only,):
+        module_name = MODULES.get(name, name)
         try:
-            module = importlib.import_module(f".{name}", __name__)
+            module = importlib.import_module(f".{module_name}", __name__)
         except ModuleNotFoundError as exc:
-            if exc.name == f"{__name__}.{name}":
+            if exc.name == f"{__name__}.{module_name}":
                 continue  # not written yet
             raise
         module.register(sub)
