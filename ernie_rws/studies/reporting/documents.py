@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...config import RATE_RULES
+from ...transcription import transcription_class
 from ..ordering import ORDERING_RTOL
 from ..paper import paper_studies
 from ..refinement import QUICK_REFINE_INTERVALS, REFINE_INTERVALS, refined_studies
@@ -62,7 +63,8 @@ def dataset_columns(store: DatasetStore) -> list[Column]:
     full, quick = paper_studies(False), paper_studies(True)
     is_quick = _held(store, quick) > _held(store, full)
     studies = quick if is_quick else full
-    hybrid_n = {p.config.N for p in store.dataset.points if p.config.transcription != studies[0].cases[0].config.transcription}
+    paper = transcription_class(studies[0].cases[0].config)
+    hybrid_n = {p.config.N for p in store.dataset.points if transcription_class(p.config) is not paper}
     candidates = sorted(hybrid_n | {QUICK_REFINE_INTERVALS if is_quick else REFINE_INTERVALS})
     n_h = max(candidates, key=lambda n: (_held(store, refined_studies(studies, n)), n))
     n = studies[0].cases[0].config.N
