@@ -217,13 +217,13 @@ def test_quick_reproduction_reports_every_claim(tmp_path, capsys):
     ``test_workers_agree.py``.)"""
     from ernie_rws.solve import SUCCESS
     from ernie_rws.studies.reporting.report import HYBRID_COLUMN, PAPER_FORMULATION_COLUMN
-    from ernie_rws.studies.reproduce import HYBRID_REPORT
+    from ernie_rws.studies.reproduce import HYBRID_REPORT, STORE_REPORT
     from ernie_rws.studies.storage.readback import reduction_percent
 
     t0 = time.perf_counter()
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "two"), "--workers", "2", "--no-progress"]) == 0
     print(f"quick reproduction: {time.perf_counter() - t0:.0f} s with 2 workers")
-    report = (tmp_path / "two" / "report.md").read_text()
+    report = (tmp_path / "two" / STORE_REPORT).read_text()
     assert_every_claim_measured(report, first=1)  # the paper's formulation, after the hybrid column
     assert "## Claims" in capsys.readouterr().out
     header = next(line for line in claims_section(report).splitlines() if line.startswith("| claim |"))
@@ -243,6 +243,11 @@ def test_quick_reproduction_reports_every_claim(tmp_path, capsys):
     assert _ordering_section(report).strip().endswith("at every axis value of every study."), _ordering_section(report)
     for n in (4, 5, 7, 8):
         assert (tmp_path / "two" / f"fig{n}.png").is_file() and (tmp_path / "two" / f"fig{n}.svg").is_file()
+    # the run's dataset and the documents written from it: the same hybrid cell, graded, and --check passes
+    documents = (tmp_path / "two" / "report.md").read_text()
+    assert main(["report", str(tmp_path / "two" / "data"), "--check"]) == 0
+    line = next(x for x in documents.splitlines() if x.startswith("| c_et reduction by a 10 kg RWS at the optimal gait"))
+    assert line.split(" | ")[2].startswith(cell.split(" (")[0]) and line.split(" | ")[3], line
 
 
 def test_why_section_states_the_headline_under_both_rules_and_what_reaches_the_papers_sizes(quick_store):
@@ -273,3 +278,18 @@ def test_time_step_census_lists_exactly_the_optima_on_h_max(tmp_path):
     assert census.n_solved == 2 and census.on_bound == {0.2: ["on the bound"]}
     section = time_step_section(store, [study])
     assert "| s | 1 of 2 | v* 0.2: on the bound |" in section and "below it" not in section
+
+
+def test_run_documents_from_a_store_pass_their_check(quick_store, tmp_path):
+    """A run's store gives a dataset (every stored point, one row each) and report.md from it, whose check passes;
+    the claims table leads with the hybrid column and grades every cell."""
+    from ernie_rws.studies.reporting.dataset import load_dataset
+    from ernie_rws.studies.reporting.documents import check_documents
+    from ernie_rws.studies.reproduce import DATA_DIR, write_run_documents
+
+    path = write_run_documents(quick_store, tmp_path)
+    dataset = load_dataset(tmp_path / DATA_DIR)
+    assert {p.key for p in dataset.points} == set(quick_store.keys())
+    assert check_documents(tmp_path / DATA_DIR, tmp_path) == []
+    header = next(x for x in path.read_text().splitlines() if x.startswith("| claim |"))
+    assert [c.strip() for c in header.split("|")[3:5]][1] == "grade" and header.split("|")[3].strip().startswith("hybrid")

@@ -1,11 +1,13 @@
-"""``ernie-rws reproduce``: every study of the paper into DIR/store, the figures and DIR/report.md."""
+"""``ernie-rws reproduce``: every study of the paper into DIR/store, the figures, DIR/store-report.md, the run's
+dataset DIR/data and DIR/report.md written from it (``ernie-rws report DIR/data``)."""
 
 from __future__ import annotations
 
 
 def register(sub) -> None:
     p = sub.add_parser("reproduce", help="run every study of the paper, draw Figs. 4-8, write the report (resumes)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder: DIR/store, DIR/fig*.png|svg, DIR/report.md")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder: DIR/store, DIR/fig*.png|svg, "
+                   "DIR/store-report.md, DIR/data (the dataset), DIR/report.md (from the dataset)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per CPU)")
     where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address, e.g. tcp://host:8786")

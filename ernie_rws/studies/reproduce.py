@@ -1,5 +1,6 @@
 """The whole reproduction: every study of the paper and the sensitivity variants, solved into one
-store with continuation, then the figures and the report.
+store with continuation, then the figures, the store's report, the run's dataset and the documents
+written from it (``ernie-rws report``).
 
 Re-running :func:`reproduce` on the same folder resumes: the store skips every point it holds.
 """
@@ -8,10 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 from ..config import ProblemConfig
 from ..errors import ConfigError
+from ..version import STAMP
 from .binding import limit_bindings
 from .convergence import GRIDS, QUICK_GRIDS, convergence_chains, convergence_groups, convergence_pass
 from .execution.continuation import continuation_chain
@@ -30,6 +33,8 @@ from .refinement import (
     rule_pairs,
 )
 from .relaxations import relaxation_groups, relaxation_pass, relaxation_section
+from .reporting.dataset import build_dataset
+from .reporting.documents import REPORT_NAME, write_documents
 from .reporting.figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
 from .reporting.findings import why_section
 from .reporting.report import (
@@ -48,6 +53,8 @@ from .storage.store import ResultStore
 from .study import Study, without_covered
 
 STORE_DIR = "store"
+DATA_DIR = "data"  # the run's dataset (reporting/dataset.py), built from its store
+STORE_REPORT = "store-report.md"  # the store's report: the sections a dataset does not yet carry (searches, limits, ...)
 FIGURE_DPI = 120
 OTHER_RULE = "backward-euler"  # the rate rule the studies are also optimised under (w_i = v_i)
 QUICK_RULE_STUDIES = ("optimal", "fig5")  # in quick mode only the headline studies are repeated under it
@@ -224,14 +231,15 @@ def _held(store: ResultStore, studies: list[Study]) -> int:
 
 def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Plan, run=None, figures: bool = True) -> Path:
     """Draw Figs. 4-8 (unless ``figures`` is False: the caller has drawn them) and the further figures into
-    ``out_dir`` and write its ``report.md`` from ``store`` (any store: missing points are reported as such);
-    returns the report's path."""
+    ``out_dir`` and write its :data:`STORE_REPORT` from ``store`` (any store: missing points are reported as such);
+    returns that report's path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if figures:
         draw_figures(store, out_dir, plan.studies)
     path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
-                        sections=extra_sections(store, out_dir, plan), hybrid_studies=plan.hybrid_studies())
+                        sections=extra_sections(store, out_dir, plan), hybrid_studies=plan.hybrid_studies(),
+                        name=STORE_REPORT)
     if plan.refine is not None:
         write_hybrid_report(store, out_dir / HYBRID_REPORT, plan.studies, plan.hybrid_studies(), plan.rule_studies,
                             plan.refine_formulation, plan.hybrid_variants(), run=run)
@@ -241,8 +249,9 @@ def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Pla
 def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
               progress: bool = True, solve=None, search_seeds: int | None = None, parts: frozenset[str] | None = None,
               refine_solve=None) -> Path:
-    """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
-    ``out_dir/report.md``; returns the report's path.
+    """Run every study into ``out_dir/store``, draw the figures into ``out_dir``, write the store's report
+    (:data:`STORE_REPORT`), build the run's dataset ``out_dir/data`` from the store and write ``out_dir/report.md``
+    from it (:func:`write_run_documents`); returns ``report.md``'s path.
 
     Passes: every chain with continuation (:func:`continuation_chain`), the multi-start search of the
     headline configurations (:func:`run_headline_search`; ``search_seeds`` per configuration, default
@@ -265,10 +274,22 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     store = ResultStore(out_dir / STORE_DIR)
     run = run_passes(plan, store, solve=solve, workers=workers, scheduler=scheduler, progress=progress,
                      refine_solve=refine_solve)
-    path = write_reproduction_report(store, out_dir, plan, run=run)
+    write_reproduction_report(store, out_dir, plan, run=run)
+    path = write_run_documents(store, out_dir)
     if run.errors:
         raise ChainError(run)
     return path
+
+
+def write_run_documents(store: ResultStore, out_dir: str | Path) -> Path:
+    """Build the run's dataset (``out_dir/data``, from ``store``) and write the documents from it into ``out_dir``
+    (:func:`~ernie_rws.studies.reporting.documents.write_documents`); returns ``report.md``'s path. The dataset's
+    manifest names the code's stamp (version and source hash) where a committed dataset names its commit."""
+    out_dir = Path(out_dir)
+    build_dataset(out_dir / DATA_DIR, {STORE_DIR: store.root}, command=f"ernie-rws reproduce --out {out_dir}",
+                  commit=STAMP, date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP)
+    write_documents(out_dir / DATA_DIR, out_dir)
+    return out_dir / REPORT_NAME
 
 
 def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | None = None, scheduler: str | None = None,

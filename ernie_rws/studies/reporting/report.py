@@ -363,8 +363,9 @@ def convergence_report(store: ResultStore, grids=GRIDS, rules=RATE_RULES) -> str
 
 def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: list[Study],
                  sensitivity: list[Variant] | None = None, *, run=None, rule_studies: list[Study] | None = None,
-                 sections: list[tuple[str, str]] = (), hybrid_studies: list[Study] | None = None) -> Path:
-    """Write ``out_dir/report.md`` from ``store``; figures already drawn into ``out_dir`` are linked.
+                 sections: list[tuple[str, str]] = (), hybrid_studies: list[Study] | None = None,
+                 name: str = "report.md") -> Path:
+    """Write ``out_dir/<name>`` (default ``report.md``) from ``store``; figures already drawn into ``out_dir`` are linked.
 
     studies: the paper's studies (by name: optimal, fig4, fig5, fig7, fig8); sensitivity: the
     variants whose studies were run (None: no sensitivity table); rule_studies: the paper's studies
@@ -391,7 +392,7 @@ def write_report(store: ResultStore | str | Path, out_dir: str | Path, studies: 
     for s in every:
         rule = _study_tag(s)
         lines += [f"### {s.name}{rule}: {s.title}", "", study_table(store, s), ""]
-    path = out_dir / "report.md"
+    path = out_dir / name
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
 
