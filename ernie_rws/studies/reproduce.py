@@ -8,6 +8,9 @@ Re-running :func:`reproduce` on the same folder resumes: the store skips every p
 from __future__ import annotations
 
 import dataclasses
+import os
+import resource
+import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -269,25 +272,38 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     is written too. Raises :class:`ChainError` after writing the report if a chain raised (a bug or a dead worker);
     re-run to resume.
     """
+    t0, cpu0 = time.perf_counter(), cpu_seconds()
     out_dir = Path(out_dir)
     plan = dataclasses.replace(reproduction_plan(quick, parts), search_seeds=search_seeds)
     store = ResultStore(out_dir / STORE_DIR)
     run = run_passes(plan, store, solve=solve, workers=workers, scheduler=scheduler, progress=progress,
                      refine_solve=refine_solve)
     write_reproduction_report(store, out_dir, plan, run=run)
-    path = write_run_documents(store, out_dir)
+    path = write_run_documents(store, out_dir, run_summary(run, t0, cpu0, quick))
     if run.errors:
         raise ChainError(run)
     return path
 
 
-def write_run_documents(store: ResultStore, out_dir: str | Path) -> Path:
+def cpu_seconds() -> float:
+    """CPU time [s] of this process and of its child processes that have been reaped."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def run_summary(run: RunReport, t0: float, cpu0: float, quick: bool) -> dict:
+    """What a dataset's manifest records of the run that made it (:func:`~ernie_rws.studies.reporting.documents.run_lines`)."""
+    return {"command": "ernie-rws reproduce" + (" --quick" if quick else ""), "wall_s": time.perf_counter() - t0,
+            "cpu_s": cpu_seconds() - cpu0, "cores": os.cpu_count(), "passes": [list(p) for p in run.passes]}
+
+
+def write_run_documents(store: ResultStore, out_dir: str | Path, run: dict | None = None) -> Path:
     """Build the run's dataset (``out_dir/data``, from ``store``) and write the documents from it into ``out_dir``
     (:func:`~ernie_rws.studies.reporting.documents.write_documents`); returns ``report.md``'s path. The dataset's
     manifest names the code's stamp (version and source hash) where a committed dataset names its commit."""
     out_dir = Path(out_dir)
     build_dataset(out_dir / DATA_DIR, {STORE_DIR: store.root}, command=f"ernie-rws reproduce --out {out_dir}",
-                  commit=STAMP, date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP)
+                  commit=STAMP, date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP, run=run)
     write_documents(out_dir / DATA_DIR, out_dir)
     return out_dir / REPORT_NAME
 
@@ -296,30 +312,44 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
                progress: bool = True, refine_solve=None) -> RunReport:
     """Every pass of a reproduction into ``store`` (see :func:`reproduce`), those of the plan's parts; returns
     one report of them all (:meth:`RunReport.absorb`: the later passes' new points, solves, errors and time
-    added to the first's)."""
+    added to the first's), with each pass's wall time in ``passes``."""
     target = {"solve": solve, "workers": workers, "scheduler": scheduler, "progress": progress, "raise_on_error": False}
-    run = run_chains(plan.chains(), store, solve_chain=continuation_chain, **target)
+    timings: list[tuple[str, float]] = []
+
+    def timed(name: str, work):
+        t0 = time.perf_counter()
+        out = work()
+        timings.append((name, time.perf_counter() - t0))
+        return out
+
+    run = timed("studies' chains", lambda: run_chains(plan.chains(), store, solve_chain=continuation_chain, **target))
     # the multi-start search of the headline configurations (points of the studies): each point keeps the
     # cheapest of its chain's result and the search's; the ordering pass then starts from those
     if "search" in plan.parts:
-        run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
-                            seeds=plan.search_seeds)
-    later = [run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass, skip_stored=False, **target)]
+        timed("multi-start search", lambda: run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler,
+                                                                progress=progress, solve=solve, seeds=plan.search_seeds))
+    later = [timed("ordering", lambda: run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass,
+                                                  skip_stored=False, **target))]
     # relaxations cost no more: each relaxed point (lambda_min 0, clearance k 1) from its default's ordered optimum
-    later.append(run_chains(relaxation_groups(plan.runs()), store, solve_chain=relaxation_pass, skip_stored=False, **target))
+    later.append(timed("relaxations", lambda: run_chains(relaxation_groups(plan.runs()), store, solve_chain=relaxation_pass,
+                                                         skip_stored=False, **target)))
     # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
     # seed the wheels' trials with the wheel idling), one case after the other; the elastic verdict decides the
     # trials the energy problem cannot (it judges the real NLP, so a substituted optimiser - a fake - runs without)
     if plan.limits is not None:
-        run_limits(plan.limits, store, solve=solve if solve is not None else default_solve(),
-                   elastic=default_elastic if solve is None else None)
+        timed("feasibility limits", lambda: run_limits(plan.limits, store, solve=solve if solve is not None else default_solve(),
+                                                       elastic=default_elastic if solve is None else None))
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
-    later.append(run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target))
-    later.append(run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target))
+    later.append(timed("grid convergence, chains", lambda: run_chains(convergence_chains(plan.grids), store,
+                                                                      solve_chain=continuation_chain, **target)))
+    later.append(timed("grid convergence, second pass", lambda: run_chains(plan.convergence_groups(), store,
+                                                                           solve_chain=convergence_pass, skip_stored=False, **target)))
     if plan.refine is not None:
-        later += run_refine_pass(plan, store, {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve})
+        later += timed("refine (hybrid)", lambda: run_refine_pass(
+            plan, store, {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve}))
     for report in later:
         run.absorb(report)
+    run.passes = timings
     return run
 
 

@@ -92,6 +92,7 @@ class RunReport:
     pool_restarts: int = 0  # local pools replaced after a worker died
     chain_results: list = field(default_factory=list)  # what each submitted chain returned (None if it raised)
     errors: list[tuple[int, str]] = field(default_factory=list)  # (chain index, traceback)
+    passes: list[tuple[str, float]] = field(default_factory=list)  # (pass, wall time [s]) of a run of several passes
 
     @property
     def complete(self) -> bool:

@@ -144,15 +144,16 @@ def points_text(rows: list[dict[str, str]]) -> str:
 
 
 def write_dataset(out_dir: str | Path, rows: list[dict[str, str]], *, command: str, commit: str, date: str,
-                  sources: dict[str, str]) -> Path:
+                  sources: dict[str, str], run: dict | None = None) -> Path:
     """Write ``points.csv`` and ``manifest.json`` into ``out_dir``; returns the table's path. ``sources``:
-    source name -> where it was read from; ``commit`` and ``date``: what the documents' header names."""
+    source name -> where it was read from; ``commit`` and ``date``: what the documents' header names; ``run``:
+    how the run that made the sources went (wall and CPU time, cores, each pass's wall time), when known."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     text = points_text(rows)
     path = atomic_write(out_dir / POINTS_NAME, lambda fh: fh.write(text))
     manifest = {"command": command, "commit": commit, "date": date, "sources": sources, "points": len(rows),
-                "points_sha256": hashlib.sha256(text.encode()).hexdigest()}
+                "points_sha256": hashlib.sha256(text.encode()).hexdigest(), **({"run": run} if run else {})}
     atomic_write(out_dir / MANIFEST_NAME, lambda fh: fh.write(json.dumps(manifest, indent=1, sort_keys=True) + "\n"))
     return path
 
@@ -283,10 +284,10 @@ def source_rows(name: str, path: str | Path, code: str) -> list[dict[str, str]]:
 
 
 def build_dataset(out_dir: str | Path, sources: dict[str, str | Path], *, command: str, commit: str, date: str,
-                  code: str) -> Path:
+                  code: str, run: dict | None = None) -> Path:
     """Build a dataset in ``out_dir`` from ``sources`` (name -> store folder or index.csv); returns its table's path.
     Source paths are recorded relative to ``out_dir``."""
     out_dir = Path(out_dir)
     rows = [row for name, path in sources.items() for row in source_rows(name, path, code)]
     where = {name: Path(os.path.relpath(Path(path).resolve(), out_dir.resolve())).as_posix() for name, path in sources.items()}
-    return write_dataset(out_dir, rows, command=command, commit=commit, date=date, sources=where)
+    return write_dataset(out_dir, rows, command=command, commit=commit, date=date, sources=where, run=run)

@@ -207,6 +207,16 @@ def data_section(store: DatasetStore, columns: list[Column]) -> list[str]:
     return lines
 
 
+def run_lines(run: dict | None) -> list[str]:
+    """The run that made the dataset: its wall and CPU time, cores and each pass's wall time (none if not recorded)."""
+    if not run:
+        return []
+    passes = "; ".join(f"{name} {seconds:.0f} s" for name, seconds in run.get("passes", []))
+    return [f"Run: `{run.get('command', '?')}`, {run['wall_s']:.0f} s wall time, {run['cpu_s']:.0f} s CPU time "
+            f"(this process and its reaped child processes), {run.get('cores', '?')} cores. By pass (wall time): "
+            f"{passes or 'not recorded'}.", ""]
+
+
 def report_text(dataset: Dataset, data_label: str) -> str:
     """``report.md``: the claims with their grades, the findings, the orderings, the optimal gaits, the data."""
     store = DatasetStore(dataset)
@@ -219,7 +229,8 @@ def report_text(dataset: Dataset, data_label: str) -> str:
              f"(`{data_label}/{POINTS_NAME}`, one row per stored point; sources: {sources}). Reductions are "
              "100 (c_baseline - c_RWS) / c_baseline at the same axis value; a point that did not converge is never "
              "counted as a cost. Where two sources hold one point, the cheaper converged result is read.", "",
-             "## Claims", "", markdown_table(header_row, rows), "", GRADE_RULE, "", "## Findings", ""]
+             *run_lines(dataset.manifest.get("run")), "## Claims", "", markdown_table(header_row, rows), "", GRADE_RULE, "",
+             "## Findings", ""]
     lines += [f"- {s}" for s in findings(store, columns, cells)]
     lines += ["", "## Orderings that physics guarantees", "", ordering_section(store, columns), "",
               "## Optimal gaits (speed and step length free)", "", optimal_table(store, columns), "", "## Data", ""]

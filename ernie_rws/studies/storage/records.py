@@ -23,6 +23,7 @@ import numpy as np
 from ...config import ProblemConfig
 from ...errors import StoreError
 from ...result import ARRAYS, GaitResult, json_default
+from ...version import STAMP
 
 INDEX_NAME = "index.csv"
 LOCK_NAME = ".lock"
@@ -82,6 +83,7 @@ def point_record(config: ProblemConfig, status: str, success: bool, has_gait: bo
         "attempts": attempts,
         "figures": figures,
         "gait_sha256": None,  # set once the gait file is written
+        "code": STAMP,  # the code that wrote the record (version and source hash; absent in older stores)
     }
 
 

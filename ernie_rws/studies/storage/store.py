@@ -5,6 +5,7 @@ Layout of a store folder::
     gaits/<key>.npz     the gait (load_gait); for an infeasible point, its last iterate if one was kept
     records/<key>.json  the point's record: configuration, status, every attempt, timestamp, and the
                         SHA-256 of its gait file (``gait_sha256``; absent in stores written before it)
+                        and the stamp of the code that wrote it (``code``, likewise)
     index.csv           one row per configuration: flattened config, summary() figures, status, attempts
     .lock               the lock every writer holds (filelock)
     damaged/<stamp>/    files :meth:`ResultStore.repair_damage` moved aside (never deleted)
