@@ -20,17 +20,22 @@ from pathlib import Path
 
 from ...config import RATE_RULES
 from ...transcription import transcription_class
+from ..convergence import CASES as CONVERGENCE_CASES
+from ..convergence import GRIDS, QUICK_GRIDS, converged_from, point_config
+from ..convergence import ROBOTS as CONVERGENCE_ROBOTS
+from ..convergence import TOLERANCE as CONVERGENCE_TOLERANCE
 from ..ordering import ORDERING_RTOL
 from ..paper import paper_studies
-from ..refinement import QUICK_REFINE_INTERVALS, REFINE_INTERVALS, refined_studies
-from ..storage.readback import SOLVED, optimal_reduction, wheel_case
+from ..refinement import QUICK_REFINE_INTERVALS, REFINE_INTERVALS, refined_studies, refined_variants
+from ..sensitivity import formulation_variants, sensitivity_variants
+from ..storage.readback import SOLVED, optimal_reduction, reduction_percent, wheel_case
 from ..study import Study
 from .claim_points import claim_points
 from .claims import NOT_COMPUTED, claims
 from .dataset import POINTS_NAME, Dataset, DatasetStore, load_dataset
 from .grades import GRID_RTOL, SEARCH_RTOL, SETTLED, Grader
 from .markdown import markdown_table, number, percent
-from .report import counts_table, hybrid_claims, study_table
+from .report import counts_table, formulation_table, hybrid_claims, sensitivity_table, study_table
 
 REPORT_NAME = "report.md"
 README_BEGIN, README_END = "<!-- results:begin -->", "<!-- results:end -->"
@@ -52,6 +57,8 @@ class Column:
     title: str
     studies: list[Study]
     hybrid: bool = False
+    quick: bool = False  # the quick grids (CI), not the paper's
+    grid: int = 0  # N, or N_h on the hybrid transcription
 
 
 def _held(store: DatasetStore, studies: list[Study]) -> int:
@@ -68,9 +75,11 @@ def dataset_columns(store: DatasetStore) -> list[Column]:
     candidates = sorted(hybrid_n | {QUICK_REFINE_INTERVALS if is_quick else REFINE_INTERVALS})
     n_h = max(candidates, key=lambda n: (_held(store, refined_studies(studies, n)), n))
     n = studies[0].cases[0].config.N
-    return [Column(f"hybrid, N_h = {n_h} (physically consistent)", refined_studies(studies, n_h), hybrid=True),
-            Column(f"contact-implicit, N = {n}, eq. 14's trapezoid rates (the paper's formulation)", studies),
-            Column(f"contact-implicit, N = {n}, optimised under w_i = v_i", paper_studies(is_quick, rate_rule=OTHER_RULE))]
+    return [Column(f"hybrid, N_h = {n_h} (physically consistent)", refined_studies(studies, n_h), True, is_quick, n_h),
+            Column(f"contact-implicit, N = {n}, eq. 14's trapezoid rates (the paper's formulation)", studies, False,
+                   is_quick, n),
+            Column(f"contact-implicit, N = {n}, optimised under w_i = v_i", paper_studies(is_quick, rate_rule=OTHER_RULE),
+                   False, is_quick, n)]
 
 
 def column_cells(store: DatasetStore, grader: Grader, column: Column) -> dict[str, tuple[str, str, float | None]]:
@@ -197,6 +206,44 @@ def optimal_table(store: DatasetStore, columns: list[Column]) -> str:
                            "same gait, w_i = v_i", "seed kept"], rows)
 
 
+def variant_sections(store: DatasetStore, columns: list[Column]) -> list[str]:
+    """The sensitivity variants and the formulation variants (the latter also on the hybrid transcription)."""
+    hybrid, paper = columns[0], columns[1]
+    formulation = formulation_variants(paper.quick)
+    return ["## Sensitivity of the headline claims", "",
+            "Each variant changes one number the paper leaves open (PROBLEM.md); the default row is the paper's studies "
+            f"({paper.title}).", "",
+            sensitivity_table(store, sensitivity_variants(paper.quick, long_step=not paper.quick), paper.studies), "",
+            "## Formulation variants", "",
+            "Each variant changes one modelling choice; the hybrid columns: the same configurations re-optimised on the "
+            f"hybrid transcription ({hybrid.title}); 'not computed' where the dataset holds no such point.", "",
+            formulation_table(store, formulation, paper.studies, hybrid=refined_variants(formulation, hybrid.grid),
+                              hybrid_studies=hybrid.studies), ""]
+
+
+def convergence_table(store: DatasetStore, quick: bool) -> str:
+    """c_et of the headline configurations on every grid of the convergence study, as optimised and under the
+    other rule, and the reduction; then, per (case, rule), the N from which each is within the study's tolerance
+    of the finest grid the dataset holds."""
+    rows, settled = [], []
+    for case in CONVERGENCE_CASES:
+        for rule in RATE_RULES:
+            series = {robot: [] for robot in CONVERGENCE_ROBOTS}
+            for N in QUICK_GRIDS if quick else GRIDS:
+                pts = {r: store.point(point_config(case, r, rule, N)) for r in CONVERGENCE_ROBOTS}
+                costs = {r: p.c_et if p is not None and p.success else None for r, p in pts.items()}
+                for robot in CONVERGENCE_ROBOTS:
+                    series[robot].append((N, costs[robot]))
+                pm, wh = costs["point mass"], costs["wheel"]
+                rows.append([case, rule, N, *(number(c, ".5f") for c in costs.values()),
+                             percent(reduction_percent(wh, pm)) if pm and wh else "-"])
+            within = [converged_from([(N, c) for N, c in series[r] if c is not None]) for r in CONVERGENCE_ROBOTS]
+            settled.append([case, rule, *("-" if w is None else str(w) for w in within)])
+    return "\n".join([markdown_table(["case", "optimised under", "N", "point mass c_et", "wheel c_et", "reduction"], rows),
+                      "", f"From which N each c_et is within {100 * CONVERGENCE_TOLERANCE:g} % of the finest grid held:", "",
+                      markdown_table(["case", "optimised under", *CONVERGENCE_ROBOTS], settled)])
+
+
 def data_section(store: DatasetStore, columns: list[Column]) -> list[str]:
     """Per column, the counts and every study's table (c_et, and the reduction against the baseline)."""
     lines = []
@@ -233,7 +280,9 @@ def report_text(dataset: Dataset, data_label: str) -> str:
              "## Findings", ""]
     lines += [f"- {s}" for s in findings(store, columns, cells)]
     lines += ["", "## Orderings that physics guarantees", "", ordering_section(store, columns), "",
-              "## Optimal gaits (speed and step length free)", "", optimal_table(store, columns), "", "## Data", ""]
+              "## Optimal gaits (speed and step length free)", "", optimal_table(store, columns), ""]
+    lines += variant_sections(store, columns) + ["## Grid convergence", "", convergence_table(store, columns[1].quick), "",
+                                                 "## Data", ""]
     lines += data_section(store, columns)
     return "\n".join(lines).rstrip("\n") + "\n"
 
