@@ -28,11 +28,12 @@ from ..ordering import ORDERING_RTOL
 from ..paper import paper_studies
 from ..refinement import QUICK_REFINE_INTERVALS, REFINE_INTERVALS, refined_studies, refined_variants
 from ..sensitivity import formulation_variants, sensitivity_variants
-from ..storage.readback import SOLVED, optimal_reduction, reduction_percent, wheel_case
+from ..storage.readback import MISSING, SOLVED, optimal_reduction, reduction_percent, study_points, wheel_case
 from ..study import Study
 from .claim_points import claim_points
 from .claims import NOT_COMPUTED, claims
 from .dataset import POINTS_NAME, Dataset, DatasetStore, load_dataset
+from .figures import FIGURES, draw_figures
 from .grades import GRID_RTOL, SEARCH_RTOL, SETTLED, Grader
 from .markdown import markdown_table, number, percent
 from .report import counts_table, formulation_table, hybrid_claims, sensitivity_table, study_table
@@ -282,7 +283,7 @@ def report_text(dataset: Dataset, data_label: str) -> str:
     lines += ["", "## Orderings that physics guarantees", "", ordering_section(store, columns), "",
               "## Optimal gaits (speed and step length free)", "", optimal_table(store, columns), ""]
     lines += variant_sections(store, columns) + ["## Grid convergence", "", convergence_table(store, columns[1].quick), "",
-                                                 "## Data", ""]
+                                                 *figures_section(store, columns), "## Data", ""]
     lines += data_section(store, columns)
     return "\n".join(lines).rstrip("\n") + "\n"
 
@@ -318,9 +319,44 @@ def documents(data_dir: str | Path, out_dir: str | Path, readme: str | Path | No
     return out
 
 
-def write_documents(data_dir: str | Path, out_dir: str | Path, readme: str | Path | None = None) -> list[Path]:
-    """Write :func:`documents`; returns the paths written."""
+HYBRID_FIGURES = "hybrid"  # the folder of the hybrid column's figures, beside report.md
+
+
+def figure_sets(columns: list[Column]) -> list[tuple[str, Column]]:
+    """(folder relative to the documents, column) of each set of figures: the paper's formulation's beside the
+    report (the paper's figures), the hybrid column's in :data:`HYBRID_FIGURES`."""
+    return [("", columns[1]), (HYBRID_FIGURES, columns[0])]
+
+
+def draw_dataset_figures(data_dir: str | Path, out_dir: str | Path) -> list[Path]:
+    """Figs. 4, 5, 7 and 8 of the paper's formulation and of the hybrid column, from the dataset (Fig. 6 is a gait:
+    not drawn without gait files). Not compared by ``--check``: pixels depend on the plotting library's version."""
+    store = DatasetStore(load_dataset(data_dir))
     written = []
+    for folder, column in figure_sets(dataset_columns(store)):
+        written += draw_figures(store, Path(out_dir) / folder, column.studies)
+    return written
+
+
+def figures_section(store: DatasetStore, columns: list[Column]) -> list[str]:
+    """Links to the figures :func:`draw_dataset_figures` draws, for each figure whose study has a point."""
+    lines = ["## Figures", ""]
+    for folder, column in figure_sets(columns):
+        by_name = {s.name: s for s in column.studies}
+        for name, (study, _) in FIGURES.items():
+            s = by_name.get(study)
+            if name == "fig6" or s is None or not any(p.state != MISSING for pts in study_points(store, s).values()
+                                                      for p in pts):
+                continue
+            link = f"{folder}/{name}" if folder else name
+            lines += [f"![{name}, {column.title}]({link}.png)", "", f"*{name}, {column.title}* ([SVG]({link}.svg))", ""]
+    return lines
+
+
+def write_documents(data_dir: str | Path, out_dir: str | Path, readme: str | Path | None = None,
+                    figures: bool = True) -> list[Path]:
+    """Write :func:`documents` (and, unless ``figures`` is False, :func:`draw_dataset_figures`); returns the paths written."""
+    written = draw_dataset_figures(data_dir, out_dir) if figures else []
     for path, text in documents(data_dir, out_dir, readme).items():
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")

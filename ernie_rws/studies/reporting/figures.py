@@ -17,6 +17,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -176,7 +177,7 @@ def draw_figures(store: ResultStore | str | Path, out_dir: str | Path, studies: 
     A figure is drawn when its study has at least one point in the store (Fig. 6: when its gait
     converged); points missing from the store are left out.
     """
-    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    store = ResultStore(store) if isinstance(store, (str, Path)) else store  # or a store-like reader (a dataset's)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     by_name = {s.name: s for s in studies}
@@ -191,7 +192,9 @@ def draw_figures(store: ResultStore | str | Path, out_dir: str | Path, studies: 
         if fig is None:
             continue
         for path in figure_paths(out_dir, name):
-            fig.savefig(path, dpi=DPI)
+            # no date, a fixed id salt: the same data and matplotlib give the same bytes
+            with matplotlib.rc_context({"svg.hashsalt": "ernie-rws"}):
+                fig.savefig(path, dpi=DPI, metadata={"Date": None} if path.suffix == ".svg" else None)
             written.append(path)
     return written
 
