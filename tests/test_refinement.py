@@ -19,7 +19,6 @@ from ernie_rws.studies.reporting.report import (
     HYBRID_COLUMN,
     PAPER_FORMULATION_COLUMN,
     claims_table,
-    cost_ratio_note,
     hybrid_claims,
     write_hybrid_report,
 )
@@ -185,19 +184,6 @@ def test_hybrid_report_reads_converged_points_and_says_what_is_missing(tmp_path,
     assert "at every axis value of every study." in text
 
 
-def test_the_cost_ratio_note_gives_each_hybrid_optimum_against_its_source(refined_store):
-    """The note's range is c_et hybrid / contact-implicit over the points where both converged; a ratio above
-    the flag names its axis value, one below does not."""
-    store, _, _ = refined_store
-    study, hybrid = _study(), hybrid_study(_study(), N_H)
-    ci, hyb = study_points(store, study), study_points(store, hybrid)
-    ratios = [hyb[label][0].cost / ci[label][0].cost for label in ci]
-    assert len(ratios) == 2 and all(r > 1.0 for r in ratios)  # a refined optimum pays for its consistency
-    text = cost_ratio_note(store, [study], [hybrid], flag=min(ratios) - 1e-9)
-    assert f"{min(ratios):.2f} to {max(ratios):.2f} over 2 points; above" in text and f"= {SPEED:g}" in text
-    assert "above" not in cost_ratio_note(store, [study], [hybrid], flag=max(ratios) + 1e-9).split("):", 1)[1]
-
-
 def test_one_solver_structure_solves_each_speed_as_its_own_configuration(point_mass_gait):
     """Two speeds share one built hybrid solver (one structure); each result carries the configuration it
     was solved for, and its gait moves at that speed (a result once took the first solve's configuration,
@@ -274,7 +260,7 @@ def test_a_hybrid_solve_that_does_not_converge_is_recorded_as_such_and_never_cou
     solver's status, read back as infeasible, and the column counts only the converged speed."""
     from functools import partial
 
-    from ernie_rws.studies.storage.readback import INFEASIBLE, study_points
+    from ernie_rws.studies.storage.readback import INFEASIBLE
 
     import _fake_solve as fake
 

@@ -525,32 +525,6 @@ def unconverged_table(store: ResultStore, studies: list[Study]) -> str:
     return markdown_table(["study", "case", "point", "status", "attempts"], rows)
 
 
-def cost_ratio_note(store: ResultStore, studies: list[Study], hybrid_studies: list[Study], flag: float = 1.5) -> str:
-    """One sentence per study: the range of c_et(hybrid) / c_et(contact-implicit) over the points where both
-    converged, and the axis values where the hybrid optimum costs more than ``flag`` times its source (a
-    refined optimum that far above its source is far from the gait it started from; the typical ratio at N_h = 20 is
-    1.1-1.3, hybrid.md)."""
-    by_name = {s.name: s for s in studies}
-    sentences = []
-    for h in hybrid_studies:
-        source = by_name.get(h.name)
-        if source is None:
-            continue
-        pairs = [(p.value, q.cost / p.cost) for label, ps in study_points(store, source).items()
-                 for p, q in zip(ps, study_points(store, h).get(label, [])) if p.solved and q.solved]
-        if not pairs:
-            continue
-        ratios = [r for _, r in pairs]
-        far = sorted({v for v, r in pairs if r > flag})
-        text = f"{h.name}: c_et hybrid / contact-implicit {min(ratios):.2f} to {max(ratios):.2f} over {len(pairs)} points"
-        sentences.append(text + (f"; above {flag:g} at {h.axis} = {', '.join(f'{v:g}' for v in far)}" if far else ""))
-    if not sentences:
-        return ""
-    return ("Each hybrid optimum against its contact-implicit source, where both converged (above a ratio of "
-            f"{flag:g} the refined optimum is far from the gait it started from, and a claim read there is not settled): "
-            + "; ".join(sentences) + ".")
-
-
 def write_hybrid_report(store: ResultStore | str | Path, path: str | Path, studies: list[Study], hybrid_studies: list[Study],
                         rule_studies: list[Study] | None = None, formulation: list[Variant] | None = None,
                         hybrid_variants: list[Variant] | None = None, *, run=None, preface: str = "") -> Path:
@@ -577,7 +551,7 @@ def write_hybrid_report(store: ResultStore | str | Path, path: str | Path, studi
         lines += ["", preface]
     other = claims(store, rule_studies) if rule_studies else None
     lines += ["", "## Claims", "", claims_table(claims(store, studies), other, hybrid_claims(store, hybrid_studies)), "",
-              HYBRID_NOTE, "", cost_ratio_note(store, studies, hybrid_studies), "",
+              HYBRID_NOTE, "",
               "## Orderings on the hybrid results", "", ordering_table(store, hybrid_studies + variant_studies), "",
               "## Seeds of the hybrid points", "", hybrid_seed_table(store, hybrid_studies + variant_studies), "",
               "## Hybrid points that did not converge", "", unconverged_table(store, hybrid_studies + variant_studies), ""]
