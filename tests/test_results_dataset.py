@@ -26,6 +26,7 @@ from ernie_rws.studies.reporting.documents import (
     check_documents,
     readme_block,
     replace_readme_block,
+    write_documents,
 )
 from ernie_rws.studies.reporting.grades import SETTLED, Grader, Pair
 
@@ -35,7 +36,20 @@ DATA = DOCS / "data"
 
 
 def test_committed_documents_are_what_the_dataset_writes():
-    assert main(["report", str(DATA), "--check"]) == 0
+    """The committed report (and the README's results block, once the README has the markers) are what the
+    committed dataset writes."""
+    assert main(["report", str(DATA), "--check", "--readme", str(ROOT / "README.md")]) == 0
+
+
+def test_check_covers_a_readme_block(tmp_path):
+    out = _copy(tmp_path)
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# intro\n\n{README_BEGIN}\nstale\n{README_END}\n\ntail\n", encoding="utf-8")
+    assert [p for p in check_documents(out / "data", out, readme) if p.startswith(f"{readme}:4:")]
+    assert readme in write_documents(out / "data", out, readme, figures=False)
+    assert check_documents(out / "data", out, readme) == []
+    text = readme.read_text(encoding="utf-8")
+    assert text.startswith("# intro\n\n" + README_BEGIN) and text.endswith(README_END + "\n\ntail\n")
 
 
 def test_committed_dataset_is_the_build_of_its_sources():

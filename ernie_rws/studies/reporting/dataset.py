@@ -244,9 +244,15 @@ class DatasetStore:
         self.root = dataset.root
         self._points = {k: chosen(ps) for k, ps in dataset.by_key().items()}
         self._rows = dataset.by_key()
+        self._keys: dict[ProblemConfig, str] = {}  # a key is a hash of the whole configuration: computed once
+        self._records: dict[str, dict] = {}
 
     def _key(self, config: ProblemConfig | str) -> str:
-        return config.key() if isinstance(config, ProblemConfig) else str(config)
+        if not isinstance(config, ProblemConfig):
+            return str(config)
+        if config not in self._keys:
+            self._keys[config] = config.key()
+        return self._keys[config]
 
     def point(self, config: ProblemConfig | str) -> Point | None:
         return self._points.get(self._key(config))
@@ -260,7 +266,11 @@ class DatasetStore:
 
     def record(self, config: ProblemConfig | str) -> dict | None:
         point = self.point(config)
-        return None if point is None else point.record()
+        if point is None:
+            return None
+        if point.key not in self._records:
+            self._records[point.key] = point.record()
+        return self._records[point.key]  # shared between callers: read, never change
 
     def get(self, config: ProblemConfig | str, *, infeasible: bool = False):
         return None
