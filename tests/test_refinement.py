@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import shutil
 
 import pytest
 from test_report import claims_rows
@@ -15,6 +16,8 @@ from ernie_rws.solve import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
 from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
 from ernie_rws.studies.refinement import as_robot, hybrid_study, refine_pass_tasks, rule_pairs
+from ernie_rws.studies.reporting.dataset import DatasetStore, load_dataset, rows_from_store, write_dataset
+from ernie_rws.studies.reporting.grades import Grader
 from ernie_rws.studies.reporting.report import (
     HYBRID_COLUMN,
     PAPER_FORMULATION_COLUMN,
@@ -22,7 +25,7 @@ from ernie_rws.studies.reporting.report import (
     hybrid_claims,
     write_hybrid_report,
 )
-from ernie_rws.studies.reproduce import PARTS, parse_parts, reproduction_plan
+from ernie_rws.studies.reproduce import PARTS, Plan, parse_parts, reproduction_plan, run_hybrid_grid_pass
 from ernie_rws.studies.storage.readback import reduction_percent, study_points
 from ernie_rws.studies.storage.records import attempt_record
 from ernie_rws.studies.study import Case, Study
@@ -306,3 +309,29 @@ def test_the_hybrid_census_refines_each_stored_optimum_with_the_real_solver_and_
     summary = search_summary(store, target)
     assert summary.n_converged == 2 and 1 <= summary.n_optima <= 2
     assert refine_search(store, [pm], N_H, cross=[wheel], solve=solve) == {target.key(): 0} and len(solve.calls) == 2
+
+
+@pytest.mark.slow  # two hybrid solves at 2 N_h on CasADi's virtual machine: about 20 s alone, 50 s on shared cores
+def test_hybrid_grid_pass_solves_each_point_at_twice_the_intervals_from_its_optimum(refined_store, tmp_path):
+    """The hybrid-grid pass re-solves each refined point on 2 N_h intervals from its N_h optimum, under the key
+    of a finer grid of the same problem: the grade's grid check finds it as the point's finer grid."""
+    source, _, _ = refined_store
+    store = ResultStore(shutil.copytree(source.root, tmp_path / "store"))  # the module's store stays as it is
+    plan = Plan([_study()], [], [], (), quick=False, parts=frozenset({"refine", "hybrid-grid"}), refine=N_H)
+    assert [s.name for s in plan.hybrid_grid_studies()] == ["fig5"]
+    solve = Counting()
+    with cf.ThreadPoolExecutor(1) as pool:
+        report = run_hybrid_grid_pass(plan, store, {"solve": solve, "executor": pool, "progress": False,
+                                                    "raise_on_error": False})
+    assert not report.errors, report.errors
+    coarse, fine = plan.hybrid_studies()[0], hybrid_study(plan.hybrid_studies()[0], 2 * N_H)
+    coarse_keys = {coarse.config(c, SPEED).key() for c in coarse.cases}
+    assert {seed for _, seed in solve.calls} <= coarse_keys | {fine.config(c, SPEED).key() for c in fine.cases}
+    write_dataset(tmp_path / "data", rows_from_store(store, "run", "code"), command="test", commit="-", date="-",
+                  sources={"run": "store"})
+    data = DatasetStore(load_dataset(tmp_path / "data"))
+    grader = Grader(data)
+    for c, f in zip(coarse.cases, fine.cases, strict=True):
+        result = store.get(fine.config(f, SPEED))
+        assert result is not None and result.success and result.config.N == 2 * N_H
+        assert grader.finer(data.point(coarse.config(c, SPEED))).key == fine.config(f, SPEED).key()

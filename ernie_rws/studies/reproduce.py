@@ -64,8 +64,11 @@ QUICK_RULE_STUDIES = ("optimal", "fig5")  # in quick mode only the headline stud
 HYBRID_REPORT = "hybrid-claims.md"
 # the parts of a reproduction (``ernie-rws reproduce --only``): the paper's studies (and their ordering
 # pass), the same optimised under w_i = v_i, the sensitivity variants, the formulation variants, the
-# multi-start search, the feasibility limit, the grid convergence, the refine pass
-PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine")
+# multi-start search, the feasibility limit, the grid convergence, the refine pass, the hybrid points on a
+# grid twice as fine (from the refine pass's optima: what grades a hybrid cell's grid convergence)
+PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine", "hybrid-grid")
+HYBRID_GRID_STUDIES = ("optimal", "fig5", "fig7", "fig8")  # the refined studies re-solved at 2 N_h (full run)
+QUICK_HYBRID_GRID_STUDIES = ("optimal",)  # quick mode: the optimal gaits only
 
 
 def unique_chains(studies: list[Study]) -> list[list[ProblemConfig]]:
@@ -107,6 +110,13 @@ class Plan:
     def hybrid_studies(self) -> list[Study]:
         """The paper's studies the refine pass covers, on the hybrid transcription (empty without the pass)."""
         return refined_studies(self.studies, self.refine) if self.refine is not None else []
+
+    def hybrid_grid_studies(self) -> list[Study]:
+        """The refined studies the hybrid-grid pass re-solves at 2 N_h (empty without the refine pass or that part)."""
+        if self.refine is None or "hybrid-grid" not in self.parts:
+            return []
+        names = QUICK_HYBRID_GRID_STUDIES if self.quick else HYBRID_GRID_STUDIES
+        return [s for s in self.hybrid_studies() if s.name in names]
 
     def hybrid_variants(self) -> list[Variant]:
         """The formulation variants the refine pass covers, on the hybrid transcription."""
@@ -344,13 +354,22 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
                                                                       solve_chain=continuation_chain, **target)))
     later.append(timed("grid convergence, second pass", lambda: run_chains(plan.convergence_groups(), store,
                                                                            solve_chain=convergence_pass, skip_stored=False, **target)))
+    hybrid_target = {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve}
     if plan.refine is not None:
-        later += timed("refine (hybrid)", lambda: run_refine_pass(
-            plan, store, {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve}))
+        later += timed("refine (hybrid)", lambda: run_refine_pass(plan, store, hybrid_target))
+    if plan.hybrid_grid_studies():
+        later.append(timed("hybrid grid (2 N_h)", lambda: run_hybrid_grid_pass(plan, store, hybrid_target)))
     for report in later:
         run.absorb(report)
     run.passes = timings
     return run
+
+
+def run_hybrid_grid_pass(plan: Plan, store: ResultStore, target: dict) -> RunReport:
+    """The hybrid points of :meth:`Plan.hybrid_grid_studies` on 2 N_h intervals, each refined from its N_h optimum
+    (the refine pass's task with the hybrid study as the source; the orderings checked as there)."""
+    groups, task = refine_pass_tasks([(s, [s]) for s in plan.hybrid_grid_studies()], 2 * plan.refine)
+    return run_chains(groups, store, solve_chain=task, skip_stored=False, **target)
 
 
 def run_refine_pass(plan: Plan, store: ResultStore, target: dict) -> list[RunReport]:
