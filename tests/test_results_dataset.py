@@ -17,6 +17,7 @@ from ernie_rws.studies.reporting.dataset import (
     load_dataset,
     point_row,
     points_text,
+    rows_from_store,
     source_rows,
     write_dataset,
 )
@@ -157,3 +158,33 @@ def test_readme_block_replaces_only_between_the_markers():
     text = f"intro\n{README_BEGIN}\nold table\n{README_END}\ntail\n"
     assert replace_readme_block(text, block) == f"intro\n{block}\ntail\n"
     assert replace_readme_block("no markers\n", block) is None
+
+
+def test_a_store_search_reaches_the_dataset_and_its_grade(tmp_path):
+    """A store's point with a search of its own (as the hybrid census stores it): the cheapest seed is offered as
+    the point's gait, the dataset's search columns hold it, and the grade compares it with the point's other
+    attempts (a census seed counts as the search, not as the chain)."""
+    import dataclasses
+
+    from ernie_rws.studies.refinement import CENSUS_LABEL
+    from ernie_rws.studies.reproduce import offer_search_best
+    from ernie_rws.studies.storage.store import ResultStore
+
+    from _fake_solve import make_config, make_result
+
+    store = ResultStore(tmp_path / "store")
+    config = make_config()
+    chain = make_result(config, seed="built-in")
+    store.put(chain)
+    cheaper = dataclasses.replace(chain, cost_of_transport=chain.cost_of_transport * 0.98)
+    for index, result in enumerate((dataclasses.replace(chain, cost_of_transport=chain.cost_of_transport * 1.1), cheaper)):
+        store.put_search(result, index, {"label": f"{CENSUS_LABEL}:source:{index}", "params": {}})
+    assert offer_search_best(store, config)
+    assert store.get(config).cost_of_transport == cheaper.cost_of_transport
+    write_dataset(tmp_path / "data", rows_from_store(store, "run", "code"), command="t", commit="-", date="-",
+                  sources={"run": "store"})
+    data = DatasetStore(load_dataset(tmp_path / "data"))
+    point = data.point(config)
+    assert (point.search_best, point.search_converged, point.search_seeds) == (cheaper.cost_of_transport, 2, 2)
+    assert point.c_et == cheaper.cost_of_transport and point.code.startswith("0.")  # the record's own stamp
+    assert "multi-start best and chain differ by more than 0.5 % (1 of 1 points)" in Grader(data).grade([Pair(config)])

@@ -15,7 +15,7 @@ def register(sub) -> None:
     p.add_argument("--search-seeds", type=int, metavar="K", help="seeds per configuration of the multi-start search "
                    "(default 64; quick mode 4); a later run with more resumes the search")
     p.add_argument("--only", metavar="PARTS", help="run only these parts, comma-separated: paper, rules, sensitivity, "
-                   "formulation, search, limits, convergence, refine, hybrid-grid (e.g. paper,refine: the paper's studies and the "
+                   "formulation, search, limits, convergence, refine, hybrid-grid, hybrid-search (e.g. paper,refine: the paper's studies and the "
                    "refine pass; refine: the refine pass over whatever the store holds); default all")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)

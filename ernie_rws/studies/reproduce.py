@@ -17,12 +17,13 @@ from pathlib import Path
 
 from ..config import ProblemConfig
 from ..errors import ConfigError
+from ..solve import hybrid_config
 from ..version import STAMP
 from .binding import limit_bindings
 from .convergence import GRIDS, QUICK_GRIDS, convergence_chains, convergence_groups, convergence_pass
 from .execution.continuation import continuation_chain
 from .execution.runner import ChainError, RunReport, default_solve, run_chains
-from .headline import run_headline_search
+from .headline import headline_search_configs, run_headline_search
 from .limits import LimitPlan, default_elastic, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
@@ -31,6 +32,7 @@ from .refinement import (
     REFINE_INTERVALS,
     hybrid_solve,
     refine_pass_tasks,
+    refine_search,
     refined_studies,
     refined_variants,
     rule_pairs,
@@ -52,6 +54,7 @@ from .reporting.report import (
 )
 from .sensitivity import Variant, formulation_variants, sensitivity_rows, sensitivity_studies, sensitivity_variants
 from .storage.readback import SOLVED
+from .storage.records import attempt_record
 from .storage.store import ResultStore
 from .study import Study, without_covered
 
@@ -66,7 +69,9 @@ HYBRID_REPORT = "hybrid-claims.md"
 # pass), the same optimised under w_i = v_i, the sensitivity variants, the formulation variants, the
 # multi-start search, the feasibility limit, the grid convergence, the refine pass, the hybrid points on a
 # grid twice as fine (from the refine pass's optima: what grades a hybrid cell's grid convergence)
-PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine", "hybrid-grid")
+# the multi-start search's distinct optima re-solved on the hybrid transcription (hybrid-search, after refine)
+PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine", "hybrid-grid",
+         "hybrid-search")
 HYBRID_GRID_STUDIES = ("optimal", "fig5", "fig7", "fig8")  # the refined studies re-solved at 2 N_h (full run)
 QUICK_HYBRID_GRID_STUDIES = ("optimal",)  # quick mode: the optimal gaits only
 
@@ -357,12 +362,41 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
     hybrid_target = {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve}
     if plan.refine is not None:
         later += timed("refine (hybrid)", lambda: run_refine_pass(plan, store, hybrid_target))
+    if plan.refine is not None and {"search", "hybrid-search"} <= plan.parts:
+        timed("hybrid search (the search's optima refined)", lambda: run_hybrid_search(plan, store, hybrid_target["solve"]))
     if plan.hybrid_grid_studies():
         later.append(timed("hybrid grid (2 N_h)", lambda: run_hybrid_grid_pass(plan, store, hybrid_target)))
     for report in later:
         run.absorb(report)
     run.passes = timings
     return run
+
+
+def run_hybrid_search(plan: Plan, store: ResultStore, solve) -> dict[str, int]:
+    """Each headline configuration's multi-start search on the hybrid transcription: every distinct local optimum
+    of its stored search re-solved on its hybrid counterpart (:func:`~ernie_rws.studies.refinement.refine_search`,
+    stored as that point's own search), the cheapest offered as the point's gait (as the contact-implicit search's
+    are), so that a hybrid cell's multi-start check has data. In this process, one solve after the other;
+    returns the solves made, by hybrid key."""
+    done: dict[str, int] = {}
+    for item in headline_search_configs(plan.quick):
+        done.update(refine_search(store, [item.config], plan.refine, solve=solve))
+        offer_search_best(store, hybrid_config(item.config, plan.refine))
+    return done
+
+
+def offer_search_best(store: ResultStore, config: ProblemConfig) -> bool:
+    """Offer the cheapest converged seed of ``config``'s stored search as its main gait (kept if cheaper than the
+    stored one, :meth:`ResultStore.offer`; the attempt is recorded either way); False if none converged."""
+    records = [r for r in store.search_records(config) if r.get("success") and r.get("cost_of_transport") is not None]
+    if not records:
+        return False
+    best = min(records, key=lambda r: r["cost_of_transport"])
+    result = store.search_result(config, best["index"])
+    if result is None:
+        return False
+    store.offer(result, attempt_record(result, seed=best["seed"]["label"]))
+    return True
 
 
 def run_hybrid_grid_pass(plan: Plan, store: ResultStore, target: dict) -> RunReport:

@@ -13,7 +13,9 @@ defaults, as JSON, so that ``ProblemConfig(**config).key()`` is the row's ``key`
 ``c_et`` is the cost the point was optimised for; ``c_et_trapezoid`` and ``c_et_backward_euler`` the
 same gait's energy booked under each rate rule of eq. (14). ``attempts`` lists every try (seed label,
 success, cost, iterations), so a multi-start search's best and a continuation chain's result can be
-told apart (:mod:`~ernie_rws.studies.reporting.grades`). ``code``: the stamp of the code that wrote the
+told apart (:mod:`~ernie_rws.studies.reporting.grades`); ``search_best``, ``search_converged`` and
+``search_seeds`` summarise the point's own search records (``search/<key>/`` of a store: the hybrid
+census's seeds are stored there only), empty where the store holds none. ``code``: the stamp of the code that wrote the
 point when its store recorded one, else the stamp given for the whole source.
 
 :class:`DatasetStore` reads a dataset as a read-only results store (``record``, ``has``, ``get``), so the
@@ -45,9 +47,8 @@ MANIFEST_NAME = "manifest.json"
 SOURCES_DIR = "sources"
 COLUMNS = ("source", "key", "transcription", "rate_rule", "robot", "added_mass", "eta_neg_wheel", "N", "speed",
            "step_length", "status", "success", "seed", "c_et", "c_et_trapezoid", "c_et_backward_euler", "v_star",
-           "d_s_over_l", "h", "iterations", "n_attempts", "attempts", "code", "timestamp", "config")
-FLOATS = ("added_mass", "eta_neg_wheel", "speed", "step_length", "c_et", "c_et_trapezoid", "c_et_backward_euler",
-          "v_star", "d_s_over_l", "h")
+           "d_s_over_l", "h", "iterations", "n_attempts", "attempts", "search_best", "search_converged", "search_seeds",
+           "code", "timestamp", "config")
 ATTEMPT_FIELDS = ("seed", "success", "status", "cost_of_transport", "iterations")
 DEFAULTS = ProblemConfig().to_dict()
 FIELD_TYPES = {f.name: f.default for f in dataclasses.fields(ProblemConfig)}
@@ -103,8 +104,18 @@ def _num(value) -> str:
     return repr(value) if math.isfinite(value) else ""
 
 
-def point_row(record: dict, source: str, code: str) -> dict[str, str]:
-    """One row of the table from a point's record (``config`` a dict)."""
+def search_figures(search: list[dict]) -> dict[str, str]:
+    """The search columns of a point from its search's seed records (none: empty cells): the cheapest converged
+    c_et, how many seeds converged, how many there are."""
+    costs = [r["cost_of_transport"] for r in search if r.get("success") and r.get("cost_of_transport") is not None]
+    if not search:
+        return {"search_best": "", "search_converged": "", "search_seeds": ""}
+    return {"search_best": _num(min(costs)) if costs else "", "search_converged": str(len(costs)),
+            "search_seeds": str(len(search))}
+
+
+def point_row(record: dict, source: str, code: str, search: list[dict] | None = None) -> dict[str, str]:
+    """One row of the table from a point's record (``config`` a dict) and its multi-start search's seed records."""
     config = ProblemConfig.from_dict(record["config"])
     fig = record.get("figures", {}) if record["success"] else {}
     attempts = [{k: a.get(k) for k in ATTEMPT_FIELDS} for a in record.get("attempts", [])]
@@ -119,7 +130,8 @@ def point_row(record: dict, source: str, code: str) -> dict[str, str]:
            "d_s_over_l": _num(fig.get("step_length")), "h": _num(fig.get("h")),
            "iterations": str(int(fig["iterations"])) if "iterations" in fig else "", "n_attempts": str(len(attempts)),
            "attempts": json.dumps(attempts, separators=(",", ":")), "code": record.get("code") or code,
-           "timestamp": record["timestamp"], "config": json.dumps(diff, sort_keys=True, separators=(",", ":"))}
+           "timestamp": record["timestamp"], "config": json.dumps(diff, sort_keys=True, separators=(",", ":")),
+           **search_figures(search or [])}
     return row
 
 
@@ -131,7 +143,8 @@ def rows_from_index(path: str | Path, source: str, code: str) -> list[dict[str, 
 
 def rows_from_store(store: ResultStore, source: str, code: str) -> list[dict[str, str]]:
     """The table's rows of a results store, from its records (every attempt, the summary figures)."""
-    return [point_row({**r, "config": r["config"].to_dict()}, source, code) for r in store.records()]
+    return [point_row({**r, "config": r["config"].to_dict()}, source, code, store.search_records(r["key"]))
+            for r in store.records()]
 
 
 def points_text(rows: list[dict[str, str]]) -> str:
@@ -176,6 +189,9 @@ class Point:
     attempts: list[dict]
     timestamp: str
     code: str
+    search_best: float | None = None  # the cheapest converged seed of the point's multi-start search (its own records)
+    search_converged: int = 0
+    search_seeds: int = 0
 
     def record(self) -> dict:
         """The point as a store's record (``config`` a dict), for the store readers."""
@@ -199,7 +215,8 @@ def parse_row(row: dict[str, str]) -> Point:
                                                        ("backward-euler", "c_et_backward_euler")) if row[col]}
     return Point(row["source"], row["key"], config, row["success"] == "True", row["status"], row["seed"],
                  _float(row["c_et"]), by_rule, _float(row["v_star"]), _float(row["d_s_over_l"]), _float(row["h"]),
-                 json.loads(row["attempts"]), row["timestamp"], row["code"])
+                 json.loads(row["attempts"]), row["timestamp"], row["code"], _float(row["search_best"]),
+                 int(row["search_converged"] or 0), int(row["search_seeds"] or 0))
 
 
 @dataclass(frozen=True)

@@ -122,7 +122,8 @@ def claims_table(store: DatasetStore, columns: list[Column]) -> str:
 
 
 GRADE_RULE = (f"Grade: *settled* when, at every point the cell is read from, the multi-start search's best and the "
-              f"continuation chain's result agree within {100 * SEARCH_RTOL:g} %, the point's c_et moves less than "
+              f"result of the point's other attempts (its continuation chain; a hybrid point's refine pass) agree within "
+              f"{100 * SEARCH_RTOL:g} %, the point's c_et moves less than "
               f"{100 * GRID_RTOL:g} % on the next finer grid the dataset holds (N_h 20 -> 40 on the hybrid transcription), "
               "the stored solves of the point agree, and the orderings physics guarantees hold; otherwise *not settled*, "
               "with each failing check and at how many of the cell's points. A check the data cannot make (no search, "

@@ -4,7 +4,8 @@ A cell is read from some points (a reduction: a wheel and its point mass, at one
 an axis). It is **settled** when, at every one of its points,
 
 - the multi-start search's best and the continuation chain's result agree within :data:`SEARCH_RTOL`
-  (the attempts of the point whose seed label is a search seed, against the others);
+  (the attempts of the point whose seed label is a search seed, and the best of its own search records,
+  against the other attempts);
 - the point's c_et moves less than :data:`GRID_RTOL` on the next finer grid the dataset holds for the same
   configuration (the same half-step duration bounds; N_h 20 -> 40 on the hybrid transcription);
 - the stored solves of the point (one per source store holding it) agree within :data:`SEARCH_RTOL`;
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 from ...config import ProblemConfig
 from ...transcription import transcription_class
 from ..ordering import ORDERING_RTOL
+from ..refinement import CENSUS_LABEL
 from ..seed_labels import SeedKind, label_kind
 from .dataset import DatasetStore, Point
 
@@ -35,6 +37,8 @@ GRID_RTOL = 0.01  # [-] c_et moves less than this on the next finer grid
 SETTLED = "settled"
 NO_DATA = "no data"
 GRID_FIELDS = ("N", "h_min", "h_max")
+# seed kinds of a multi-start search's results: a contact-implicit search's seeds, the hybrid census's re-solves
+SEARCH_KINDS = (SeedKind.SEARCH.value, CENSUS_LABEL)
 
 
 @dataclass(frozen=True)
@@ -76,10 +80,10 @@ class Grader:
     def point_reasons(self, point: Point) -> list[str]:
         """The checks a solved point fails (names only: counted over a cell)."""
         out = []
-        search = [a["cost_of_transport"] for a in point.attempts if label_kind(a.get("seed")) == SeedKind.SEARCH.value
-                  and a.get("success") and a.get("cost_of_transport") is not None]
-        chain = [a["cost_of_transport"] for a in point.attempts if label_kind(a.get("seed")) != SeedKind.SEARCH.value
-                 and a.get("success") and a.get("cost_of_transport") is not None]
+        converged = [a for a in point.attempts if a.get("success") and a.get("cost_of_transport") is not None]
+        search = [a["cost_of_transport"] for a in converged if label_kind(a.get("seed")) in SEARCH_KINDS]
+        search += [point.search_best] if point.search_best is not None else []
+        chain = [a["cost_of_transport"] for a in converged if label_kind(a.get("seed")) not in SEARCH_KINDS]
         if not search:
             out.append("no multi-start search")
         elif not chain:
