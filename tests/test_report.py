@@ -293,3 +293,15 @@ def test_run_documents_from_a_store_pass_their_check(quick_store, tmp_path):
     assert check_documents(tmp_path / DATA_DIR, tmp_path) == []
     header = next(x for x in path.read_text().splitlines() if x.startswith("| claim |"))
     assert [c.strip() for c in header.split("|")[3:5]][1] == "grade" and header.split("|")[3].strip().startswith("hybrid")
+    # the gaits a claim reads are kept with the dataset (Fig. 6's, the 1 kg wheel's), and the claim is read from them
+    from ernie_rws.studies.reporting.dataset import GAITS_DIR, DatasetStore
+    from ernie_rws.studies.reporting.documents import gait_keys
+
+    keys = gait_keys(DatasetStore(dataset))
+    kept = {p.stem for p in (tmp_path / DATA_DIR / GAITS_DIR).glob("*.npz")}
+    assert kept and kept == {k for k in keys if quick_store.get(k) is not None}
+    saturation = next(x for x in path.read_text().splitlines() if x.startswith("| 1 kg RWS: peak"))
+    cells = saturation.split(" | ")  # claim, paper, then (value, grade) per column: hybrid, trapezoid, w_i = v_i
+    assert cells[4].startswith("1.000: saturated") and cells[5].startswith("not settled: "), cells  # synthetic: saturated
+    assert cells[6] == "not computed" and cells[7].startswith("no data"), cells  # the quick plan: fig8 not under w_i = v_i
+    assert (tmp_path / "fig6.png").is_file()

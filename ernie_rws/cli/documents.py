@@ -22,9 +22,12 @@ def register(sub) -> None:
 def build(data: str, sources: list[str]) -> None:
     import subprocess
     from datetime import datetime, timezone
+    from pathlib import Path
 
     from ..errors import ConfigError
-    from ..studies.reporting.dataset import build_dataset
+    from ..studies.reporting.dataset import DatasetStore, build_dataset, copy_gaits, load_dataset
+    from ..studies.reporting.documents import gait_keys
+    from ..studies.storage.store import ResultStore
     from ..version import STAMP
 
     pairs = dict(s.split("=", 1) for s in sources if "=" in s)
@@ -37,6 +40,8 @@ def build(data: str, sources: list[str]) -> None:
         commit = "unknown (not a git checkout)"
     build_dataset(data, pairs, command="ernie-rws report DATA --build " + " ".join(sources), commit=commit,
                   date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP)
+    stores = {name: ResultStore(path, repair=False) for name, path in pairs.items() if Path(path).is_dir()}
+    copy_gaits(data, stores, gait_keys(DatasetStore(load_dataset(data))))  # the gaits a claim or a figure reads
 
 
 def run(args) -> int:

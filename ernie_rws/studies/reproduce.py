@@ -38,8 +38,8 @@ from .refinement import (
     rule_pairs,
 )
 from .relaxations import relaxation_groups, relaxation_pass, relaxation_section
-from .reporting.dataset import build_dataset
-from .reporting.documents import REPORT_NAME, write_documents
+from .reporting.dataset import DatasetStore, build_dataset, copy_gaits, load_dataset
+from .reporting.documents import REPORT_NAME, gait_keys, write_documents
 from .reporting.figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
 from .reporting.findings import why_section
 from .reporting.report import (
@@ -319,6 +319,7 @@ def write_run_documents(store: ResultStore, out_dir: str | Path, run: dict | Non
     out_dir = Path(out_dir)
     build_dataset(out_dir / DATA_DIR, {STORE_DIR: store.root}, command=f"ernie-rws reproduce --out {out_dir}",
                   commit=STAMP, date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP, run=run)
+    copy_gaits(out_dir / DATA_DIR, {STORE_DIR: store}, gait_keys(DatasetStore(load_dataset(out_dir / DATA_DIR))))
     write_documents(out_dir / DATA_DIR, out_dir)
     return out_dir / REPORT_NAME
 

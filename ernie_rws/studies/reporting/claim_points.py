@@ -13,7 +13,7 @@ from ..study import Case, Study
 from .grades import Pair
 
 LIMIT = "not graded: a feasibility limit read off the step grid (the dataset holds no bisection)"
-FROM_GAITS = "not graded: read from gait files, which the dataset does not hold"
+FROM_GAITS = "not graded: read from gait files, and the dataset lacks some or all of them"
 
 
 @dataclass
@@ -57,8 +57,19 @@ def claim_points(store, studies: list[Study]) -> dict[str, ClaimPoints]:
             mass = case.config.added_mass
             out[f"mean c_et reduction over speed, {mass:g} kg RWS vs {mass:g} kg point mass, eta_neg 1 (Fig. 8)"] = \
                 _pairs(fig8, case, fig8.values)
-    out["1 kg RWS: peak |wheel rate| / wheel_rate_max over its gaits (Fig. 8)"] = ClaimPoints(ungraded=FROM_GAITS)
+    out["1 kg RWS: peak |wheel rate| / wheel_rate_max over its gaits (Fig. 8)"] = _gait_points(store, fig8)
     return out
+
+
+def _gait_points(store, fig8: Study | None) -> ClaimPoints:
+    """The 1 kg wheel's points, graded as points when the dataset holds the gait of every converged one."""
+    small = wheel_case(fig8, 1.0, 1.0) if fig8 is not None else None
+    if small is None:
+        return ClaimPoints()
+    points = study_points(store, fig8)[small.label]
+    if any(p.solved and store.get(p.config) is None for p in points):
+        return ClaimPoints(ungraded=FROM_GAITS)
+    return ClaimPoints([Pair(p.config) for p in points])
 
 
 def _fig7_points(store, fig7: Study | None) -> dict[str, ClaimPoints]:

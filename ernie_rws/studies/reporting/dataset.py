@@ -7,6 +7,8 @@ A dataset is a folder (``docs/reproduction/data/`` in the repository)::
     sources/<name>/index.csv
                     an index-only store the table was built from (optional: a store with records is read
                     from its records)
+    gaits/<key>.npz the gait files of the few points a claim or a figure reads from a gait (Fig. 6, the
+                    1 kg wheel's peak rate), copied from the source whose row is read (:func:`copy_gaits`)
 
 A row's configuration is the ``config`` column: the fields that differ from :class:`ProblemConfig`'s
 defaults, as JSON, so that ``ProblemConfig(**config).key()`` is the row's ``key`` (checked on load).
@@ -32,12 +34,14 @@ import io
 import json
 import math
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 from ...config import ProblemConfig
 from ...errors import StoreError
 from ...files import atomic_write
+from ...result import GaitResult, load_gait
 from ...transcription import transcription_class
 from ..storage.readback import kept_seed
 from ..storage.store import ResultStore
@@ -45,6 +49,7 @@ from ..storage.store import ResultStore
 POINTS_NAME = "points.csv"
 MANIFEST_NAME = "manifest.json"
 SOURCES_DIR = "sources"
+GAITS_DIR = "gaits"  # the gait files of the points a claim or a figure reads from a gait (copy_gaits)
 COLUMNS = ("source", "key", "transcription", "rate_rule", "robot", "added_mass", "eta_neg_wheel", "N", "speed",
            "step_length", "status", "success", "seed", "c_et", "c_et_trapezoid", "c_et_backward_euler", "v_star",
            "d_s_over_l", "h", "iterations", "n_attempts", "attempts", "search_best", "search_converged", "search_seeds",
@@ -253,8 +258,9 @@ def chosen(points: list[Point]) -> Point:
 
 
 class DatasetStore:
-    """A dataset read as a read-only results store: a point's record is :func:`chosen` of its rows; it holds no
-    gait files (``get`` returns None), so what is read from a gait is not computed from it."""
+    """A dataset read as a read-only results store: a point's record is :func:`chosen` of its rows; ``get`` returns
+    a gait only where the dataset holds its file (:data:`GAITS_DIR`), so what is read from a gait is not computed
+    elsewhere."""
 
     def __init__(self, dataset: Dataset):
         self.dataset = dataset
@@ -263,6 +269,7 @@ class DatasetStore:
         self._rows = dataset.by_key()
         self._keys: dict[ProblemConfig, str] = {}  # a key is a hash of the whole configuration: computed once
         self._records: dict[str, dict] = {}
+        self._gaits: dict[str, GaitResult] = {}
 
     def _key(self, config: ProblemConfig | str) -> str:
         if not isinstance(config, ProblemConfig):
@@ -289,8 +296,36 @@ class DatasetStore:
             self._records[point.key] = point.record()
         return self._records[point.key]  # shared between callers: read, never change
 
-    def get(self, config: ProblemConfig | str, *, infeasible: bool = False):
-        return None
+    def get(self, config: ProblemConfig | str, *, infeasible: bool = False) -> GaitResult | None:
+        """The gait of a converged point when the dataset holds its file (:data:`GAITS_DIR`), else None."""
+        point = self.point(config)
+        path = self.root / GAITS_DIR / f"{self._key(config)}.npz"
+        if point is None or not (point.success or infeasible) or not path.is_file():
+            return None
+        if point.key not in self._gaits:
+            self._gaits[point.key] = load_gait(path)
+        return self._gaits[point.key]
+
+
+def copy_gaits(root: str | Path, stores: dict[str, ResultStore], keys) -> list[Path]:
+    """Copy into the dataset at ``root`` the gait file of each converged point of ``keys``, from the store (source
+    name -> store) whose row the dataset reads; gait files of other points are removed. Returns the files kept."""
+    root = Path(root)
+    data = DatasetStore(load_dataset(root))
+    folder = root / GAITS_DIR
+    kept = []
+    for key in sorted(set(keys)):
+        point = data.point(key)
+        store = stores.get(point.source) if point is not None and point.success else None
+        if store is None or not store.gait_path(key).is_file():
+            continue
+        folder.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(store.gait_path(key), folder / f"{key}.npz")
+        kept.append(folder / f"{key}.npz")
+    for path in folder.glob("*.npz") if folder.is_dir() else ():
+        if path not in kept:
+            path.unlink()
+    return kept
 
 
 INDEX_ONLY_CODE = "unknown (an index-only store: its records, which would name the code, are not kept)"

@@ -14,6 +14,7 @@ table: :func:`readme_block` builds it, :func:`replace_readme_block` puts it into
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,10 +26,10 @@ from ..convergence import GRIDS, QUICK_GRIDS, converged_from, point_config
 from ..convergence import ROBOTS as CONVERGENCE_ROBOTS
 from ..convergence import TOLERANCE as CONVERGENCE_TOLERANCE
 from ..ordering import ORDERING_RTOL
-from ..paper import paper_studies
+from ..paper import FIG6_SPEED, paper_studies
 from ..refinement import QUICK_REFINE_INTERVALS, REFINE_INTERVALS, refined_studies, refined_variants
 from ..sensitivity import formulation_variants, sensitivity_variants
-from ..storage.readback import MISSING, SOLVED, optimal_reduction, reduction_percent, study_points, wheel_case
+from ..storage.readback import MISSING, SOLVED, fig6_result, optimal_reduction, reduction_percent, study_points, wheel_case
 from ..study import Study
 from .claim_points import claim_points
 from .claims import NOT_COMPUTED, claims
@@ -330,13 +331,27 @@ def figure_sets(columns: list[Column]) -> list[tuple[str, Column]]:
 
 
 def draw_dataset_figures(data_dir: str | Path, out_dir: str | Path) -> list[Path]:
-    """Figs. 4, 5, 7 and 8 of the paper's formulation and of the hybrid column, from the dataset (Fig. 6 is a gait:
-    not drawn without gait files). Not compared by ``--check``: pixels depend on the plotting library's version."""
+    """Figs. 4-8 of the paper's formulation and of the hybrid column, from the dataset (Fig. 6 is a gait: drawn only
+    where the dataset holds its file). Not compared by ``--check``: pixels depend on the plotting library's version."""
     store = DatasetStore(load_dataset(data_dir))
     written = []
     for folder, column in figure_sets(dataset_columns(store)):
         written += draw_figures(store, Path(out_dir) / folder, column.studies)
     return written
+
+
+def gait_keys(store: DatasetStore) -> set[str]:
+    """The points every column reads from a gait: Fig. 6's (the fig5 study's 10 kg, eta_neg 1 wheel at its speed)
+    and the 1 kg wheel's of Fig. 8 (its peak wheel rate): the gait files a dataset keeps (:func:`copy_gaits`)."""
+    keys = set()
+    for column in dataset_columns(store):
+        by_name = {s.name: s for s in column.studies}
+        fig5, fig8 = by_name.get("fig5"), by_name.get("fig8")
+        wheel = wheel_case(fig5, 1.0, 10.0) if fig5 is not None else None
+        keys |= {fig5.config(wheel, v).key() for v in fig5.values if math.isclose(v, FIG6_SPEED)} if wheel else set()
+        small = wheel_case(fig8, 1.0, 1.0) if fig8 is not None else None
+        keys |= {fig8.config(small, v).key() for v in fig8.values} if small else set()
+    return keys
 
 
 def figures_section(store: DatasetStore, columns: list[Column]) -> list[str]:
@@ -346,8 +361,9 @@ def figures_section(store: DatasetStore, columns: list[Column]) -> list[str]:
         by_name = {s.name: s for s in column.studies}
         for name, (study, _) in FIGURES.items():
             s = by_name.get(study)
-            if name == "fig6" or s is None or not any(p.state != MISSING for pts in study_points(store, s).values()
-                                                      for p in pts):
+            if s is None or not any(p.state != MISSING for pts in study_points(store, s).values() for p in pts):
+                continue
+            if name == "fig6" and fig6_result(store, s) is None:  # a gait: drawn only when the dataset holds it
                 continue
             link = f"{folder}/{name}" if folder else name
             lines += [f"![{name}, {column.title}]({link}.png)", "", f"*{name}, {column.title}* ([SVG]({link}.svg))", ""]
