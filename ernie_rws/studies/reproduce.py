@@ -361,10 +361,12 @@ def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | Non
     later.append(timed("grid convergence, second pass", lambda: run_chains(plan.convergence_groups(), store,
                                                                            solve_chain=convergence_pass, skip_stored=False, **target)))
     hybrid_target = {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve}
-    if plan.refine is not None:
-        later += timed("refine (hybrid)", lambda: run_refine_pass(plan, store, hybrid_target))
+    # the hybrid search before the refine pass: the pass keeps the cheaper of its refinements and the search's
+    # best, then makes the orderings hold on the hybrid results (as the ordering pass does after the search)
     if plan.refine is not None and {"search", "hybrid-search"} <= plan.parts:
         timed("hybrid search (the search's optima refined)", lambda: run_hybrid_search(plan, store, hybrid_target["solve"]))
+    if plan.refine is not None:
+        later += timed("refine (hybrid)", lambda: run_refine_pass(plan, store, hybrid_target))
     if plan.hybrid_grid_studies():
         later.append(timed("hybrid grid (2 N_h)", lambda: run_hybrid_grid_pass(plan, store, hybrid_target)))
     for report in later:
