@@ -188,3 +188,20 @@ def test_a_store_search_reaches_the_dataset_and_its_grade(tmp_path):
     assert (point.search_best, point.search_converged, point.search_seeds) == (cheaper.cost_of_transport, 2, 2)
     assert point.c_et == cheaper.cost_of_transport and point.code.startswith("0.")  # the record's own stamp
     assert "multi-start best and chain differ by more than 0.5 % (1 of 1 points)" in Grader(data).grade([Pair(config)])
+
+
+def test_findings_are_chosen_by_the_data():
+    """The rate-rule sentence says which rule books less work for the same gait: flipping the stored energies flips it."""
+    from ernie_rws.studies.reporting.documents import claims_grid, dataset_columns, findings
+
+    store = DatasetStore(load_dataset(DATA))
+    columns = dataset_columns(store)
+    _, _, cells = claims_grid(store, columns)
+    optimal = next(s for s in columns[1].studies if s.name == "optimal")
+    point = store.point(optimal.config(optimal.cases[0], optimal.values[0]))  # the point mass, trapezoid rule
+    trap, other = point.by_rule["trapezoid"], point.by_rule["backward-euler"]
+    assert any(f"books {'less' if trap < other else 'more'} work" in s and f"{trap:.4f}" in s
+               for s in findings(store, columns, cells))
+    point.by_rule.update({"trapezoid": other, "backward-euler": trap})
+    assert any(f"books {'more' if trap < other else 'less'} work" in s and f"{other:.4f} under the trapezoid" in s
+               for s in findings(store, columns, cells))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,16 +27,25 @@ from ..convergence import GRIDS, QUICK_GRIDS, converged_from, point_config
 from ..convergence import ROBOTS as CONVERGENCE_ROBOTS
 from ..convergence import TOLERANCE as CONVERGENCE_TOLERANCE
 from ..ordering import ORDERING_RTOL
-from ..paper import FIG6_SPEED, paper_studies
+from ..paper import FIG6_SPEED, LONG_STEP, paper_studies
 from ..refinement import QUICK_REFINE_INTERVALS, REFINE_INTERVALS, refined_studies, refined_variants
 from ..sensitivity import formulation_variants, sensitivity_variants
-from ..storage.readback import MISSING, SOLVED, fig6_result, optimal_reduction, reduction_percent, study_points, wheel_case
+from ..storage.readback import (
+    MISSING,
+    SOLVED,
+    fig6_result,
+    pair_reduction,
+    read_point,
+    reduction_percent,
+    study_points,
+    wheel_case,
+)
 from ..study import Study
 from .claim_points import claim_points
 from .claims import NOT_COMPUTED, claims
 from .dataset import POINTS_NAME, Dataset, DatasetStore, load_dataset
 from .figures import FIGURES, draw_figures
-from .grades import GRID_RTOL, SEARCH_RTOL, SETTLED, Grader
+from .grades import GRID_RTOL, NOT_SETTLED, SEARCH_RTOL, SETTLED, Grader
 from .markdown import markdown_table, number, percent
 from .report import counts_table, formulation_table, hybrid_claims, sensitivity_table, study_table
 
@@ -137,35 +147,66 @@ def _compare(a: float, b: float) -> str:
     return "higher than" if a > b else ("lower than" if a < b else "equal to")
 
 
+def _reasons(grades: list[str]) -> Counter:
+    """How many cells fail each check (the reasons of "not settled" grades, without their counts)."""
+    out: Counter = Counter()
+    for g in grades:
+        if g.startswith(NOT_SETTLED):
+            out.update({r.split(" (")[0] for r in g[len(NOT_SETTLED):].split("; ")})
+    return out
+
+
 def findings(store: DatasetStore, columns: list[Column], cells: list[dict]) -> list[str]:
     """Sentences that interpret the table, each chosen by the numbers it reads (none where they are missing)."""
     out = []
     for col, c in zip(columns, cells):
         graded = [g for _, g, _ in c.values() if not g.startswith("not graded")]
-        out.append(f"{col.title}: {sum(g == SETTLED for g in graded)} of {len(graded)} graded cells settled.")
-    reds = [optimal_reduction(store, {s.name: s for s in col.studies}.get("optimal")) for col in columns[:2]]
-    if all(r is not None and r.state == SOLVED for r in reds):
-        out.append(f"At the optimal gait the hybrid reduction ({percent(reds[0].percent)}) is "
-                   f"{_compare(reds[0].percent, reds[1].percent)} the contact-implicit one under the trapezoid rule "
-                   f"({percent(reds[1].percent)}).")
-    out += _rule_finding(store, columns[1])
+        text = f"{col.title}: {sum(g == SETTLED for g in graded)} of {len(graded)} graded cells settled"
+        common = _reasons(graded).most_common(1)
+        out.append(text + (f"; the check failed most often: {common[0][0]} ({common[0][1]} cells)." if common else "."))
+    for name, value, where in (("optimal", None, "At the optimal gait"), ("fig7", LONG_STEP, f"At d_s/l {LONG_STEP:g}")):
+        reds = [_reduction_at(store, col, name, value) for col in columns[:2]]
+        if all(r is not None and r.state == SOLVED for r in reds):
+            out.append(f"{where} the hybrid reduction ({percent(reds[0].percent)}) is "
+                       f"{_compare(reds[0].percent, reds[1].percent)} the contact-implicit one under the trapezoid rule "
+                       f"({percent(reds[1].percent)}).")
+        out += _rule_finding(store, columns[1], name, value, where)
     return out
 
 
-def _rule_finding(store: DatasetStore, column: Column) -> list[str]:
-    """What the two rate rules book for the same gait: the optimal gait of the point mass of ``column``."""
-    optimal = {s.name: s for s in column.studies}.get("optimal")
-    case = wheel_case(optimal) if optimal is not None else None
-    if case is None:
+def _study_value(column: Column, name: str, value: float | None) -> tuple[Study, float] | None:
+    study = {s.name: s for s in column.studies}.get(name)
+    if study is None:
+        return None
+    at = study.values[0] if value is None else next((v for v in study.values if math.isclose(v, value)), None)
+    return None if at is None or wheel_case(study) is None else (study, at)
+
+
+def _reduction_at(store: DatasetStore, column: Column, name: str, value: float | None):
+    found = _study_value(column, name, value)
+    if found is None:
+        return None
+    study, at = found
+    case = wheel_case(study)
+    return pair_reduction(read_point(store, case, at, study.config(case, at)),
+                          read_point(store, study.case(case.baseline), at, study.config(study.case(case.baseline), at)))
+
+
+def _rule_finding(store: DatasetStore, column: Column, name: str, value: float | None, where: str) -> list[str]:
+    """What the two rate rules book for the same gait: the point mass of ``column``'s study ``name`` at ``value``."""
+    found = _study_value(column, name, value)
+    if found is None:
         return []
-    point = store.point(optimal.config(optimal.case(case.baseline), optimal.values[0]))
+    study, at = found
+    base = wheel_case(study).baseline
+    point = store.point(study.config(study.case(base), at))
     if point is None or not point.success or len(point.by_rule) < len(RATE_RULES):
         return []
     trap, other = point.by_rule[RATE_RULES[0]], point.by_rule[OTHER_RULE]
     verb = "less" if trap < other else ("more" if trap > other else "as much")
-    return [f"For one and the same gait the trapezoid rule books {verb} work than w_i = v_i: the "
-            f"{case.baseline}'s optimal gait ({column.title}) costs {number(trap, '.4f')} under the trapezoid rule "
-            f"and {number(other, '.4f')} under w_i = v_i."]
+    return [f"{where}, for one and the same gait, the trapezoid rule books {verb} work than w_i = v_i: the "
+            f"{base}'s optimum ({column.title}) costs {number(trap, '.4f')} under the trapezoid rule and "
+            f"{number(other, '.4f')} under w_i = v_i."]
 
 
 def ordering_section(store: DatasetStore, columns: list[Column]) -> str:

@@ -35,6 +35,7 @@ from .dataset import DatasetStore, Point
 SEARCH_RTOL = 0.005  # [-] the multi-start's best and the chain's result agree within this
 GRID_RTOL = 0.01  # [-] c_et moves less than this on the next finer grid
 SETTLED = "settled"
+NOT_SETTLED = "not settled: "
 NO_DATA = "no data"
 GRID_FIELDS = ("N", "h_min", "h_max")
 # seed kinds of a multi-start search's results: a contact-implicit search's seeds, the hybrid census's re-solves
@@ -136,7 +137,7 @@ class Grader:
             reasons.append(f"{absent} of {len(points)} points not in the dataset")
         if unsolved:
             reasons.append(f"{unsolved} of {len(points)} points did not converge")
-        return SETTLED if not reasons else "not settled: " + "; ".join(reasons)
+        return SETTLED if not reasons else NOT_SETTLED + "; ".join(reasons)
 
 
 def is_settled(grade: str) -> bool:
