@@ -162,7 +162,7 @@ def findings(store: DatasetStore, columns: list[Column], cells: list[dict]) -> l
     for col, c in zip(columns, cells):
         graded = [g for _, g, _ in c.values() if not g.startswith("not graded")]
         text = f"{col.title}: {sum(g == SETTLED for g in graded)} of {len(graded)} graded cells settled"
-        common = _reasons(graded).most_common(1)
+        common = sorted(_reasons(graded).items(), key=lambda kv: (-kv[1], kv[0]))[:1]  # ties: by name (stable)
         out.append(text + (f"; the check failed most often: {common[0][0]} ({common[0][1]} cells)." if common else "."))
     for name, value, where in (("optimal", None, "At the optimal gait"), ("fig7", LONG_STEP, f"At d_s/l {LONG_STEP:g}")):
         reds = [_reduction_at(store, col, name, value) for col in columns[:2]]
