@@ -256,12 +256,14 @@ def test_sweep_refuses_a_fixed_speed_along_the_speed_axis(tmp_path, capsys):
 
 
 def test_figures_cli_redraws_a_store_without_solving(quick_store, tmp_path, capsys):
-    """``ernie-rws figures STORE --out DIR --report`` writes the ten figure files and report.md with every
+    """``ernie-rws figures STORE --out DIR --report`` writes the ten figure files and the store's report with every
     section beyond the paper's claims (and their figures), without solving."""
+    from ernie_rws.studies.reproduce import STORE_REPORT
+
     out = tmp_path / "figs"
     assert main(["figures", str(quick_store.root), "--out", str(out), "--report"]) == 0
     assert sorted(p.name for p in out.glob("fig*")) == sorted(f"fig{n}.{e}" for n in (4, 5, 6, 7, 8) for e in ("png", "svg"))
-    text = (out / "report.md").read_text()
+    text = (out / STORE_REPORT).read_text()
     for title in ("Claims", "Orderings that physics guarantees", "Why these numbers differ from the paper",
                   "Grid convergence", "Formulation variants", "The feasibility limit",
                   "Multi-start search of the headline configurations", "The paper's wheel strategy"):

@@ -11,7 +11,7 @@ def register(sub) -> None:
     p = sub.add_parser("figures", help="redraw Figs. 4-8 from a results store without solving")
     p.add_argument("store", metavar="STORE", help="results store folder (of reproduce, or any run of the paper's studies)")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for fig4.png ... fig8.svg")
-    p.add_argument("--report", action="store_true", help="also write DIR/report.md")
+    p.add_argument("--report", action="store_true", help="also write the store's report, DIR/store-report.md (the dataset's documents: ernie-rws report)")
     p.set_defaults(run=run)
 
 
