@@ -316,7 +316,7 @@ def report_text(dataset: Dataset, data_label: str) -> str:
     sources = ", ".join(f"`{k}` ({v})" for k, v in sorted(dataset.manifest.get("sources", {}).items()))
     lines = [header(dataset, data_label), "", "# Results: the paper's claims on this toolkit's data", "",
              "Energy-optimal gaits of ERNIE with and without a reaction wheel stabilizer (RWS), against the claims of "
-             "Section III of the paper, read from the committed dataset "
+             "Section III of the paper, read from the dataset "
              f"(`{data_label}/{POINTS_NAME}`, one row per stored point; sources: {sources}). Reductions are "
              "100 (c_baseline - c_RWS) / c_baseline at the same axis value; a point that did not converge is never "
              "counted as a cost. Where two sources hold one point, the cheaper converged result is read.", "",
