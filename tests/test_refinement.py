@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import shutil
 
 import pytest
 from test_report import claims_rows
@@ -15,15 +16,16 @@ from ernie_rws.solve import solve_hybrid
 from ernie_rws.studies import ResultStore, run_chains
 from ernie_rws.studies.ordering import WHEEL_ABOVE_POINT_MASS, ordering_violations
 from ernie_rws.studies.refinement import as_robot, hybrid_study, refine_pass_tasks, rule_pairs
+from ernie_rws.studies.reporting.dataset import DatasetStore, load_dataset, rows_from_store, write_dataset
+from ernie_rws.studies.reporting.grades import Grader
 from ernie_rws.studies.reporting.report import (
     HYBRID_COLUMN,
     PAPER_FORMULATION_COLUMN,
     claims_table,
-    cost_ratio_note,
     hybrid_claims,
     write_hybrid_report,
 )
-from ernie_rws.studies.reproduce import PARTS, parse_parts, reproduction_plan
+from ernie_rws.studies.reproduce import PARTS, Plan, parse_parts, reproduction_plan, run_hybrid_grid_pass
 from ernie_rws.studies.storage.readback import reduction_percent, study_points
 from ernie_rws.studies.storage.records import attempt_record
 from ernie_rws.studies.study import Case, Study
@@ -185,19 +187,6 @@ def test_hybrid_report_reads_converged_points_and_says_what_is_missing(tmp_path,
     assert "at every axis value of every study." in text
 
 
-def test_the_cost_ratio_note_gives_each_hybrid_optimum_against_its_source(refined_store):
-    """The note's range is c_et hybrid / contact-implicit over the points where both converged; a ratio above
-    the flag names its axis value, one below does not."""
-    store, _, _ = refined_store
-    study, hybrid = _study(), hybrid_study(_study(), N_H)
-    ci, hyb = study_points(store, study), study_points(store, hybrid)
-    ratios = [hyb[label][0].cost / ci[label][0].cost for label in ci]
-    assert len(ratios) == 2 and all(r > 1.0 for r in ratios)  # a refined optimum pays for its consistency
-    text = cost_ratio_note(store, [study], [hybrid], flag=min(ratios) - 1e-9)
-    assert f"{min(ratios):.2f} to {max(ratios):.2f} over 2 points; above" in text and f"= {SPEED:g}" in text
-    assert "above" not in cost_ratio_note(store, [study], [hybrid], flag=max(ratios) + 1e-9).split("):", 1)[1]
-
-
 def test_one_solver_structure_solves_each_speed_as_its_own_configuration(point_mass_gait):
     """Two speeds share one built hybrid solver (one structure); each result carries the configuration it
     was solved for, and its gait moves at that speed (a result once took the first solve's configuration,
@@ -274,7 +263,7 @@ def test_a_hybrid_solve_that_does_not_converge_is_recorded_as_such_and_never_cou
     solver's status, read back as infeasible, and the column counts only the converged speed."""
     from functools import partial
 
-    from ernie_rws.studies.storage.readback import INFEASIBLE, study_points
+    from ernie_rws.studies.storage.readback import INFEASIBLE
 
     import _fake_solve as fake
 
@@ -320,3 +309,29 @@ def test_the_hybrid_census_refines_each_stored_optimum_with_the_real_solver_and_
     summary = search_summary(store, target)
     assert summary.n_converged == 2 and 1 <= summary.n_optima <= 2
     assert refine_search(store, [pm], N_H, cross=[wheel], solve=solve) == {target.key(): 0} and len(solve.calls) == 2
+
+
+@pytest.mark.slow  # two hybrid solves at 2 N_h on CasADi's virtual machine: about 20 s alone, 50 s on shared cores
+def test_hybrid_grid_pass_solves_each_point_at_twice_the_intervals_from_its_optimum(refined_store, tmp_path):
+    """The hybrid-grid pass re-solves each refined point on 2 N_h intervals from its N_h optimum, under the key
+    of a finer grid of the same problem: the grade's grid check finds it as the point's finer grid."""
+    source, _, _ = refined_store
+    store = ResultStore(shutil.copytree(source.root, tmp_path / "store"))  # the module's store stays as it is
+    plan = Plan([_study()], [], [], (), quick=False, parts=frozenset({"refine", "hybrid-grid"}), refine=N_H)
+    assert [s.name for s in plan.hybrid_grid_studies()] == ["fig5"]
+    solve = Counting()
+    with cf.ThreadPoolExecutor(1) as pool:
+        report = run_hybrid_grid_pass(plan, store, {"solve": solve, "executor": pool, "progress": False,
+                                                    "raise_on_error": False})
+    assert not report.errors, report.errors
+    coarse, fine = plan.hybrid_studies()[0], hybrid_study(plan.hybrid_studies()[0], 2 * N_H)
+    coarse_keys = {coarse.config(c, SPEED).key() for c in coarse.cases}
+    assert {seed for _, seed in solve.calls} <= coarse_keys | {fine.config(c, SPEED).key() for c in fine.cases}
+    write_dataset(tmp_path / "data", rows_from_store(store, "run", "code"), command="test", commit="-", date="-",
+                  sources={"run": "store"})
+    data = DatasetStore(load_dataset(tmp_path / "data"))
+    grader = Grader(data)
+    for c, f in zip(coarse.cases, fine.cases, strict=True):
+        result = store.get(fine.config(f, SPEED))
+        assert result is not None and result.success and result.config.N == 2 * N_H
+        assert grader.finer(data.point(coarse.config(c, SPEED))).key == fine.config(f, SPEED).key()

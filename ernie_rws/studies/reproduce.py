@@ -1,5 +1,6 @@
 """The whole reproduction: every study of the paper and the sensitivity variants, solved into one
-store with continuation, then the figures and the report.
+store with continuation, then the figures, the store's report, the run's dataset and the documents
+written from it (``ernie-rws report``).
 
 Re-running :func:`reproduce` on the same folder resumes: the store skips every point it holds.
 """
@@ -7,16 +8,22 @@ Re-running :func:`reproduce` on the same folder resumes: the store skips every p
 from __future__ import annotations
 
 import dataclasses
+import os
+import resource
+import time
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 from ..config import ProblemConfig
 from ..errors import ConfigError
+from ..solve import hybrid_config
+from ..version import STAMP
 from .binding import limit_bindings
 from .convergence import GRIDS, QUICK_GRIDS, convergence_chains, convergence_groups, convergence_pass
 from .execution.continuation import continuation_chain
 from .execution.runner import ChainError, RunReport, default_solve, run_chains
-from .headline import run_headline_search
+from .headline import headline_search_configs, run_headline_search
 from .limits import LimitPlan, default_elastic, limits_plan, run_limits, stored_limits
 from .ordering import ordering_groups, ordering_pass
 from .paper import paper_studies
@@ -25,11 +32,14 @@ from .refinement import (
     REFINE_INTERVALS,
     hybrid_solve,
     refine_pass_tasks,
+    refine_search,
     refined_studies,
     refined_variants,
     rule_pairs,
 )
 from .relaxations import relaxation_groups, relaxation_pass, relaxation_section
+from .reporting.dataset import DatasetStore, build_dataset, copy_gaits, load_dataset
+from .reporting.documents import REPORT_NAME, gait_keys, write_documents
 from .reporting.figures import draw_figures, plot_convergence, plot_limits, plot_search_histograms, plot_wheel_strategies
 from .reporting.findings import why_section
 from .reporting.report import (
@@ -44,18 +54,26 @@ from .reporting.report import (
 )
 from .sensitivity import Variant, formulation_variants, sensitivity_rows, sensitivity_studies, sensitivity_variants
 from .storage.readback import SOLVED
+from .storage.records import attempt_record
 from .storage.store import ResultStore
 from .study import Study, without_covered
 
 STORE_DIR = "store"
+DATA_DIR = "data"  # the run's dataset (reporting/dataset.py), built from its store
+STORE_REPORT = "store-report.md"  # the store's report: the sections a dataset does not yet carry (searches, limits, ...)
 FIGURE_DPI = 120
 OTHER_RULE = "backward-euler"  # the rate rule the studies are also optimised under (w_i = v_i)
 QUICK_RULE_STUDIES = ("optimal", "fig5")  # in quick mode only the headline studies are repeated under it
 HYBRID_REPORT = "hybrid-claims.md"
 # the parts of a reproduction (``ernie-rws reproduce --only``): the paper's studies (and their ordering
 # pass), the same optimised under w_i = v_i, the sensitivity variants, the formulation variants, the
-# multi-start search, the feasibility limit, the grid convergence, the refine pass
-PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine")
+# multi-start search, the feasibility limit, the grid convergence, the refine pass, the hybrid points on a
+# grid twice as fine (from the refine pass's optima: what grades a hybrid cell's grid convergence)
+# the multi-start search's distinct optima re-solved on the hybrid transcription (hybrid-search, after refine)
+PARTS = ("paper", "rules", "sensitivity", "formulation", "search", "limits", "convergence", "refine", "hybrid-grid",
+         "hybrid-search")
+HYBRID_GRID_STUDIES = ("optimal", "fig5", "fig7", "fig8")  # the refined studies re-solved at 2 N_h (full run)
+QUICK_HYBRID_GRID_STUDIES = ("optimal",)  # quick mode: the optimal gaits only
 
 
 def unique_chains(studies: list[Study]) -> list[list[ProblemConfig]]:
@@ -97,6 +115,13 @@ class Plan:
     def hybrid_studies(self) -> list[Study]:
         """The paper's studies the refine pass covers, on the hybrid transcription (empty without the pass)."""
         return refined_studies(self.studies, self.refine) if self.refine is not None else []
+
+    def hybrid_grid_studies(self) -> list[Study]:
+        """The refined studies the hybrid-grid pass re-solves at 2 N_h (empty without the refine pass or that part)."""
+        if self.refine is None or "hybrid-grid" not in self.parts:
+            return []
+        names = QUICK_HYBRID_GRID_STUDIES if self.quick else HYBRID_GRID_STUDIES
+        return [s for s in self.hybrid_studies() if s.name in names]
 
     def hybrid_variants(self) -> list[Variant]:
         """The formulation variants the refine pass covers, on the hybrid transcription."""
@@ -224,14 +249,15 @@ def _held(store: ResultStore, studies: list[Study]) -> int:
 
 def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Plan, run=None, figures: bool = True) -> Path:
     """Draw Figs. 4-8 (unless ``figures`` is False: the caller has drawn them) and the further figures into
-    ``out_dir`` and write its ``report.md`` from ``store`` (any store: missing points are reported as such);
-    returns the report's path."""
+    ``out_dir`` and write its :data:`STORE_REPORT` from ``store`` (any store: missing points are reported as such);
+    returns that report's path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if figures:
         draw_figures(store, out_dir, plan.studies)
     path = write_report(store, out_dir, plan.studies, plan.variants, run=run, rule_studies=plan.rule_studies,
-                        sections=extra_sections(store, out_dir, plan), hybrid_studies=plan.hybrid_studies())
+                        sections=extra_sections(store, out_dir, plan), hybrid_studies=plan.hybrid_studies(),
+                        name=STORE_REPORT)
     if plan.refine is not None:
         write_hybrid_report(store, out_dir / HYBRID_REPORT, plan.studies, plan.hybrid_studies(), plan.rule_studies,
                             plan.refine_formulation, plan.hybrid_variants(), run=run)
@@ -241,8 +267,9 @@ def write_reproduction_report(store: ResultStore, out_dir: str | Path, plan: Pla
 def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | None = None, quick: bool = False,
               progress: bool = True, solve=None, search_seeds: int | None = None, parts: frozenset[str] | None = None,
               refine_solve=None) -> Path:
-    """Run every study into ``out_dir/store``, draw the figures into ``out_dir`` and write
-    ``out_dir/report.md``; returns the report's path.
+    """Run every study into ``out_dir/store``, draw the figures into ``out_dir``, write the store's report
+    (:data:`STORE_REPORT`), build the run's dataset ``out_dir/data`` from the store and write ``out_dir/report.md``
+    from it (:func:`write_run_documents`); returns ``report.md``'s path.
 
     Passes: every chain with continuation (:func:`continuation_chain`), the multi-start search of the
     headline configurations (:func:`run_headline_search`; ``search_seeds`` per configuration, default
@@ -260,46 +287,126 @@ def reproduce(out_dir: str | Path, workers: int | None = None, scheduler: str | 
     is written too. Raises :class:`ChainError` after writing the report if a chain raised (a bug or a dead worker);
     re-run to resume.
     """
+    t0, cpu0 = time.perf_counter(), cpu_seconds()
     out_dir = Path(out_dir)
     plan = dataclasses.replace(reproduction_plan(quick, parts), search_seeds=search_seeds)
     store = ResultStore(out_dir / STORE_DIR)
     run = run_passes(plan, store, solve=solve, workers=workers, scheduler=scheduler, progress=progress,
                      refine_solve=refine_solve)
-    path = write_reproduction_report(store, out_dir, plan, run=run)
+    write_reproduction_report(store, out_dir, plan, run=run)
+    path = write_run_documents(store, out_dir, run_summary(run, t0, cpu0, quick))
     if run.errors:
         raise ChainError(run)
     return path
+
+
+def cpu_seconds() -> float:
+    """CPU time [s] of this process and of its child processes that have been reaped."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def run_summary(run: RunReport, t0: float, cpu0: float, quick: bool) -> dict:
+    """What a dataset's manifest records of the run that made it (:func:`~ernie_rws.studies.reporting.documents.run_lines`)."""
+    return {"command": "ernie-rws reproduce" + (" --quick" if quick else ""), "wall_s": time.perf_counter() - t0,
+            "cpu_s": cpu_seconds() - cpu0, "cores": os.cpu_count(), "passes": [list(p) for p in run.passes]}
+
+
+def write_run_documents(store: ResultStore, out_dir: str | Path, run: dict | None = None) -> Path:
+    """Build the run's dataset (``out_dir/data``, from ``store``) and write the documents from it into ``out_dir``
+    (:func:`~ernie_rws.studies.reporting.documents.write_documents`); returns ``report.md``'s path. The dataset's
+    manifest names the code's stamp (version and source hash) where a committed dataset names its commit."""
+    out_dir = Path(out_dir)
+    build_dataset(out_dir / DATA_DIR, {STORE_DIR: store.root}, command=f"ernie-rws reproduce --out {out_dir}",
+                  commit=STAMP, date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP, run=run)
+    copy_gaits(out_dir / DATA_DIR, {STORE_DIR: store}, gait_keys(DatasetStore(load_dataset(out_dir / DATA_DIR))))
+    write_documents(out_dir / DATA_DIR, out_dir)
+    return out_dir / REPORT_NAME
 
 
 def run_passes(plan: Plan, store: ResultStore, *, solve=None, workers: int | None = None, scheduler: str | None = None,
                progress: bool = True, refine_solve=None) -> RunReport:
     """Every pass of a reproduction into ``store`` (see :func:`reproduce`), those of the plan's parts; returns
     one report of them all (:meth:`RunReport.absorb`: the later passes' new points, solves, errors and time
-    added to the first's)."""
+    added to the first's), with each pass's wall time in ``passes``."""
     target = {"solve": solve, "workers": workers, "scheduler": scheduler, "progress": progress, "raise_on_error": False}
-    run = run_chains(plan.chains(), store, solve_chain=continuation_chain, **target)
+    timings: list[tuple[str, float]] = []
+
+    def timed(name: str, work):
+        t0 = time.perf_counter()
+        out = work()
+        timings.append((name, time.perf_counter() - t0))
+        return out
+
+    run = timed("studies' chains", lambda: run_chains(plan.chains(), store, solve_chain=continuation_chain, **target))
     # the multi-start search of the headline configurations (points of the studies): each point keeps the
     # cheapest of its chain's result and the search's; the ordering pass then starts from those
     if "search" in plan.parts:
-        run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler, progress=progress, solve=solve,
-                            seeds=plan.search_seeds)
-    later = [run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass, skip_stored=False, **target)]
+        timed("multi-start search", lambda: run_headline_search(store, plan.quick, workers=workers, scheduler=scheduler,
+                                                                progress=progress, solve=solve, seeds=plan.search_seeds))
+    later = [timed("ordering", lambda: run_chains(ordering_groups(plan.runs()), store, solve_chain=ordering_pass,
+                                                  skip_stored=False, **target))]
     # relaxations cost no more: each relaxed point (lambda_min 0, clearance k 1) from its default's ordered optimum
-    later.append(run_chains(relaxation_groups(plan.runs()), store, solve_chain=relaxation_pass, skip_stored=False, **target))
+    later.append(timed("relaxations", lambda: run_chains(relaxation_groups(plan.runs()), store, solve_chain=relaxation_pass,
+                                                         skip_stored=False, **target)))
     # the feasibility limit beyond Fig. 7, from the ordered Fig. 7 optima: the point mass first (its optima
     # seed the wheels' trials with the wheel idling), one case after the other; the elastic verdict decides the
     # trials the energy problem cannot (it judges the real NLP, so a substituted optimiser - a fake - runs without)
     if plan.limits is not None:
-        run_limits(plan.limits, store, solve=solve if solve is not None else default_solve(),
-                   elastic=default_elastic if solve is None else None)
+        timed("feasibility limits", lambda: run_limits(plan.limits, store, solve=solve if solve is not None else default_solve(),
+                                                       elastic=default_elastic if solve is None else None))
     # the grid convergence, after the studies: its N = 60 points are theirs, already stored
-    later.append(run_chains(convergence_chains(plan.grids), store, solve_chain=continuation_chain, **target))
-    later.append(run_chains(plan.convergence_groups(), store, solve_chain=convergence_pass, skip_stored=False, **target))
+    later.append(timed("grid convergence, chains", lambda: run_chains(convergence_chains(plan.grids), store,
+                                                                      solve_chain=continuation_chain, **target)))
+    later.append(timed("grid convergence, second pass", lambda: run_chains(plan.convergence_groups(), store,
+                                                                           solve_chain=convergence_pass, skip_stored=False, **target)))
+    hybrid_target = {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve}
+    # the hybrid search before the refine pass: the pass keeps the cheaper of its refinements and the search's
+    # best, then makes the orderings hold on the hybrid results (as the ordering pass does after the search)
+    if plan.refine is not None and {"search", "hybrid-search"} <= plan.parts:
+        timed("hybrid search (the search's optima refined)", lambda: run_hybrid_search(plan, store, hybrid_target["solve"]))
     if plan.refine is not None:
-        later += run_refine_pass(plan, store, {**target, "solve": refine_solve if refine_solve is not None else hybrid_solve})
+        later += timed("refine (hybrid)", lambda: run_refine_pass(plan, store, hybrid_target))
+    if plan.hybrid_grid_studies():
+        later.append(timed("hybrid grid (2 N_h)", lambda: run_hybrid_grid_pass(plan, store, hybrid_target)))
     for report in later:
         run.absorb(report)
+    run.passes = timings
     return run
+
+
+def run_hybrid_search(plan: Plan, store: ResultStore, solve) -> dict[str, int]:
+    """Each headline configuration's multi-start search on the hybrid transcription: every distinct local optimum
+    of its stored search re-solved on its hybrid counterpart (:func:`~ernie_rws.studies.refinement.refine_search`,
+    stored as that point's own search), the cheapest offered as the point's gait (as the contact-implicit search's
+    are), so that a hybrid cell's multi-start check has data. In this process, one solve after the other;
+    returns the solves made, by hybrid key."""
+    done: dict[str, int] = {}
+    for item in headline_search_configs(plan.quick):
+        done.update(refine_search(store, [item.config], plan.refine, solve=solve))
+        offer_search_best(store, hybrid_config(item.config, plan.refine))
+    return done
+
+
+def offer_search_best(store: ResultStore, config: ProblemConfig) -> bool:
+    """Offer the cheapest converged seed of ``config``'s stored search as its main gait (kept if cheaper than the
+    stored one, :meth:`ResultStore.offer`; the attempt is recorded either way); False if none converged."""
+    records = [r for r in store.search_records(config) if r.get("success") and r.get("cost_of_transport") is not None]
+    if not records:
+        return False
+    best = min(records, key=lambda r: r["cost_of_transport"])
+    result = store.search_result(config, best["index"])
+    if result is None:
+        return False
+    store.offer(result, attempt_record(result, seed=best["seed"]["label"]))
+    return True
+
+
+def run_hybrid_grid_pass(plan: Plan, store: ResultStore, target: dict) -> RunReport:
+    """The hybrid points of :meth:`Plan.hybrid_grid_studies` on 2 N_h intervals, each refined from its N_h optimum
+    (the refine pass's task with the hybrid study as the source; the orderings checked as there)."""
+    groups, task = refine_pass_tasks([(s, [s]) for s in plan.hybrid_grid_studies()], 2 * plan.refine)
+    return run_chains(groups, store, solve_chain=task, skip_stored=False, **target)
 
 
 def run_refine_pass(plan: Plan, store: ResultStore, target: dict) -> list[RunReport]:
