@@ -1,5 +1,5 @@
 """The README is a user's guide: short, free of timings, UTC times and commit hashes, its links resolve, and
-its answer table is the generated one (docs/reproduction/hybrid-claims.md's leading table, verbatim)."""
+its answer table is the generated one (``ernie-rws report docs/reproduction/data --readme README.md``'s block)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
-CLAIMS = ROOT / "docs" / "reproduction" / "hybrid-claims.md"
+DATA = ROOT / "docs" / "reproduction" / "data"
 
 
 def leading_table(markdown: str) -> list[str]:
@@ -38,10 +38,13 @@ def test_no_timing_utc_time_or_commit_hash():
 
 
 def test_the_answer_table_is_the_generated_one():
-    """Between the results markers stands exactly the leading table of the generated hybrid-claims.md."""
-    block = [line for line in between(README, "<!-- results:begin -->", "<!-- results:end -->").splitlines() if line.strip()]
-    assert block == leading_table(CLAIMS.read_text())
-    assert "docs/reproduction/hybrid-claims.md" in README
+    """Between the results markers stands exactly the block the committed dataset writes (its claims table first)."""
+    from ernie_rws.studies.reporting.dataset import load_dataset
+    from ernie_rws.studies.reporting.documents import readme_block
+
+    block = readme_block(load_dataset(DATA), "docs/reproduction/data")
+    assert "<!-- results:begin -->" + between(README, "<!-- results:begin -->", "<!-- results:end -->") + "<!-- results:end -->" == block
+    assert leading_table(block)[0].startswith("| claim | paper | hybrid")
 
 
 def test_the_layout_placeholder_is_there():
