@@ -19,7 +19,7 @@ from ernie_rws.simulate.run import Push, Walker
 
 GAITS = Path(__file__).resolve().parent / "data" / "gaits"
 POINT_MASS = GAITS / "point_mass_10kg_optimal_hybrid.npz"
-ROBUSTNESS_FULL = GAITS.parents[1] / "robustness_full"
+ROBUSTNESS_FULL = Path(__file__).resolve().parents[1] / "docs" / "reproduction" / "robustness_full"
 
 
 @pytest.fixture(scope="module")
