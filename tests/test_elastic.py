@@ -44,14 +44,15 @@ def test_elastic_verdict_refuses_a_step_the_grid_cannot_walk():
 
 @pytest.mark.slow
 def test_a_real_bisection_refuses_the_unreachable_steps_by_the_elastic_verdict(tmp_path):
-    """The point mass on the fast grid, bracket [1, 2.78] to 1.0: d_s/l 1 is solved (the built-in seed's
-    elastic optimum there ends above tolerance, measured 0.040: with no nearby optimum the energy problem
-    decides); the bound 2.78 and the midpoint 1.89 are refused by the elastic verdict from both seeds, with no
-    energy problem solved there."""
+    """The point mass on the fast grid, bracket [1, 2.78] to 1.0: d_s/l 1 is solved; the bound 2.78 is refused by the
+    elastic verdict from both seeds (each converged, violation > 0.1), with no energy problem solved there; the
+    midpoint 1.89 is left undecided, not refused: on the deduplicated contact-implicit form (issue 41) the built-in
+    seed's elastic problem does not converge there (measured: violation 41 when it stopped), so one seed's refusal
+    (the nearest optimum's, converged at 0.37) is not a verdict. Before the deduplication both seeds refused it."""
     from functools import partial
 
     from ernie_rws.solve import solve_gait
-    from ernie_rws.studies.limits import INFEASIBLE, SOLVED, feasibility_limit
+    from ernie_rws.studies.limits import INFEASIBLE, SOLVED, UNDECIDED, feasibility_limit
 
     calls = []
 
@@ -62,9 +63,11 @@ def test_a_real_bisection_refuses_the_unreachable_steps_by_the_elastic_verdict(t
     lim = feasibility_limit(_point_mass(None), 1.0, 3.0, tol=1.0, store=tmp_path, solve=solve,
                             elastic=partial(elastic_verdict, compiled=False))
     assert [(round(t.step, 6), t.verdict) for t in lim.trials] == [(1.0, SOLVED), (2.777778, INFEASIBLE),
-                                                                  (1.888889, INFEASIBLE)]
-    assert set(calls) == {1.0}
-    assert all(len(t.elastic) == 2 and all(v > 0.1 and conv for _, v, conv, _ in t.elastic) for t in lim.trials[1:])
+                                                                  (1.888889, UNDECIDED)]
+    far, mid = lim.trials[1], lim.trials[2]
+    assert len(far.elastic) == 2 and all(v > 0.1 and conv for _, v, conv, _ in far.elastic)
+    assert any(v > 0.1 and conv for _, v, conv, _ in mid.elastic) and not all(conv for _, _, conv, _ in mid.elastic)
+    assert 2.777778 not in {round(c, 6) for c in calls if c is not None}
 
 
 def test_the_hybrid_elastic_verdict_meets_the_constraints_near_an_optimum_and_refuses_an_unreachable_step():
