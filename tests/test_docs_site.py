@@ -66,7 +66,7 @@ def test_the_index_shows_the_toolkit_and_links_the_guide_and_the_api(chromium, s
     assert re.search(r'<img[^>]+src="_images/gait\.png"', dom)
     links = set(re.findall(r'href="([^"#]+)', dom))
     assert {"guide/index.html", "api.html"} <= links
-    assert (site / "guide" / "transcriptions.html").is_file() and (site / "results" / "hybrid-claims.html").is_file()
+    assert (site / "guide" / "transcriptions.html").is_file() and (site / "results" / "report.html").is_file()
 
 
 def test_the_api_page_of_solve_gait_renders_its_signature(chromium, site, tmp_path):
