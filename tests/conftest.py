@@ -94,3 +94,17 @@ def pytest_collection_modifyitems(config, items):
         return float(mark.args[0]) if mark is not None and mark.args else default
 
     items.sort(key=declared, reverse=True)  # stable: the collection order otherwise
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    """Headless Chromium for the browser tests: skipped without it, but failed under CI=true (it must run there)."""
+    from ernie_rws.playback.browser import INSTALL_HINT, find_chromium
+
+    path = find_chromium()
+    if path is None:
+        message = f"no headless Chromium; {INSTALL_HINT}"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message + " (CI=true: the browser test must run)")
+        pytest.skip(message)
+    return path

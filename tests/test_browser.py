@@ -6,14 +6,12 @@ Without Chromium the tests are skipped locally and fail under CI=true.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 from PIL import Image
 
 from ernie_rws.playback import gait_html
-from ernie_rws.playback.browser import INSTALL_HINT, find_chromium, screenshot
+from ernie_rws.playback.browser import screenshot
 
 from factories import synthetic_gait
 
@@ -22,16 +20,6 @@ pytestmark = pytest.mark.browser
 SIZE = (800, 560)  # [px]
 CHANGED = 40  # a pixel differs when a channel differs by more than this (of 255)
 
-
-@pytest.fixture(scope="module")
-def chromium():
-    path = find_chromium()
-    if path is None:
-        message = f"no headless Chromium; {INSTALL_HINT}"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message + " (CI=true: the browser test must run)")
-        pytest.skip(message)
-    return path
 
 
 @pytest.fixture(scope="module")

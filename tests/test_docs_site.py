@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import html
 import inspect
-import os
 import re
 import subprocess
 import sys
@@ -19,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from ernie_rws.playback.browser import FLAGS, INSTALL_HINT, find_chromium
+from ernie_rws.playback.browser import FLAGS
 from ernie_rws.solve import solve_gait
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -27,16 +26,6 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
 SITE = ROOT / "build" / "docs"  # make docs's DOCS_OUT
 
-
-@pytest.fixture(scope="module")
-def chromium():
-    path = find_chromium()
-    if path is None:
-        message = f"no headless Chromium; {INSTALL_HINT}"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message + " (CI=true: the browser test must run)")
-        pytest.skip(message)
-    return path
 
 
 @pytest.fixture(scope="module")

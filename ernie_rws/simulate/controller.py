@@ -389,8 +389,8 @@ class WalkingController:
         pin.framesForwardKinematics(self.model, self.data, self._qp(q))
         return float(q[self.ix] - self.data.oMf[self.foot].translation[0])
 
-    def compute(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """Torques u [N m], feedforward u_ff [N m], phase theta [m] at the canonical state (q, v)."""
+    def _dynamics(self, q: np.ndarray, v: np.ndarray):
+        """M, b, the foot's J (x, z rows) and Jdot v, theta at the canonical state (the controller's nominal model)."""
         model, data = self.model, self.data
         qp = self._qp(q)
         M = pin.crba(model, data, qp)
@@ -402,6 +402,11 @@ class WalkingController:
         J = pin.getFrameJacobian(model, data, self.foot, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[[0, 2], :]
         jdv = pin.getFrameClassicalAcceleration(model, data, self.foot, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
         theta = float(q[self.ix] - data.oMf[self.foot].translation[0])
+        return qp, M, b, J, jdv, theta
+
+    def compute(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Torques u [N m], feedforward u_ff [N m], phase theta [m] at the canonical state (q, v)."""
+        qp, M, b, J, jdv, theta = self._dynamics(q, v)
 
         Minv = np.linalg.inv(M)
         MJ = Minv @ J.T

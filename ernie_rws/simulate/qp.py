@@ -57,7 +57,6 @@ import time
 from dataclasses import dataclass, fields
 
 import numpy as np
-import pinocchio as pin
 import proxsuite
 
 from ..errors import ConfigError
@@ -180,21 +179,6 @@ class QPController(WalkingController):
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self._solvers[pinned] = [qp, False]
         return self._solvers[pinned]
-
-    def _dynamics(self, q: np.ndarray, v: np.ndarray):
-        """M, b, the foot's J (x, z rows) and Jdot v, theta at the canonical state (the controller's nominal model)."""
-        model, data = self.model, self.data
-        qp = self._qp(q)
-        M = pin.crba(model, data, qp)
-        M = np.triu(M) + np.triu(M, 1).T
-        b = pin.nonLinearEffects(model, data, qp, v)
-        pin.forwardKinematics(model, data, qp, v, np.zeros_like(v))
-        pin.computeJointJacobians(model, data, qp)
-        pin.updateFramePlacements(model, data)
-        J = pin.getFrameJacobian(model, data, self.foot, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[[0, 2], :]
-        jdv = pin.getFrameClassicalAcceleration(model, data, self.foot, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
-        theta = float(q[self.ix] - data.oMf[self.foot].translation[0])
-        return qp, M, b, J, jdv, theta
 
     def _tasks(self, q: np.ndarray, qp: np.ndarray, v: np.ndarray, J: np.ndarray, jdv: np.ndarray, theta: float, u_ff: np.ndarray):
         """The cost's rows on x: [(rows, targets, weight)] - outputs, wheel, torques to the plan's."""
