@@ -25,7 +25,7 @@ RATE_RULES = ("trapezoid", "backward-euler")  # the motor rate of eq. (14) (Prob
 # Fields added after the store key was defined, with their defaults: ProblemConfig.key leaves each
 # out while it holds its default, so that every stored result keeps its key (the one home of this list).
 KEY_EXEMPT_DEFAULTS: dict[str, object] = {"wheel_reduction": None, "transcription": "contact-implicit", "mesh_grading": 0.0,
-                                           "rotor_inertia": 0.0}
+                                           "rotor_inertia": 0.0, "double_support": 0}
 # "contact-implicit": the paper's (N waypoints, backward Euler); "hybrid": a collocated single-support
 # phase and a rigid impact (N Hermite-Simpson intervals; ernie_rws.transcription.hybrid)
 
@@ -74,6 +74,9 @@ class ProblemConfig:
         N: waypoints of the half step [-] (>= 3; 60 in the paper); with ``"hybrid"``, collocation intervals.
         mesh_grading: ``"hybrid"`` only: a in [0, 1) of the mesh t / T = phi(k / N), phi(x) = x - a sin(2 pi x) / (2 pi):
             intervals (1 - a) h at the ends of the phase (the impact's transients), (1 + a) h mid-phase.
+        double_support: ``"hybrid"`` only: the Hermite-Simpson intervals of a double-support phase after the
+            touchdown, both feet pinned, which ends with the trailing foot's lift-off (0, the default: none; the
+            half step is one single-support phase and the impact).
         speed: normalized speed v* = d_s / (T sqrt(g l)) [-], or None.
         step_length: normalized step length d_s / l [-], or None. At most one of the two may be
             given; with neither, both are free (the optimal gait).
@@ -140,6 +143,7 @@ class ProblemConfig:
     complementarity_tol: float = 1e-6
     transcription: str = "contact-implicit"
     mesh_grading: float = 0.0
+    double_support: int = 0
     ipopt: tuple[tuple[str, object], ...] = field(default=())
 
     def __post_init__(self):
@@ -236,6 +240,11 @@ def validate(cfg: ProblemConfig) -> None:
         raise ConfigError("energy", cfg.energy, f"one of {list(ENERGY_MODELS)}")
     if not (isinstance(cfg.mesh_grading, (int, float)) and 0.0 <= cfg.mesh_grading < 1.0):
         raise ConfigError("mesh_grading", cfg.mesh_grading, "a number in [0, 1)")
+    if not (isinstance(cfg.double_support, int) and not isinstance(cfg.double_support, bool) and cfg.double_support >= 0):
+        raise ConfigError("double_support", cfg.double_support, "a whole number of collocation intervals >= 0 (0: no double support)")
+    if cfg.double_support and cfg.transcription != TranscriptionKind.HYBRID.value:
+        raise ConfigError("double_support", cfg.double_support, "0 unless transcription is 'hybrid' (the contact-implicit "
+                          "transcription finds its contact sequence itself)")
     if cfg.transcription not in TRANSCRIPTIONS:
         raise ConfigError("transcription", cfg.transcription, f"one of {list(TRANSCRIPTIONS)}")
     if cfg.rate_rule not in RATE_RULES:

@@ -7,6 +7,7 @@ import sys
 
 from .. import codegen
 from ..config import ENERGY_MODELS, MOTOR_ROTOR_INERTIA, RATE_RULES, TRANSCRIPTIONS, ProblemConfig, TranscriptionKind
+from ..errors import ConfigError
 from ..result import load_gait, save_gait
 from ..robot import ROBOT_KINDS
 
@@ -54,10 +55,26 @@ def register(sub) -> None:
                         "optimum, or the --seed gait, refined on --intervals Hermite-Simpson intervals and a rigid impact)")
     p.add_argument("--intervals", type=int, default=DEFAULT_INTERVALS, metavar="N_H",
                    help=f"collocation intervals of the hybrid transcription (default {DEFAULT_INTERVALS})")
+    p.add_argument("--double-support", default="auto", metavar="N_D",
+                   help="hybrid only: intervals of a double-support phase after the touchdown; 0 for none; 'auto' (default) "
+                        "takes the seed's phase sequence (the contact-implicit optimum's)")
     p.add_argument("--seed", metavar="FILE", help="warm start from a gait file")
     p.add_argument("--out", metavar="FILE.npz", help="write the gait file here")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     p.set_defaults(run=run)
+
+
+def _double_support(text: str) -> int | None:
+    """``--double-support``: None for 'auto', else a whole number >= 0 (a clear error naming the option otherwise)."""
+    if text == "auto":
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise ConfigError("--double-support", text, "'auto' or a whole number of collocation intervals >= 0")
+    return value
 
 
 def _progress(st) -> None:
@@ -66,8 +83,7 @@ def _progress(st) -> None:
 
 
 def run(args) -> int:
-    from ..solve import hybrid_config, solve_gait
-    from ..transcription import transcription_class
+    from ..solve import hybrid_config, solve_gait, source_double_support
 
     overrides = {}
     if args.speed is not None or args.step_length is not None:
@@ -78,13 +94,13 @@ def run(args) -> int:
     seed = load_gait(args.seed) if args.seed else None
     print(f"optimizing: {config.robot}, speed {config.speed}, step length {config.step_length}, knee flexion >= {config.knee_flex:g} deg, "
           f"clearance {'on' if config.clearance else 'off'}, N = {config.N}", file=sys.stderr, flush=True)
-    target = config
-    if TranscriptionKind(args.transcription) is TranscriptionKind.HYBRID:
-        target = hybrid_config(config, args.intervals)
-    if seed is None and not transcription_class(target).BUILT_IN_SEED:  # seeded by the contact-implicit optimum
+    hybrid = TranscriptionKind(args.transcription) is TranscriptionKind.HYBRID
+    double = _double_support(args.double_support) if hybrid else 0
+    if hybrid and seed is None:  # seeded by the contact-implicit optimum
         seed = solve_gait(config, progress=_progress)
         print(f"contact-implicit optimum: {'OPTIMAL' if seed.is_optimal() else 'NOT CONVERGED'}, c_et {seed.cost_of_transport:.5f}; "
               f"refining on {args.intervals} Hermite-Simpson intervals", file=sys.stderr, flush=True)
+    target = hybrid_config(config, args.intervals, double_support=source_double_support(seed) if double is None else double) if hybrid else config
     result = solve_gait(target, seed, progress=_progress)
     print(result)
     if args.out:

@@ -18,7 +18,8 @@ from .solver import (
     refine_gait,
     solve_gait,
     solve_hybrid,
+    source_double_support,
 )
 
 __all__ = ["STAGE_OPTIONS", "SUCCESS", "GaitSolver", "Stage", "build_solver", "hybrid_config", "refine_gait", "solve_gait",
-           "solve_hybrid", "structure_key"]
+           "solve_hybrid", "source_double_support", "structure_key"]

@@ -35,7 +35,7 @@ from ..model import ErnieModel, model_of
 from ..result import GaitResult
 from ..transcription import NLP, build_transcription, transcription_class
 from ..transcription.base import StageKind
-from ..transcription.hybrid import DEFAULT_INTERVALS
+from ..transcription.hybrid import DEFAULT_INTERVALS, touchdown_split
 from ..transcription.seeds import Seed, Start
 from .cache import structure_key, transcription_and_library
 
@@ -402,6 +402,10 @@ def solve_gait(config: ProblemConfig, seed: GaitResult | Seed | None = None, *, 
 
 
 # -- the hybrid transcription from a gait: a seed transformation over the same solver ----------------
+# intervals of a double-support phase taken from a contact-implicit source that has one (source_double_support)
+DOUBLE_SUPPORT_INTERVALS = 4
+
+
 def hybrid_config(source: ProblemConfig, N: int = DEFAULT_INTERVALS, **changes) -> ProblemConfig:
     """The hybrid counterpart of ``source`` on N intervals, its half step's duration bounded as the source's."""
     if not isinstance(N, int) or isinstance(N, bool) or N < 2:
@@ -424,8 +428,19 @@ def solve_hybrid(config: ProblemConfig, seed: GaitResult | Seed, *, raise_on_fai
     return solver.solve(config, guess, raise_on_failure=raise_on_failure)
 
 
+def source_double_support(source: GaitResult) -> int:
+    """The double-support intervals of a hybrid problem seeded by ``source`` by default (its phase sequence): a hybrid
+    gait's own, :data:`DOUBLE_SUPPORT_INTERVALS` where a contact-implicit optimum loads its swing foot before the
+    touchdown (:func:`~ernie_rws.transcription.hybrid.touchdown_split`), else 0."""
+    if source.impact is not None:
+        return source.config.double_support
+    return DOUBLE_SUPPORT_INTERVALS if touchdown_split(source)[1] is not None else 0
+
+
 def refine_gait(result: GaitResult, N: int = DEFAULT_INTERVALS, *, raise_on_failure: bool = False, wait: bool | None = None,
                 **changes) -> GaitResult:
     """The physically consistent optimum nearest ``result``: its configuration on the hybrid
-    transcription (N Hermite-Simpson intervals, :func:`hybrid_config`), seeded from its motion."""
+    transcription (N Hermite-Simpson intervals, :func:`hybrid_config`; its phase sequence ``result``'s,
+    :func:`source_double_support`, unless ``double_support`` is given), seeded from its motion."""
+    changes.setdefault("double_support", source_double_support(result))
     return solve_hybrid(hybrid_config(result.config, N, **changes), result, raise_on_failure=raise_on_failure, wait=wait)

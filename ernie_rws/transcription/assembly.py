@@ -123,7 +123,7 @@ class Assembly:
             jac = _sx_jacobian(t.flat)
             nz = jac.map(t.M)(t.Z)  # (ny, nz M), instance after instance
             diag = ca.diagcat(*[ca.DM(jac.sparsity_out(0), 1.0)] * t.M).sparsity()
-            blocks.append(ca.mtimes(ca.MX(diag, nz.nz[:]), t.A))
+            blocks.append(ca.mtimes(ca.MX(diag, ca.vec(nz.nz[:])), t.A))  # vec: a one-row function's nonzeros come as a row
         return ca.vertcat(*blocks)
 
     def derivatives(self, f: ca.MX, g: ca.MX) -> dict[str, ca.Function]:

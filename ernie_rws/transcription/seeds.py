@@ -75,6 +75,11 @@ class Seed:
     v_plus: np.ndarray | None = None
     impulse: np.ndarray | None = None
     pin_slack: np.ndarray | None = None  # (N, 4) the pin's slacks by interval [m/s] (None: zero)
+    # with a double-support phase (its points follow the single-support phase's in q, v, a, u; lam has the touched-down
+    # foot's force as columns 2-3 and the impulse the stance foot's as entries 2-3): its interval's duration [s] and its
+    # pin's slacks (N_d, 8)
+    h_double: float | None = None
+    pin_slack_double: np.ndarray | None = None
 
 
 def _leg_ik(dx: np.ndarray, dz: np.ndarray, min_flex: float, segments: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:

@@ -86,13 +86,25 @@ class _Plant:
         M = pin.crba(self.robot.model, self.data, qp)
         return np.triu(M) + np.triu(M, 1).T
 
-    def acceleration(self, q, v, u, foot: int = 0) -> np.ndarray:
-        qp, J, Jdot_v, _ = self._kinematics(q, v, foot)
+    def _pinned(self, q, v, feet):
+        """(Pinocchio's q, the stacked (x, z) Jacobians of ``feet`` (a foot or a tuple of feet), their Jdot v)."""
+        feet = (feet,) if isinstance(feet, int) else tuple(feet)
+        rows = [self._kinematics(q, v, f) for f in feet]
+        return rows[0][0], np.vstack([r[1] for r in rows]), np.concatenate([r[2] for r in rows])
+
+    def acceleration(self, q, v, u, foot=0) -> np.ndarray:
+        """a of the robot with ``foot`` (a foot or a tuple of feet) pinned, under the torques u."""
+        return self.pinned_dynamics(q, v, u, foot)[0]
+
+    def pinned_dynamics(self, q, v, u, feet=0) -> tuple[np.ndarray, np.ndarray]:
+        """(a, the pinned feet's forces (x, z) each) of the robot with ``feet`` pinned, under the torques u."""
+        qp, J, Jdot_v = self._pinned(q, v, feet)
         M = self.mass(qp)
         b = pin.nonLinearEffects(self.robot.model, self.data, qp, v)
-        nv = self.robot.nv
-        K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
-        return np.linalg.solve(K, np.concatenate([self.B @ u - b, -Jdot_v]))[:nv]
+        nv, k = self.robot.nv, J.shape[0]
+        K = np.block([[M, -J.T], [J, np.zeros((k, k))]])
+        x = np.linalg.solve(K, np.concatenate([self.B @ u - b, -Jdot_v]))
+        return x[:nv], x[nv:]
 
     def foot(self, q, foot: int = 0) -> np.ndarray:
         return self._kinematics(q, np.zeros(self.robot.nv), foot)[3]
@@ -110,12 +122,13 @@ class _Plant:
         _, J, Jdot_v, _ = self._kinematics(q, v, foot)
         return J @ a + Jdot_v
 
-    def impact(self, q, v_minus, foot: int = 1) -> np.ndarray:
-        """v+ of a rigid, perfectly plastic touchdown of ``foot``."""
-        qp, J, _, _ = self._kinematics(q, v_minus, foot)
+    def impact(self, q, v_minus, foot=1) -> np.ndarray:
+        """v+ of a rigid, perfectly plastic touchdown of ``foot`` (a tuple of feet: those at rest after it)."""
+        qp, J, _ = self._pinned(q, v_minus, foot)
         M = self.mass(qp)
-        K = np.block([[M, -J.T], [J, np.zeros((2, 2))]])
-        return np.linalg.solve(K, np.concatenate([M @ v_minus, np.zeros(2)]))[: self.robot.nv]
+        k = J.shape[0]
+        K = np.block([[M, -J.T], [J, np.zeros((k, k))]])
+        return np.linalg.solve(K, np.concatenate([M @ v_minus, np.zeros(k)]))[: self.robot.nv]
 
 
 def _quadratic(t0, t1, u0, um, u1):
@@ -126,13 +139,13 @@ def _quadratic(t0, t1, u0, um, u1):
     return u
 
 
-def _integrate(plant: _Plant, x0: np.ndarray, pieces, stance_start: np.ndarray) -> tuple[np.ndarray, float]:
-    """Integrate over each (t0, t1, u(t)) in turn; the final state and the stance foot's largest drift [m]."""
+def _integrate(plant: _Plant, x0: np.ndarray, pieces, stance_start: np.ndarray, feet=0) -> tuple[np.ndarray, float]:
+    """Integrate over each (t0, t1, u(t)) in turn with ``feet`` pinned; the final state and the stance foot's largest drift [m]."""
     nv = plant.robot.nv
     x, drift = np.asarray(x0, dtype=float), 0.0
     for t0, t1, u in pieces:
         def rhs(t, y, u=u):
-            return np.concatenate([y[nv:], plant.acceleration(y[:nv], y[nv:], u(t))])
+            return np.concatenate([y[nv:], plant.acceleration(y[:nv], y[nv:], u(t), feet)])
         sol = solve_ivp(rhs, (t0, t1), x, method="DOP853", rtol=RTOL, atol=ATOL)
         if not sol.success:
             raise RuntimeError(f"forward integration failed at t = {sol.t[-1]:.4f} s: {sol.message}")
@@ -146,7 +159,8 @@ def integrate_gait(result: GaitResult, amplification: bool = False) -> Integrati
     ``amplification``: also measure the half step's error growth (2 nv more integrations; else nan)."""
     robot = build_model(load_description(result.urdf))
     plant = _Plant(robot)
-    nv, q, v, u, t = robot.nv, result.q, result.v, result.u, result.t
+    n = single_support_points(result)  # a double-support phase is checked by double_support_check
+    nv, q, v, u, t = robot.nv, result.q[:n], result.v[:n], result.u[:n], result.t[:n]
     hybrid = result.impact is not None  # a plan with an impact map: collocated, torques piecewise linear
     last = len(t) - 1 if hybrid else len(t) - 2  # contact-implicit: waypoint N - 1, before the touchdown interval
     if hybrid:
@@ -168,9 +182,52 @@ def integrate_gait(result: GaitResult, amplification: bool = False) -> Integrati
     v_err = float(np.abs(x[nv:] - v[last]).max())
     v_plus_err = float("nan")
     if hybrid:
-        v_plus_err = float(np.abs(plant.impact(x[:nv], x[nv:]) - result.impact["v_plus"]).max())
+        feet = 1 if n == len(result.t) else (1, 0)  # into double support: both feet at rest after the touchdown
+        v_plus_err = float(np.abs(plant.impact(x[:nv], x[nv:], feet) - result.impact["v_plus"]).max())
     return IntegrationCheck(result.config.transcription, float(t[last] - t[0]), q_err, v_err, v_plus_err, drift,
                             local[:, :nv].max(axis=1), local[:, nv:].max(axis=1), growth)
+
+
+def single_support_points(result: GaitResult) -> int:
+    """How many of a gait's points are its single-support phase's (all but a hybrid gait's double-support phase)."""
+    if result.impact is not None and "phases" in result.impact:
+        return int(result.impact["phases"][0])
+    return len(result.t)
+
+
+def double_support_check(result: GaitResult) -> dict[str, np.ndarray | float]:
+    """A hybrid gait's double-support phase, from numeric Pinocchio (both feet pinned, the plan's torques).
+
+    ``drift`` [m] and ``speed`` [m/s] of both feet at each of its points (from where they stood at its first
+    point); ``interval_q_errors`` [m, rad] and ``interval_v_errors`` [m/s, rad/s], each interval integrated
+    from the plan's state at its start; ``v_plus_error``: the plan's v+ against the rigid touchdown with both
+    feet at rest after it; ``normal_force`` (points, 2) [N] the feet's normal forces of the pinned dynamics at
+    the plan's states and torques (stance foot, touched-down foot); ``liftoff_acceleration`` [m/s^2]: the
+    trailing foot's vertical acceleration at the next single-support phase's first point (leg 2 there), its
+    force gone.
+    """
+    robot = build_model(load_description(result.urdf))
+    plant = _Plant(robot)
+    n, nv, both = single_support_points(result), robot.nv, (0, 1)
+    if n == len(result.t):
+        raise ValueError("the gait has no double-support phase (impact['phases'])")
+    q, v, u, t = result.q[n:], result.v[n:], result.u[n:], result.t[n:]
+    start = np.concatenate([plant.foot(q[0], 0), plant.foot(q[0], 1)])
+    feet = np.array([np.concatenate([plant.foot(qk, 0), plant.foot(qk, 1)]) for qk in q])
+    speed = np.array([max(np.abs(plant.foot_velocity(qk, vk, 0)).max(), np.abs(plant.foot_velocity(qk, vk, 1)).max())
+                      for qk, vk in zip(q, v)])
+    local = []
+    for k in range(0, len(t) - 2, 2):
+        piece = (t[k], t[k + 2], _quadratic(t[k], t[k + 2], u[k], u[k + 1], u[k + 2]))
+        x, _ = _integrate(plant, np.concatenate([q[k], v[k]]), [piece], plant.foot(q[k]), both)
+        local.append(np.abs(x - np.concatenate([q[k + 2], v[k + 2]])))
+    local = np.array(local)
+    forces = np.array([plant.pinned_dynamics(qk, vk, uk, both)[1][[1, 3]] for qk, vk, uk in zip(q, v, u)])
+    a0, _ = plant.pinned_dynamics(result.q[0], result.v[0], result.u[0], 0)
+    v_plus = plant.impact(result.q[n - 1], result.v[n - 1], (1, 0))
+    return {"drift": np.abs(feet - start).max(axis=1), "speed": speed, "interval_q_errors": local[:, :nv].max(axis=1),
+            "interval_v_errors": local[:, nv:].max(axis=1), "v_plus_error": float(np.abs(v_plus - result.impact["v_plus"]).max()),
+            "normal_force": forces, "liftoff_acceleration": float(plant.foot_acceleration(result.q[0], result.v[0], a0, 1)[1])}
 
 
 def plan_inconsistency(result: GaitResult, samples: int = 400, window: tuple[float, float] = (0.1, 0.9)) -> dict:
