@@ -94,6 +94,10 @@ def case_row(case: Case, gaits: dict[str, GaitResult]) -> dict:
     costs = {"single support": row["single c_et"], "double support": row["double c_et"]}
     best = min(costs, key=costs.get)
     row["kept"] = best if math.isfinite(costs[best]) else "none converged"
+    if row["kept"] == "single support" and not math.isfinite(row["double c_et"]):
+        row["kept"] = "single support (double support did not converge)"
+        if double is not None:
+            row["double not converged"] = f"{double.status}, c_et {double.cost_of_transport:.4f} at the last iterate"
     if math.isfinite(row["single c_et"]) and math.isfinite(row["double c_et"]):
         row["double / single"] = row["double c_et"] / row["single c_et"]
     return row
@@ -112,11 +116,19 @@ def read_rows(folder: str | Path) -> list[dict]:
 
 def _verdict(rows: list[dict]) -> str:
     chosen = [f"{r['robot']} at {r['target']}" for r in rows if r["kept"] == "double support"]
+    compared = [r for r in rows if "double / single" in r]
+    unconverged = [f"{r['robot']} at {r['target']} ({r['double not converged']})" for r in rows if "double not converged" in r]
     shortest = [r for r in rows if r.get("at its shortest")]
     if chosen:
         text = "Double support is kept at: " + "; ".join(chosen) + "."
+    elif compared:
+        text = (f"Double support is kept nowhere: in each of the {len(compared)} cases where both sequences converged the "
+                f"single-support optimum is the cheaper (double / single {min(r['double / single'] for r in compared):.2f} to "
+                f"{max(r['double / single'] for r in compared):.2f}).")
     else:
-        text = "Double support is kept nowhere: in every case with a converged single-support optimum that sequence is the cheaper."
+        text = "No case has converged optima of both sequences, so no comparison is made."
+    if unconverged:
+        text += " The double-support problem did not converge at: " + "; ".join(unconverged) + "."
     if shortest:
         text += (f" In {len(shortest)} of {sum('at its shortest' in r for r in rows)} double-support optima the phase sits at its "
                  "shortest allowed duration (N_d h_min): the optimum would shorten it further.")
