@@ -20,7 +20,6 @@ Pinocchio, no code of the NLP).
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +33,8 @@ from ..model import model_of
 from ..result import GaitResult, cached_gait, load_gait, save_gait
 from ..solve import refine_gait, solve_gait
 from ..transcription.seeds import pendulum_seed
-from ..verify import booked_work, touchdown_energy
+from ..verify import booked_work, interval_energy, touchdown_energy
+from .reporting.markdown import first_difference, markdown_table, number, percent
 from .wheel_energy import touchdown_interval
 
 TRAPEZOID, W_EQUALS_V = RATE_RULES  # eq. (14)'s rule (the paper's) and w_i = v_i
@@ -45,6 +45,10 @@ CASES: dict[str, dict] = {
     "wheel-1": dict(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0),
 }
 STEPS = (0.6, 1.0, 1.25)  # d_s / l [-]
+# where the touchdown's energy is read: the hybrid gait's rigid impact; a contact-implicit gait's last interval
+# (N - 1 to N: the trailing foot pushes off, the swing foot reaches the ground unloaded at its end) and its first
+# (1 to 2: by the leg swap, the landed foot is stopped there, its normal force acting from waypoint 2 on)
+IMPACT, PUSH_OFF, LANDING = "rigid impact", "interval N-1 (push-off)", "interval 1 (landing)"
 
 
 @dataclass(frozen=True)
@@ -162,27 +166,28 @@ def point_state(study: TouchdownStudy, store: Path, case: str, step: float, form
 
 
 # -- the figures of one gait ----------------------------------------------------------------------------------
-def touchdown_positive_work(result: GaitResult) -> dict[str, float]:
-    """A contact-implicit gait's motors' positive work over its touchdown interval (waypoints N - 1 to N) [J], as
-    the dynamics do it (w = v_N) and as the trapezoid rule books it (w = (v_{N-1} + v_N) / 2)."""
-    B = model_of(result.config).B
-    u, h = result.u[-1], result.h
-    return {"dynamics": float(h * np.maximum(u * (B.T @ result.v[-1]), 0.0).sum()),
-            "trapezoid": float(h * np.maximum(u * (B.T @ (result.v[-2] + result.v[-1]) / 2.0), 0.0).sum())}
+def interval_positive_work(result: GaitResult, i: int, B: np.ndarray) -> dict[str, float]:
+    """A contact-implicit gait's motors' positive work over interval i (waypoints i - 1 to i) [J], as the dynamics do
+    it (w = v_i) and as the trapezoid rule books it (w = (v_{i-1} + v_i) / 2)."""
+    u, h = result.u[i], result.h
+    return {"dynamics": float(h * np.maximum(u * (B.T @ result.v[i]), 0.0).sum()),
+            "trapezoid": float(h * np.maximum(u * (B.T @ (result.v[i - 1] + result.v[i]) / 2.0), 0.0).sum())}
 
 
-def gait_figures(result: GaitResult) -> dict[str, float | bool]:
-    """What the document reads from one gait: c_et as optimised and under each rule, the touchdown's energy
-    (:func:`~ernie_rws.verify.touchdown_energy`) and the motors' work (:func:`~ernie_rws.verify.booked_work`) [J]."""
-    out: dict[str, float | bool] = {"c_et": result.cost_of_transport, "v*": result.speed,
-                                    "d_s/l": result.step_length_normalized}
-    for rule, c in result.cost_of_transport_by_rule().items():
-        out[f"c_et {rule}"] = c
-    out.update({f"touchdown {k}": v for k, v in touchdown_energy(result).items()})
-    out.update(booked_work(result))
-    if result.impact is None:
-        out.update({f"touchdown positive {k}": v for k, v in touchdown_positive_work(result).items()})
-        out["jump at touchdown"] = touchdown_interval(result) == result.N - 1  # the interval touchdown_energy reads
+def gait_figures(result: GaitResult) -> dict:
+    """What the document reads from one gait: c_et as optimised and under each rule, the touchdown's energy balance
+    (the rigid impact; a contact-implicit gait's push-off and landing intervals, :data:`INTERVALS`) and the
+    motors' work over the half step (:func:`~ernie_rws.verify.booked_work`) [J]."""
+    out = {"c_et": result.cost_of_transport, "v*": result.speed, "d_s/l": result.step_length_normalized,
+           "rules": result.cost_of_transport_by_rule(), "work": booked_work(result)}
+    if result.impact is not None:
+        out["touchdown"] = {IMPACT: touchdown_energy(result)}
+        return out
+    robot = model_of(result.config)
+    index = {PUSH_OFF: result.N - 1, LANDING: 1}
+    out["touchdown"] = {name: interval_energy(result, i, robot) for name, i in index.items()}
+    out["push-off positive"] = interval_positive_work(result, result.N - 1, robot.B)
+    out["largest jump"] = touchdown_interval(result)
     return out
 
 
@@ -196,18 +201,216 @@ def study_figures(study: TouchdownStudy, store: str | Path) -> dict[tuple[str, f
     return out
 
 
-def is_number(x) -> bool:
-    return isinstance(x, float) and math.isfinite(x)
-
-
 # -- the document ---------------------------------------------------------------------------------------------
+TITLES = {f.rule: f.title for f in FORMULATIONS}
+
+
+def _j(x: float | None) -> str:
+    return number(x, ".2f")
+
+
+def _rows(study: TouchdownStudy, figures: dict, cells: Callable[[dict], list[list[str]]], width: int) -> list[list[str]]:
+    """Per point, ``cells(figures)`` (one or more rows) or its state and empty cells."""
+    rows = []
+    for case, step, form in study.points():
+        f = figures[case, step, form.rule]
+        if isinstance(f, str):
+            rows.append([case, f"{step:g}", form.title, f] + [""] * (width - 4))
+            continue
+        rows += [[case, f"{step:g}", form.title, *r] for r in cells(f)]
+    return rows
+
+
+def gait_table(study: TouchdownStudy, figures: dict) -> str:
+    """c_et as optimised and under each rule, v*, and where the largest velocity jump is."""
+    def cells(f):
+        r = f["rules"]
+        jump = f.get("largest jump")
+        return [["solved", number(f["v*"], ".3f"), number(f["c_et"], ".4f"), number(r.get(TRAPEZOID), ".4f"),
+                 number(r.get(W_EQUALS_V), ".4f"), "-" if jump is None else str(jump)]]
+
+    head = ["case", "d_s/l", "formulation", "state", "v*", "c_et (as optimised)", "same gait, trapezoid rule",
+            "same gait, w_i = v_i", "largest velocity jump in interval"]
+    return markdown_table(head, _rows(study, figures, cells, len(head)))
+
+
+def touchdown_table(study: TouchdownStudy, figures: dict) -> str:
+    """The kinetic energy before and after, the motors' work and the energy lost, where the touchdown is read."""
+    def cells(f):
+        return [[where, _j(e["before"]), _j(e["after"]), _j(e["motor_work"]), _j(e["motor_work_booked"]), _j(e["lost"])]
+                for where, e in f["touchdown"].items()]
+
+    head = ["case", "d_s/l", "formulation", "where", "kinetic energy before [J]", "after [J]",
+            "motors' work, as the dynamics do it [J]", "as the trapezoid rule books it [J]",
+            "lost: to the impact, or to the contacts and the integration [J]"]
+    return markdown_table(head, _rows(study, figures, cells, len(head)))
+
+
+def work_table(study: TouchdownStudy, figures: dict) -> str:
+    """The motors' positive and net work over the half step, as the dynamics do it and as the trapezoid rule books it."""
+    def cells(f):
+        w = f["work"]
+        trap = w.get("trapezoid_positive")
+        gap = None if trap is None else 100.0 * (trap / w["dynamics_positive"] - 1.0)
+        lost = sum(e["lost"] for e in f["touchdown"].values())
+        return [["solved", _j(w["dynamics_positive"]), _j(trap), percent(gap), _j(w["dynamics_net"]),
+                 _j(w.get("trapezoid_net")), percent(100.0 * lost / w["dynamics_net"])]]
+
+    head = ["case", "d_s/l", "formulation", "state", "positive work, dynamics [J]", "positive work, trapezoid books [J]",
+            "booked against done", "net work, dynamics [J]", "net work, trapezoid books [J]",
+            "touchdown's loss of the net work"]
+    return markdown_table(head, _rows(study, figures, cells, len(head)))
+
+
+def _solved(figures: dict, rule: str) -> list[tuple[str, float, dict]]:
+    return [(c, s, f) for (c, s, r), f in figures.items() if r == rule and not isinstance(f, str)]
+
+
+def _span(values: list[float], spec: str, unit: str = "") -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:{spec}}{unit}" if format(lo, spec) == format(hi, spec) else f"{lo:{spec}}-{hi:{spec}}{unit}"
+
+
+def _where(points: list[tuple[str, float]]) -> str:
+    return ", ".join(f"{c} at d_s/l {s:g}" for c, s in points)
+
+
+def state_finding(figures: dict) -> str:
+    """Which gaits converged, and which did not (or were refused), by name."""
+    bad = [(c, s, r, f) for (c, s, r), f in figures.items() if isinstance(f, str)]
+    if not bad:
+        return f"All {len(figures)} gaits converged (each solved once)."
+    listed = "; ".join(f"{c} at d_s/l {s:g}, {TITLES[r]}: {f}" for c, s, r, f in bad)
+    return (f"{len(figures) - len(bad)} of {len(figures)} gaits converged (each solved once); not: {listed}. Their "
+            "numbers are left out.")
+
+
+def booking_findings(figures: dict) -> list[str]:
+    """What the trapezoid rule books against what the dynamics do: on the paper's optima, and on the w_i = v_i ones."""
+    out = []
+    for rule in (TRAPEZOID, W_EQUALS_V):
+        pts = _solved(figures, rule)
+        if not pts:
+            continue
+        gaps = [100.0 * (1.0 - f["work"]["trapezoid_positive"] / f["work"]["dynamics_positive"]) for _, _, f in pts]
+        verb = "less" if min(gaps) > 0 else ("more" if max(gaps) < 0 else "less or more")
+        c, s, f = max(pts, key=lambda p: p[1])
+        w = f["work"]
+        text = (f"{TITLES[rule]}: the trapezoid rule books {_span([abs(g) for g in gaps], '.0f', ' %')} {verb} positive "
+                f"work than the dynamics do (at d_s/l {s:g}, {c}: {w['trapezoid_positive']:.1f} J against "
+                f"{w['dynamics_positive']:.1f} J)")
+        shares = [100.0 * (f["push-off positive"]["dynamics"] - f["push-off positive"]["trapezoid"])
+                  / (f["work"]["dynamics_positive"] - f["work"]["trapezoid_positive"]) for _, _, f in pts]
+        if verb == "less":
+            text += f"; {_span(shares, '.0f', ' %')} of the difference is in the push-off interval alone"
+        out.append(text + (" (this rule is the one its energy is optimised under)." if rule == TRAPEZOID else
+                           " (its energy is optimised under w_i = v_i, the work the dynamics do)."))
+    return out
+
+
+def _pairs(figures: dict, a: str, b: str) -> list[tuple[str, float, dict, dict]]:
+    fb = {(c, s): f for c, s, f in _solved(figures, b)}
+    return [(c, s, f, fb[c, s]) for c, s, f in _solved(figures, a) if (c, s) in fb]
+
+
+def touchdown_findings(figures: dict) -> list[str]:
+    """The contact-implicit touchdown against the hybrid impact, and the energy balance of each formulation."""
+    out = []
+    for rule in (TRAPEZOID, W_EQUALS_V):
+        pairs = _pairs(figures, rule, HYBRID)
+        if not pairs:
+            continue
+        ratio = [f["touchdown"][LANDING]["lost"] / h["touchdown"][IMPACT]["lost"] for _, _, f, h in pairs]
+        work = [f["touchdown"][PUSH_OFF]["motor_work"] for _, _, f, _ in pairs]
+        gain = [f["touchdown"][PUSH_OFF]["after"] - f["touchdown"][PUSH_OFF]["before"] for _, _, f, _ in pairs]
+        out.append(f"{TITLES[rule]}: the landing interval takes {_span(ratio, '.1f')} times the energy the hybrid "
+                   f"gait's rigid impact loses at the same case and step length; in the push-off interval just before, "
+                   f"the motors do {_span(work, '.1f', ' J')} of work and the kinetic energy "
+                   f"{'rises' if min(gain) > 0 else 'changes'} by {_span(gain, '.1f', ' J')}: a rigid impact has no "
+                   "motor work in it.")
+    out += balance_findings(figures)
+    return out
+
+
+def balance_findings(figures: dict) -> list[str]:
+    """Over a periodic half step the motors' net work is the energy the contacts, the impact and the integration
+    take: how much of it the touchdown takes, per formulation."""
+    out = []
+    hyb = _solved(figures, HYBRID)
+    if hyb:
+        gap = [abs(f["work"]["dynamics_net"] - f["touchdown"][IMPACT]["lost"]) for _, _, f in hyb]
+        rel = [100.0 * g / f["work"]["dynamics_positive"] for g, (_, _, f) in zip(gap, hyb)]
+        worst = _where([(c, s) for (c, s, _), g in zip(hyb, gap) if g == max(gap)])
+        out.append(f"{TITLES[HYBRID]}: over a periodic phase with the stance foot pinned the motors' net work is what "
+                   f"the rigid impact loses; it is, to within {_span(gap, '.2f', ' J')} ({_span(rel, '.1f', ' %')} of "
+                   f"their positive work; the largest at {worst}).")
+    for rule in (TRAPEZOID, W_EQUALS_V):
+        pts = _solved(figures, rule)
+        if pts:
+            net = [f["work"]["dynamics_net"] for _, _, f in pts]
+            share = [100.0 * sum(e["lost"] for e in f["touchdown"].values()) / f["work"]["dynamics_net"] for _, _, f in pts]
+            out.append(f"{TITLES[rule]}: the motors' net work over the half step, as the dynamics do it, is "
+                       f"{_span(net, '.1f', ' J')}; the push-off and landing intervals take {_span(share, '.0f', ' %')} "
+                       "of it, the other intervals (the contacts and backward Euler's damping) the rest.")
+    return out
+
+
+def cost_findings(figures: dict) -> list[str]:
+    """c_et: the hybrid optimum against each contact-implicit one, and the paper's optima under the other rule."""
+    out = []
+    for rule in (TRAPEZOID, W_EQUALS_V):
+        pairs = _pairs(figures, HYBRID, rule)
+        if pairs:
+            ratio = [h["c_et"] / f["c_et"] for _, _, h, f in pairs]
+            by_step = "; ".join(f"{c} at d_s/l {s:g}: {h['c_et'] / f['c_et']:.2f}" for c, s, h, f in pairs)
+            out.append(f"The hybrid optimum's c_et is {_span(ratio, '.2f')} times that of the {TITLES[rule]} optimum "
+                       f"({by_step}).")
+    pts = _solved(figures, TRAPEZOID)
+    if pts:
+        ratio = [f["rules"][W_EQUALS_V] / f["rules"][TRAPEZOID] for _, _, f in pts]
+        c, s, f = pts[ratio.index(max(ratio))]
+        out.append(f"Booked under w_i = v_i, the {TITLES[TRAPEZOID]} optima cost {_span(ratio, '.2f')} times their "
+                   f"trapezoid c_et, the most at d_s/l {s:g} ({c}: {f['rules'][W_EQUALS_V]:.4f} against "
+                   f"{f['rules'][TRAPEZOID]:.4f}).")
+    return out
+
+
+INTRO = ("Per formulation, robot and step length: where the energy goes at touchdown, and the motors' work each rate "
+         "rule books against the work the dynamics do (issue 37, item 5), from numeric Pinocchio and the gait files "
+         "alone (`ernie_rws.verify.touchdown`). A hybrid gait's touchdown is a rigid, perfectly plastic impact: it "
+         "loses 1/2 (v- - v+)' M (v- - v+), and no motor acts in it. A contact-implicit gait has no impact: the "
+         "swing foot reaches the ground, unloaded, at the end of the last backward-Euler interval (N-1, in which the "
+         "trailing foot pushes off), and is stopped in the first (1, by the leg swap; its normal force acts from "
+         "waypoint 2 on). For each of these intervals: the kinetic energy before and after it, the motors' work "
+         "as the dynamics do it (u_i B' v_i h, since q_i - q_{i-1} = h v_i) and as the trapezoid rule books it, and "
+         "what the contacts and the integration took (the mechanical energy's drop plus the motors' work). Over the "
+         "half step, the positive work is what eq. (12) books beyond the copper losses (eta_pos 1, the limbs "
+         "without regeneration); under w_i = v_i it is the work the dynamics do.")
+
+
+def header(manifest: dict) -> str:
+    """The document's first line: the command, the commit and the date the store's gaits were solved at."""
+    return (f"*Generated by `{manifest.get('command', '?')}` from the gaits it solved at commit "
+            f"{manifest.get('commit', '?')} on {manifest.get('date', '?')} (the store's {MANIFEST}); do not edit: "
+            "regenerate (`--check` compares).*")
+
+
 def document_text(study: TouchdownStudy, store: str | Path) -> str:
-    """The document, from ``store`` alone."""
+    """The document, from ``store``'s gait files and manifest alone."""
     manifest = json.loads((Path(store) / MANIFEST).read_text(encoding="utf-8"))
-    lines = [f"*Generated by `{manifest['command']}` from the gaits solved at commit {manifest['commit']} on "
-             f"{manifest['date']}; do not edit: regenerate.*", ""]
-    for key, figures in study_figures(study, store).items():
-        lines.append(f"- {key}: {figures}")
+    figures = study_figures(study, store)
+    grid = (f"Contact-implicit gaits on N = {study.N} waypoints, each from the built-in seed; hybrid gaits on "
+            f"N_h = {study.N_h} Hermite-Simpson intervals, refined from the trapezoid optimum of the same case and step "
+            f"length (`refine_gait`). Cases: " + "; ".join(f"{c} ({', '.join(f'{k} {v}' for k, v in kw.items())})"
+                                                           for c, kw in study.cases.items()) + ".")
+    lines = [header(manifest), "", "# Why the contact-implicit long steps look cheap: the touchdown's energy and the "
+             "work each rate rule books", "", INTRO, "", grid, "", "## Findings", ""]
+    lines += [f"- {s}" for s in [state_finding(figures), *booking_findings(figures), *touchdown_findings(figures),
+                                 *cost_findings(figures)]]
+    lines += ["", "## c_et", "", gait_table(study, figures), "", "## The touchdown", "", touchdown_table(study, figures),
+              "", "## The motors' work over the half step", "", "Booked against done: the trapezoid rule's positive "
+              "work relative to the dynamics'. The touchdown's loss: the impact's, or the push-off and landing "
+              "intervals' together, as a share of the net work the dynamics do.", "", work_table(study, figures)]
     return "\n".join(lines) + "\n"
 
 
@@ -218,5 +421,15 @@ def write_document(study: TouchdownStudy, store: str | Path, out: str | Path) ->
 
 
 def check_document(study: TouchdownStudy, store: str | Path, out: str | Path) -> list[str]:
-    """What differs between ``out`` and what ``store`` writes (empty: nothing)."""
-    return [] if Path(out).read_text(encoding="utf-8") == document_text(study, store) else [f"{out}: differs"]
+    """What differs between the document at ``out`` and what ``store`` writes: one line naming the file and its first
+    differing line (empty: nothing differs)."""
+    text = document_text(study, store)
+    try:
+        old = Path(out).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return [f"{out}: missing ({store} writes it)"]
+    found = first_difference(old, text)
+    if found is None:
+        return []
+    line, got, want = found
+    return [f"{out}:{line}: differs from what {store} writes\n  committed: {got}\n  generated: {want}"]

@@ -9,6 +9,6 @@
 
 from .integrate import IntegrationCheck, integrate_gait, plan_inconsistency, stance_pin
 from .recheck import check_gait
-from .touchdown import booked_work, touchdown_energy
+from .touchdown import booked_work, interval_energy, touchdown_energy
 
-__all__ = ["IntegrationCheck", "booked_work", "check_gait", "integrate_gait", "plan_inconsistency", "stance_pin", "touchdown_energy"]
+__all__ = ["IntegrationCheck", "booked_work", "check_gait", "integrate_gait", "interval_energy", "plan_inconsistency", "stance_pin", "touchdown_energy"]

@@ -5,9 +5,13 @@ Both from numeric Pinocchio and the gait's own arrays (no code of the NLP):
 - :func:`touchdown_energy`: the kinetic energy before and after the touchdown. A hybrid gait's touchdown is a
   rigid, perfectly plastic impact (v- at its last point, v+ in ``impact["v_plus"]``), so the energy lost there is
   1/2 (v- - v+)' M (v- - v+) >= 0. A contact-implicit gait's touchdown is its last backward-Euler interval
-  (waypoints N - 1 to N), in which the motors act: the kinetic energy before and after it, the motors' work over it
-  as the dynamics do it (u_N B' v_N h, since q_N - q_{N-1} = h v_N) and as the trapezoid rule books it, and what
-  the contact forces took (the mechanical energy's drop, kinetic and potential, plus the motors' work).
+  (waypoints N - 1 to N: the swing foot reaches the ground at its end, unloaded, and the trailing foot pushes off),
+  in which the motors act: :func:`interval_energy` of that interval.
+- :func:`interval_energy`: one backward-Euler interval's energy balance: the kinetic energy before and after it,
+  the motors' work over it as the dynamics do it (u_i B' v_i h, since q_i - q_{i-1} = h v_i) and as the trapezoid
+  rule books it, and what the contact forces and the integration took (the mechanical energy's drop, kinetic and
+  potential, plus the motors' work). The foot that lands at waypoint N is stopped in interval 1 of the next half
+  step (its normal force acts from waypoint 2 on): by the leg swap, interval 1 of the same gait.
 - :func:`booked_work`: the motors' positive and net mechanical work over the half step under each rate rule and
   as the dynamics do it [J] (for a hybrid gait, Simpson's rule along its polynomials; there is no rate rule).
 """
@@ -45,10 +49,20 @@ def touchdown_energy(result: GaitResult) -> dict[str, float]:
         dv = v_minus - v_plus
         return {"before": _kinetic(M, v_minus), "after": _kinetic(M, v_plus), "lost": _kinetic(M, dv),
                 "motor_work": 0.0, "motor_work_booked": 0.0}
-    q0, q1, v0, v1 = result.q[-2], result.q[-1], result.v[-2], result.v[-1]
+    return interval_energy(result, result.N - 1, robot)
+
+
+def interval_energy(result: GaitResult, i: int, robot=None) -> dict[str, float]:
+    """The energy balance [J] of a contact-implicit gait's backward-Euler interval i (waypoints i - 1 to i, in
+    1..N - 1; see the module): kinetic energy before and after, the motors' work as the dynamics do it and as the
+    trapezoid rule books it, and ``lost``, what the contact forces and the integration took."""
+    if result.impact is not None or not 1 <= i <= result.N - 1:
+        raise ValueError(f"interval {i}: a contact-implicit gait's intervals are 1..{result.N - 1}")
+    robot = robot or build_model(load_description(result.urdf))
+    q0, q1, v0, v1 = result.q[i - 1], result.q[i], result.v[i - 1], result.v[i]
     before, after = _kinetic(_mass(robot, q0), v0), _kinetic(_mass(robot, q1), v1)
-    work = float(result.h * result.u[-1] @ (robot.B.T @ v1))
-    booked = float(result.h * result.u[-1] @ (robot.B.T @ (v0 + v1) / 2.0))
+    work = float(result.h * result.u[i] @ (robot.B.T @ v1))
+    booked = float(result.h * result.u[i] @ (robot.B.T @ (v0 + v1) / 2.0))
     drop = before + _potential(robot, q0) - after - _potential(robot, q1)
     return {"before": before, "after": after, "lost": drop + work, "motor_work": work, "motor_work_booked": booked}
 
@@ -59,7 +73,8 @@ def booked_work(result: GaitResult) -> dict[str, float]:
     robot = build_model(load_description(result.urdf))
     if result.impact is not None:
         power = result.u * (result.v @ robot.B)  # (points, nu) [W]
-        weights = result.h / 6.0 * simpson_weights(result.config.N, result.config.mesh_grading)
+        # Simpson's weights are in units of (one interval, T / N) / 6; result.h is the points' spacing, half of it
+        weights = result.duration / result.config.N / 6.0 * simpson_weights(result.config.N, result.config.mesh_grading)
         return {"dynamics_positive": float(weights @ np.maximum(power, 0.0).sum(axis=1)),
                 "dynamics_net": float(weights @ power.sum(axis=1))}
     u, v, h = result.u[1:], result.v, result.h

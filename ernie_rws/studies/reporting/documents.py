@@ -46,7 +46,7 @@ from .claims import NOT_COMPUTED, claims
 from .dataset import POINTS_NAME, Dataset, DatasetStore, load_dataset
 from .figures import FIGURES, draw_figures
 from .grades import GRID_RTOL, NOT_SETTLED, SEARCH_RTOL, SETTLED, Grader
-from .markdown import markdown_table, number, percent
+from .markdown import first_difference, markdown_table, number, percent
 from .report import counts_table, formulation_table, hybrid_claims, sensitivity_table, study_table
 
 REPORT_NAME = "report.md"
@@ -439,12 +439,10 @@ def check_documents(data_dir: str | Path, out_dir: str | Path, readme: str | Pat
         except FileNotFoundError:
             problems.append(f"{path}: missing (the dataset writes it)")
             continue
-        if old == text:
+        found = first_difference(old, text)
+        if found is None:
             continue
-        a, b = old.splitlines(), text.splitlines()
-        line = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
-        got = a[line] if line < len(a) else "(end of file)"
-        want = b[line] if line < len(b) else "(end of file)"
-        problems.append(f"{path}:{line + 1}: differs from what the dataset writes\n  committed: {got}\n  generated: {want}")
+        line, got, want = found
+        problems.append(f"{path}:{line}: differs from what the dataset writes\n  committed: {got}\n  generated: {want}")
     return problems
 
