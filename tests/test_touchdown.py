@@ -48,3 +48,10 @@ def test_the_positive_work_under_each_rule_is_what_the_energy_model_books_beyond
     assert ci.energy_by_rule["backward-euler"] - resistive == pytest.approx(w["dynamics_positive"], abs=1e-9)
     assert ci.energy_by_rule["trapezoid"] - resistive == pytest.approx(w["trapezoid_positive"], abs=1e-9)
     assert abs(w["dynamics_positive"] - w["trapezoid_positive"]) > 1e-3
+
+
+def test_the_motors_net_work_over_a_hybrid_phase_is_what_the_impact_loses(hybrid):
+    """Periodic motion with the stance foot pinned: the motors' net work along the collocation polynomials (Simpson's
+    rule over each interval of T / N) equals the rigid impact's loss (to 2 % of it: quadrature and the pin between the
+    points); with the points' spacing taken for the interval it would be half of it."""
+    assert booked_work(hybrid)["dynamics_net"] == pytest.approx(touchdown_energy(hybrid)["lost"], rel=0.02)

@@ -35,20 +35,21 @@ def run(args) -> int:
     from datetime import datetime, timezone
     from pathlib import Path
 
-    from ..studies.touchdown_losses import MANIFEST, TouchdownStudy, check_document, solve_study, write_document, write_manifest
+    from ..studies.touchdown_losses import check_document, read_manifest, solve_study, write_document, write_manifest
 
-    study, store = TouchdownStudy(), Path(args.store)
+    store = Path(args.store)
     out = Path(args.out) if args.out else store.parent / f"{store.name}.md"
     if args.check:
-        problems = check_document(study, store, out)
+        problems = check_document(store, out)
         for p in problems:
             print(f"ernie-rws touchdown: {p}", file=sys.stderr)
         if not problems:
             print(f"ernie-rws touchdown: {out} is as {store} writes it")
         return 1 if problems else 0
+    study, manifest = read_manifest(store)  # a store resumes the grid it was started on
     written = solve_study(study, store, args.reuse)
-    if written or not (store / MANIFEST).exists():
+    if written or not manifest:
         command = " ".join(["ernie-rws", COMMAND, args.store] + (["--reuse", *args.reuse] if args.reuse else []))
-        write_manifest(store, command, _commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d"))
-    print(f"wrote {write_document(study, store, out)}")
+        write_manifest(store, study, command, _commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d"))
+    print(f"wrote {write_document(store, out)}")
     return 0

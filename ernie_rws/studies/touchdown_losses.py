@@ -87,6 +87,13 @@ class TouchdownStudy:
         tag = {TRAPEZOID: f"ci{self.N}", W_EQUALS_V: f"ci{self.N}-w=v", HYBRID: f"hyb{self.N_h}"}[form.rule]
         return f"{case}_d_sl{step}_{tag}.npz"
 
+    def to_dict(self) -> dict:
+        return {"cases": self.cases, "steps": list(self.steps), "N": self.N, "N_h": self.N_h}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TouchdownStudy:
+        return cls(cases=dict(data["cases"]), steps=tuple(data["steps"]), N=int(data["N"]), N_h=int(data["N_h"]))
+
     def points(self):
         """(case, step, formulation) of every gait, in the document's order."""
         return [(c, s, f) for c in self.cases for s in self.steps for f in FORMULATIONS]
@@ -148,10 +155,20 @@ def _verdict(g: GaitResult) -> str:
     return f"c_et {g.cost_of_transport:.4f}" if g.is_optimal() else f"did not converge ({g.status})"
 
 
-def write_manifest(store: str | Path, command: str, commit: str, date: str) -> Path:
-    """``store/manifest.json``: the command, commit and date of the run that solved the store's gaits."""
-    text = json.dumps({"command": command, "commit": commit, "date": date}, indent=1, sort_keys=True) + "\n"
+def write_manifest(store: str | Path, study: TouchdownStudy, command: str, commit: str, date: str) -> Path:
+    """``store/manifest.json``: the study's grid, and the command, commit and date of the run that solved its gaits."""
+    data = {"study": study.to_dict(), "command": command, "commit": commit, "date": date}
+    text = json.dumps(data, indent=1, sort_keys=True) + "\n"
     return atomic_write(Path(store) / MANIFEST, lambda fh: fh.write(text))
+
+
+def read_manifest(store: str | Path) -> tuple[TouchdownStudy, dict]:
+    """The study and the manifest of ``store`` (the default study and an empty manifest where it has none yet)."""
+    path = Path(store) / MANIFEST
+    if not path.exists():
+        return TouchdownStudy(), {}
+    manifest = json.loads(path.read_text(encoding="utf-8"))
+    return TouchdownStudy.from_dict(manifest["study"]), manifest
 
 
 def point_state(study: TouchdownStudy, store: Path, case: str, step: float, form: Formulation) -> str:
@@ -395,9 +412,9 @@ def header(manifest: dict) -> str:
             "regenerate (`--check` compares).*")
 
 
-def document_text(study: TouchdownStudy, store: str | Path) -> str:
-    """The document, from ``store``'s gait files and manifest alone."""
-    manifest = json.loads((Path(store) / MANIFEST).read_text(encoding="utf-8"))
+def document_text(store: str | Path) -> str:
+    """The document, from ``store``'s gait files and manifest (the study's grid, the run) alone."""
+    study, manifest = read_manifest(store)
     figures = study_figures(study, store)
     grid = (f"Contact-implicit gaits on N = {study.N} waypoints, each from the built-in seed; hybrid gaits on "
             f"N_h = {study.N_h} Hermite-Simpson intervals, refined from the trapezoid optimum of the same case and step "
@@ -414,16 +431,16 @@ def document_text(study: TouchdownStudy, store: str | Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_document(study: TouchdownStudy, store: str | Path, out: str | Path) -> Path:
+def write_document(store: str | Path, out: str | Path) -> Path:
     """Write :func:`document_text` to ``out``."""
-    text = document_text(study, store)
+    text = document_text(store)
     return atomic_write(Path(out), lambda fh: fh.write(text))
 
 
-def check_document(study: TouchdownStudy, store: str | Path, out: str | Path) -> list[str]:
+def check_document(store: str | Path, out: str | Path) -> list[str]:
     """What differs between the document at ``out`` and what ``store`` writes: one line naming the file and its first
     differing line (empty: nothing differs)."""
-    text = document_text(study, store)
+    text = document_text(store)
     try:
         old = Path(out).read_text(encoding="utf-8")
     except FileNotFoundError:
