@@ -10,7 +10,7 @@ def register(sub) -> None:
     p = sub.add_parser(COMMAND, help="solve the touchdown-energy study's gaits into STORE (resumable) and write its "
                        "document (--check: compare instead)")
     p.add_argument("store", metavar="STORE", help="the folder of gait files, e.g. docs/reproduction/touchdown")
-    p.add_argument("--out", metavar="FILE", help="the document (default: STORE.md beside STORE)")
+    p.add_argument("--out", metavar="FILE", help="the document (default: touchdown.md beside STORE)")
     p.add_argument("--check", action="store_true", help="solve and write nothing; exit 1 if the committed document "
                    "differs from what STORE writes, naming the file and its first differing line")
     p.add_argument("--reuse", nargs="+", default=[], metavar="DIR", help="folders of gait files to take a "
@@ -35,10 +35,17 @@ def run(args) -> int:
     from datetime import datetime, timezone
     from pathlib import Path
 
-    from ..studies.touchdown_losses import check_document, read_manifest, solve_study, write_document, write_manifest
+    from ..studies.touchdown_losses import (
+        DOCUMENT_NAME,
+        check_document,
+        read_manifest,
+        solve_study,
+        write_document,
+        write_manifest,
+    )
 
     store = Path(args.store)
-    out = Path(args.out) if args.out else store.parent / f"{store.name}.md"
+    out = Path(args.out) if args.out else store.parent / DOCUMENT_NAME
     if args.check:
         problems = check_document(store, out)
         for p in problems:

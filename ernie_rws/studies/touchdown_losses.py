@@ -40,6 +40,7 @@ from .wheel_energy import touchdown_interval
 TRAPEZOID, W_EQUALS_V = RATE_RULES  # eq. (14)'s rule (the paper's) and w_i = v_i
 HYBRID = "hybrid"  # Formulation.rule of the hybrid transcription (no rate rule)
 MANIFEST = "manifest.json"
+DOCUMENT_NAME = "touchdown.md"  # the document, beside the store by default (the report links it)
 CASES: dict[str, dict] = {
     "point-mass": dict(robot="point-mass", added_mass=10.0),
     "wheel-1": dict(robot="wheel", added_mass=10.0, eta_neg_wheel=1.0),

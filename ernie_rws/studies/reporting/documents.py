@@ -41,6 +41,7 @@ from ..storage.readback import (
     wheel_case,
 )
 from ..study import Study
+from ..touchdown_losses import DOCUMENT_NAME as TOUCHDOWN_DOCUMENT
 from .claim_points import claim_points
 from .claims import NOT_COMPUTED, claims
 from .dataset import POINTS_NAME, Dataset, DatasetStore, load_dataset
@@ -315,8 +316,15 @@ def run_lines(run: dict | None) -> list[str]:
             f"{passes or 'not recorded'}.", ""]
 
 
-def report_text(dataset: Dataset, data_label: str) -> str:
-    """``report.md``: the claims with their grades, the findings, the orderings, the optimal gaits, the data."""
+# documents other commands write beside the report, each linked from its findings where it is there (file -> text)
+COMPANIONS = {TOUCHDOWN_DOCUMENT: "Why the contact-implicit long steps look cheap: the energy lost at touchdown and the "
+                                  "work each rate rule books against the work the dynamics do, per formulation and step "
+                                  "length (`ernie-rws touchdown`, from its own gaits)"}
+
+
+def report_text(dataset: Dataset, data_label: str, companions: tuple[str, ...] = ()) -> str:
+    """``report.md``: the claims with their grades, the findings, the orderings, the optimal gaits, the data;
+    ``companions``: the :data:`COMPANIONS` beside it, linked at the end of the findings."""
     store = DatasetStore(dataset)
     columns = dataset_columns(store)
     header_row, rows, cells = claims_grid(store, columns)
@@ -330,6 +338,7 @@ def report_text(dataset: Dataset, data_label: str) -> str:
              *run_lines(dataset.manifest.get("run")), "## Claims", "", markdown_table(header_row, rows), "", GRADE_RULE, "",
              "## Findings", ""]
     lines += [f"- {s}" for s in findings(store, columns, cells)]
+    lines += [f"- {COMPANIONS[name]}: [{name}]({name})." for name in companions]
     lines += ["", "## Orderings that physics guarantees", "", ordering_section(store, columns), "",
               "## Optimal gaits (speed and step length free)", "", optimal_table(store, columns), ""]
     lines += variant_sections(store, columns) + ["## Grid convergence", "", convergence_table(store, columns[1].quick), "",
@@ -359,7 +368,8 @@ def documents(data_dir: str | Path, out_dir: str | Path, readme: str | Path | No
     data_dir, out_dir = Path(data_dir), Path(out_dir)
     dataset = load_dataset(data_dir)
     label = Path(os.path.relpath(data_dir.resolve(), out_dir.resolve())).as_posix()
-    out = {out_dir / REPORT_NAME: report_text(dataset, label)}
+    companions = tuple(name for name in COMPANIONS if (out_dir / name).is_file())
+    out = {out_dir / REPORT_NAME: report_text(dataset, label, companions)}
     if readme is not None and Path(readme).is_file():
         readme = Path(readme)
         label = Path(os.path.relpath(data_dir.resolve(), readme.resolve().parent)).as_posix()
