@@ -32,6 +32,7 @@ from ..files import atomic_write
 from ..model import model_of
 from ..result import GaitResult, cached_gait, load_gait, save_gait
 from ..solve import refine_gait, solve_gait
+from ..transcription.hybrid import double_support
 from ..transcription.seeds import pendulum_seed
 from ..verify import booked_work, interval_energy, touchdown_energy
 from .reporting.markdown import first_difference, markdown_table, number, percent
@@ -206,6 +207,10 @@ def gait_figures(result: GaitResult) -> dict:
     out["touchdown"] = {name: interval_energy(result, i, robot) for name, i in index.items()}
     out["push-off positive"] = interval_positive_work(result, result.N - 1, robot.B)
     out["largest jump"] = touchdown_interval(result)
+    stance, swing = (result.contact_names.index(f"{foot}_z") for foot in result.foot_frames)
+    out["swing loaded"] = double_support(result)  # before waypoint N
+    out["swing load at N"] = float(result.lam[-1, swing])  # [N]
+    out["landed load"] = float(result.lam[1, stance])  # [N] at waypoint 2: by the leg swap, the foot that landed
     return out
 
 
@@ -314,8 +319,9 @@ def booking_findings(figures: dict) -> list[str]:
         verb = "less" if min(gaps) > 0 else ("more" if max(gaps) < 0 else "less or more")
         c, s, f = max(pts, key=lambda p: p[1])
         w = f["work"]
-        text = (f"{TITLES[rule]}: the trapezoid rule books {_span([abs(g) for g in gaps], '.0f', ' %')} {verb} positive "
-                f"work than the dynamics do (at d_s/l {s:g}, {c}: {w['trapezoid_positive']:.1f} J against "
+        would = "books" if rule == TRAPEZOID else "would book"
+        text = (f"{TITLES[rule]}: the trapezoid rule {would} {_span([abs(g) for g in gaps], '.0f', ' %')} {verb} "
+                f"positive work than the dynamics do (at d_s/l {s:g}, {c}: {w['trapezoid_positive']:.1f} J against "
                 f"{w['dynamics_positive']:.1f} J)")
         shares = [100.0 * (f["push-off positive"]["dynamics"] - f["push-off positive"]["trapezoid"])
                   / (f["work"]["dynamics_positive"] - f["work"]["trapezoid_positive"]) for _, _, f in pts]
@@ -331,21 +337,41 @@ def _pairs(figures: dict, a: str, b: str) -> list[tuple[str, float, dict, dict]]
     return [(c, s, f, fb[c, s]) for c, s, f in _solved(figures, a) if (c, s) in fb]
 
 
+def contact_finding(figures: dict) -> list[str]:
+    """Whether the contact-implicit gaits land as the document reads them: the swing foot unloaded up to waypoint N,
+    the landed foot loaded from waypoint 2 on."""
+    pts = [p for rule in (TRAPEZOID, W_EQUALS_V) for p in _solved(figures, rule)]
+    if not pts:
+        return []
+    loaded = [(c, s) for c, s, f in pts if f["swing loaded"]]
+    head = ("No contact-implicit gait loads its swing foot before waypoint N" if not loaded else
+            f"The swing foot carries load before waypoint N in {_where(loaded)}")
+    at_n = max(f["swing load at N"] for _, _, f in pts)
+    landed = [f["landed load"] for _, _, f in pts]
+    return [f"{head}; at waypoint N it carries at most {at_n:.2g} N, and at waypoint 2 the foot that landed carries "
+            f"{_span(landed, '.0f', ' N')}."]
+
+
 def touchdown_findings(figures: dict) -> list[str]:
     """The contact-implicit touchdown against the hybrid impact, and the energy balance of each formulation."""
-    out = []
+    out = contact_finding(figures)
     for rule in (TRAPEZOID, W_EQUALS_V):
-        pairs = _pairs(figures, rule, HYBRID)
-        if not pairs:
+        pts = _solved(figures, rule)
+        if not pts:
             continue
-        ratio = [f["touchdown"][LANDING]["lost"] / h["touchdown"][IMPACT]["lost"] for _, _, f, h in pairs]
-        work = [f["touchdown"][PUSH_OFF]["motor_work"] for _, _, f, _ in pairs]
-        gain = [f["touchdown"][PUSH_OFF]["after"] - f["touchdown"][PUSH_OFF]["before"] for _, _, f, _ in pairs]
-        out.append(f"{TITLES[rule]}: the landing interval takes {_span(ratio, '.1f')} times the energy the hybrid "
-                   f"gait's rigid impact loses at the same case and step length; in the push-off interval just before, "
-                   f"the motors do {_span(work, '.1f', ' J')} of work and the kinetic energy "
-                   f"{'rises' if min(gain) > 0 else 'changes'} by {_span(gain, '.1f', ' J')}: a rigid impact has no "
-                   "motor work in it.")
+        push = [f["touchdown"][PUSH_OFF] for _, _, f in pts]
+        gain = [e["after"] - e["before"] for e in push]
+        text = (f"{TITLES[rule]}: in the push-off interval the motors do {_span([e['motor_work'] for e in push], '.1f', ' J')} "
+                f"of work, of which the trapezoid rule books {_span([e['motor_work_booked'] for e in push], '.1f', ' J')}, "
+                f"and the kinetic energy {'rises' if min(gain) > 0 else 'changes'} by {_span(gain, '.1f', ' J')}; in the "
+                f"landing interval after it the contacts and the integration take "
+                f"{_span([f['touchdown'][LANDING]['lost'] for _, _, f in pts], '.1f', ' J')}")
+        pairs = _pairs(figures, rule, HYBRID)
+        if pairs:
+            ratio = [f["touchdown"][LANDING]["lost"] / h["touchdown"][IMPACT]["lost"] for _, _, f, h in pairs]
+            text += (f", {_span(ratio, '.1f')} times what the hybrid gait's rigid impact loses at the same case and "
+                     "step length (no motor works in a rigid impact)")
+        out.append(text + ".")
     out += balance_findings(figures)
     return out
 
@@ -359,9 +385,9 @@ def balance_findings(figures: dict) -> list[str]:
         gap = [abs(f["work"]["dynamics_net"] - f["touchdown"][IMPACT]["lost"]) for _, _, f in hyb]
         rel = [100.0 * g / f["work"]["dynamics_positive"] for g, (_, _, f) in zip(gap, hyb)]
         worst = _where([(c, s) for (c, s, _), g in zip(hyb, gap) if g == max(gap)])
-        out.append(f"{TITLES[HYBRID]}: over a periodic phase with the stance foot pinned the motors' net work is what "
-                   f"the rigid impact loses; it is, to within {_span(gap, '.2f', ' J')} ({_span(rel, '.1f', ' %')} of "
-                   f"their positive work; the largest at {worst}).")
+        out.append(f"{TITLES[HYBRID]}: the motors' net work over the phase equals the rigid impact's loss to within "
+                   f"{_span(gap, '.2f', ' J')} ({_span(rel, '.1f', ' %')} of their positive work; the largest at "
+                   f"{worst}), as it must over a periodic phase with the stance foot pinned.")
     for rule in (TRAPEZOID, W_EQUALS_V):
         pts = _solved(figures, rule)
         if pts:
