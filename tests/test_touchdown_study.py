@@ -69,7 +69,7 @@ def test_the_command_line_check_exits_1_on_a_changed_document(store, tmp_path, c
     out = write_document(store, tmp_path / "doc.md")
     args = ["touchdown", str(store), "--out", str(out), "--check"]
     assert main(args) == 0
-    out.write_text(out.read_text(encoding="utf-8").replace("solved at commit abc123", "solved at commit abc124"),
+    out.write_text(out.read_text(encoding="utf-8").replace("at commit abc123", "at commit abc124"),
                    encoding="utf-8")
     assert main(args) == 1
     assert f"{out}:1: differs" in capsys.readouterr().err
