@@ -17,6 +17,7 @@ from .integrate import (
     stance_pin,
 )
 from .recheck import check_gait
-from .touchdown import booked_work, touchdown_energy
+from .touchdown import booked_work, interval_energy, touchdown_energy
 
-__all__ = ["IntegrationCheck", "booked_work", "check_gait", "double_support_check", "single_support_points", "integrate_gait", "plan_inconsistency", "stance_pin", "touchdown_energy"]
+__all__ = ["IntegrationCheck", "booked_work", "check_gait", "double_support_check", "integrate_gait", "interval_energy",
+           "plan_inconsistency", "single_support_points", "stance_pin", "touchdown_energy"]
