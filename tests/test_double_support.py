@@ -166,3 +166,20 @@ def test_the_contact_implicit_plan_of_the_single_support_phase_is_still_checked_
     check = integrate_gait(gait)
     assert np.isfinite(check.v_plus_error) and check.stance_drift < 1e-9
     assert check.interval_v_errors.shape == (N_H,)
+
+
+def test_the_touchdown_and_work_checks_read_a_double_support_gait_by_its_phases(gait):
+    """The energy lost at the touchdown is read at the single-support phase's end (v- there, v+ after), and the motors'
+    net work over both phases by their own Simpson weights equals the plan's mechanical work recomputed phase by phase."""
+    from ernie_rws.model import build_model
+    from ernie_rws.robot import load_description
+    from ernie_rws.verify import booked_work, touchdown_energy
+
+    n = single_support_points(gait)
+    lost = touchdown_energy(gait)
+    assert lost["lost"] >= 0.0 and lost["before"] >= lost["after"] - 1e-9
+    robot = build_model(load_description(gait.urdf))
+    power = (gait.u * (gait.v @ robot.B)).sum(axis=1)
+    h, h_d = (gait.t[n - 1] - gait.t[0]) / N_H, (gait.t[-1] - gait.t[n]) / N_D
+    net = h / 6 * simpson_weights(N_H) @ power[:n] + h_d / 6 * simpson_weights(N_D) @ power[n:]
+    assert booked_work(gait)["dynamics_net"] == pytest.approx(net, abs=1e-9)

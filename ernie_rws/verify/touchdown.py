@@ -25,6 +25,7 @@ from ..model import build_model
 from ..result import GaitResult
 from ..robot import load_description
 from ..transcription.hybrid import simpson_weights
+from .integrate import single_support_points
 
 
 def _mass(robot, q) -> np.ndarray:
@@ -44,8 +45,9 @@ def touchdown_energy(result: GaitResult) -> dict[str, float]:
     """Kinetic energy [J] before and after the touchdown and what became of the difference (see the module)."""
     robot = build_model(load_description(result.urdf))
     if result.impact is not None:
-        M = _mass(robot, result.q[-1])
-        v_minus, v_plus = result.v[-1], np.asarray(result.impact["v_plus"])
+        n = single_support_points(result)  # the touchdown ends the single-support phase
+        M = _mass(robot, result.q[n - 1])
+        v_minus, v_plus = result.v[n - 1], np.asarray(result.impact["v_plus"])
         dv = v_minus - v_plus
         return {"before": _kinetic(M, v_minus), "after": _kinetic(M, v_plus), "lost": _kinetic(M, dv),
                 "motor_work": 0.0, "motor_work_booked": 0.0}
@@ -67,14 +69,23 @@ def interval_energy(result: GaitResult, i: int, robot=None) -> dict[str, float]:
     return {"before": before, "after": after, "lost": drop + work, "motor_work": work, "motor_work_booked": booked}
 
 
+def quadrature_weights(result: GaitResult) -> np.ndarray:
+    """Simpson's weights [s] of a hybrid gait's points, each phase on its own intervals (a phase's duration over its
+    intervals; the points' spacing is half an interval)."""
+    cfg, n = result.config, single_support_points(result)
+    weights = [(result.t[n - 1] - result.t[0]) / cfg.N / 6.0 * simpson_weights(cfg.N, cfg.mesh_grading)]
+    if n < len(result.t):
+        weights.append((result.t[-1] - result.t[n]) / cfg.double_support / 6.0 * simpson_weights(cfg.double_support))
+    return np.concatenate(weights)
+
+
 def booked_work(result: GaitResult) -> dict[str, float]:
     """The motors' mechanical work over the half step [J]: positive and net, as the dynamics do it and, for a
     contact-implicit gait, as the trapezoid rule books it."""
     robot = build_model(load_description(result.urdf))
     if result.impact is not None:
         power = result.u * (result.v @ robot.B)  # (points, nu) [W]
-        # Simpson's weights are in units of (one interval, T / N) / 6; result.h is the points' spacing, half of it
-        weights = result.duration / result.config.N / 6.0 * simpson_weights(result.config.N, result.config.mesh_grading)
+        weights = quadrature_weights(result)
         return {"dynamics_positive": float(weights @ np.maximum(power, 0.0).sum(axis=1)),
                 "dynamics_net": float(weights @ power.sum(axis=1))}
     u, v, h = result.u[1:], result.v, result.h
