@@ -183,3 +183,20 @@ def test_the_touchdown_and_work_checks_read_a_double_support_gait_by_its_phases(
     h, h_d = (gait.t[n - 1] - gait.t[0]) / N_H, (gait.t[-1] - gait.t[n]) / N_D
     net = h / 6 * simpson_weights(N_H) @ power[:n] + h_d / 6 * simpson_weights(N_D) @ power[n:]
     assert booked_work(gait)["dynamics_net"] == pytest.approx(net, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_at_a_long_step_on_the_papers_grid_double_support_converges_checks_out_and_costs_more():
+    """The point mass at d_s/l 1.0 (N = 60 contact-implicit optimum, N_h = 20, N_d = 4): both sequences converge; the
+    double-support optimum's feet hold, its touchdown is the two-foot rigid map, its intervals integrate to 2e-2 rad/s;
+    and it costs more than the single-support optimum (measured 0.375 against 0.226)."""
+    from ernie_rws.solve import solve_gait
+
+    source = solve_gait(ProblemConfig(robot="point-mass", added_mass=10.0, speed=None, step_length=1.0), wait=True)
+    single = refine_gait(source, 20, double_support=0, wait=True)
+    double = refine_gait(source, 20, double_support=4, wait=True)
+    assert single.is_optimal() and double.is_optimal(), (single.status, double.status)
+    check = double_support_check(double)
+    assert check["drift"].max() <= 1e-6 and check["speed"].max() <= 1e-5 and check["v_plus_error"] < 1e-7
+    assert check["interval_v_errors"].max() < 2e-2 and check["liftoff_acceleration"] >= -1e-6
+    assert double.cost_of_transport > single.cost_of_transport

@@ -7,6 +7,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ernie_rws.cli import main
@@ -54,12 +55,12 @@ def test_the_cheaper_converged_sequence_is_kept_and_an_unconverged_one_is_named(
     class _Double(_Gait):
         def __init__(self, cost, ok=True, status="Solve_Succeeded"):
             super().__init__(cost, ok, status)
-            self.t = [0.0, 0.05, 0.1]
+            self.t, self.v = [0.0, 0.05, 0.1], np.array([[1.0], [0.0], [0.0]])
             self.config = type("C", (), {"double_support": 4, "h_min": 0.01})()
 
     row = ps.case_row(case, {"single": _Gait(0.2), "double-from-ci": _Double(0.1), "double-from-single": _Double(0.3)})
     assert row["kept"] == "double support" and row["double c_et"] == 0.1 and row["double / single"] == pytest.approx(0.5)
-    assert row["at its shortest"] is False  # 0.09 s > 4 x 0.01 s
+    assert row["at its shortest"] is False and row["at rest"] is True  # 0.05 s > 4 x 0.01 s; still after the touchdown
     row = ps.case_row(case, {"single": _Gait(0.2), "double-from-ci": _Double(0.1, ok=False, status="Maximum_Iterations_Exceeded")})
     assert row["kept"].startswith("single support (double support did not converge)") and math.isinf(row["double c_et"])
     assert "Maximum_Iterations_Exceeded" in row["double not converged"]
