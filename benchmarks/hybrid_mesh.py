@@ -4,8 +4,10 @@ For the 10 kg point mass at the optimal gait, at v* 0.18 and at d_s/l 1.0: the c
 waypoints, then the hybrid problem on N_h intervals with the uniform mesh and with the graded one
 (``mesh_grading`` a: intervals (1 - a) h at the phase's ends, (1 + a) h mid-phase), each solved twice: from the
 contact-implicit optimum directly ("direct") and from the same mesh's optimum on the next coarser grid ("chained").
-Per gait: c_et, and the forward integration of its torques (ernie_rws.verify.integrate: each interval from the plan's
-own state, the largest error at its end; the first, the last and the largest interior one).
+Per gait: c_et, the forward integration of its torques (ernie_rws.verify.integrate: each interval from the plan's
+own state, the largest error at its end; the first, the last and the largest interior one), and the swing clearance
+(11) between the points (ernie_rws.verify.clearance_between_points: the lowest height above c(s) along the collocation
+polynomial, negative below it).
 
     python benchmarks/hybrid_mesh.py [--grids 20 40] [--gradings 0.0 0.8] [--store DIR]
 """
@@ -21,7 +23,7 @@ from ernie_rws.config import ProblemConfig
 from ernie_rws.result import cached_gait
 from ernie_rws.solve import refine_gait, solve_gait
 from ernie_rws.studies.reporting.markdown import markdown_table
-from ernie_rws.verify import integrate_gait
+from ernie_rws.verify import clearance_between_points, integrate_gait
 
 CASES = {"optimal": dict(speed=None, step_length=None), "v*0.18": dict(speed=0.18, step_length=None),
          "d_s/l1.0": dict(speed=None, step_length=1.0)}
@@ -35,7 +37,7 @@ def row(case: str, grading: float, n: int, protocol: str, g) -> dict:
             "status": g.status, "iterations": g.iterations, "c_et": g.cost_of_transport, "v*": g.speed,
             "d_s/l": g.step_length_normalized, "v error first": float(v[0]), "v error last": float(v[-1]),
             "v error interior": float(v[1:-1].max()), "v error max": float(v.max()),
-            "q error max": float(check.interval_q_errors.max())}
+            "q error max": float(check.interval_q_errors.max()), "clearance gap mm": 1e3 * clearance_between_points(g)["min_gap"]}
 
 
 def main(argv=None) -> int:
@@ -66,7 +68,7 @@ def main(argv=None) -> int:
                 converged = [g for g in solved if g.is_optimal()]
                 previous = min(converged, key=lambda g: g.cost_of_transport) if converged else None
     cols = ["case", "mesh", "N_h", "start", "status", "iterations", "c_et", "v*", "d_s/l", "v error first", "v error last",
-            "v error interior", "v error max", "q error max"]
+            "v error interior", "v error max", "q error max", "clearance gap mm"]
     print(markdown_table(cols, [[f"{r[c]:.4g}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))
     return 0
 

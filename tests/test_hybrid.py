@@ -235,3 +235,18 @@ def test_solve_gait_dispatches_a_hybrid_configuration_to_the_hybrid_transcriptio
     assert result.cost_of_transport == pytest.approx(refined.cost_of_transport, abs=1e-9)
     with pytest.raises(ConfigError, match="seed"):
         solve_gait(cfg)
+
+
+def test_the_clearance_between_the_points_is_measured_and_finds_a_higher_curve(refined):
+    """verify.clearance_between_points: at the points the swing foot keeps the curve (11) to 1e-7 m; along the collocation
+    polynomial between them it may dip below it near the phase's start, where c(s) rises at 4 k C_max per unit s, by
+    at most a few mm on this coarse grid (measured 3.6 mm at N_h 20 on the optimal gait); the check is not vacuous: the
+    same gait against a curve twice as high reads as centimetres below it."""
+    import dataclasses
+
+    from ernie_rws.verify import clearance_between_points
+
+    check = clearance_between_points(refined)
+    assert check["min_gap_at_points"] >= -1e-7 and -1e-2 < check["min_gap"] <= check["min_gap_at_points"] + 1e-12
+    higher = dataclasses.replace(refined, config=refined.config.replace(clearance_max=2 * refined.config.clearance_max))
+    assert clearance_between_points(higher)["min_gap"] < -1e-2

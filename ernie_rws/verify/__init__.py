@@ -16,8 +16,8 @@ from .integrate import (
     single_support_points,
     stance_pin,
 )
-from .recheck import check_gait
+from .recheck import check_gait, clearance_between_points
 from .touchdown import booked_work, interval_energy, touchdown_energy
 
-__all__ = ["IntegrationCheck", "booked_work", "check_gait", "double_support_check", "integrate_gait", "interval_energy",
+__all__ = ["IntegrationCheck", "booked_work", "check_gait", "clearance_between_points", "double_support_check", "integrate_gait", "interval_energy",
            "plan_inconsistency", "single_support_points", "stance_pin", "touchdown_energy"]

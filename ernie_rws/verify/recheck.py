@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pinocchio as pin
+from scipy.interpolate import CubicHermiteSpline
 
 from ..model import GRAVITY, LEG_LENGTH, build_model
 from ..result import GaitResult
@@ -145,3 +146,26 @@ def _check_periodicity(result: GaitResult, idx: dict, worst: _Worst) -> None:
         if name not in ("x_h", WHEEL):
             worst("periodicity_q", abs(q[-1, j] - q[0, mirrored]))
         worst("periodicity_v", abs(v[-1, j] - v[0, mirrored]))
+
+
+def clearance_between_points(result: GaitResult, samples: int = 4000) -> dict[str, float]:
+    """The swing clearance (11) between a hybrid gait's points: the swing foot's height along the collocation
+    polynomial of q (the cubic Hermite spline through the knots' q and v) against c(s) at ``samples`` times of the
+    single-support phase. ``min_gap`` [m] the lowest height above the curve (negative: below it), ``at_s`` where,
+    ``fraction_below`` the share of the phase more than 0.1 mm below; ``min_gap_at_points`` the same at the points."""
+    if result.impact is None:
+        raise ValueError("a hybrid gait (its collocation polynomials) is needed; a contact-implicit gait has its waypoints only")
+    cfg = result.config
+    n = 2 * cfg.N + 1  # the single-support phase's points (a double-support phase follows them)
+    robot = build_model(load_description(result.urdf))
+    swing = 1  # leg 2, in foot_frames order
+    t, T = result.t[:n], result.t[n - 1] - result.t[0]
+    spline = CubicHermiteSpline(t[0::2], result.q[:n:2], result.v[:n:2], axis=0)
+    ts = np.linspace(t[0], t[-1], samples)
+    height = np.array([robot.foot_positions(q)[swing, 1] for q in spline(ts)])
+    gap = height - _clearance((ts - t[0]) / T, cfg.clearance_max, cfg.clearance_scale)
+    at_points = np.array([robot.foot_positions(q)[swing, 1] for q in result.q[:n]]) - _clearance((t - t[0]) / T, cfg.clearance_max,
+                                                                                                  cfg.clearance_scale)
+    k = int(np.argmin(gap))
+    return {"min_gap": float(gap[k]), "at_s": float((ts[k] - t[0]) / T), "fraction_below": float((gap < -1e-4).mean()),
+            "min_gap_at_points": float(at_points.min())}
