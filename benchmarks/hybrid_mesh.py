@@ -3,13 +3,15 @@
 For the 10 kg point mass at the optimal gait, at v* 0.18 and at d_s/l 1.0: the contact-implicit optimum on N = 60
 waypoints, then the hybrid problem on N_h intervals with the uniform mesh and with the graded one
 (``mesh_grading`` a: intervals (1 - a) h at the phase's ends, (1 + a) h mid-phase), each solved twice: from the
-contact-implicit optimum directly ("direct") and from the same mesh's optimum on the next coarser grid ("chained").
+contact-implicit optimum directly ("direct") and from the same mesh's optimum on the next coarser grid ("chained");
+above ``--direct-max`` only from the coarser grid's optimum, started as a feasible point ("chained-feasible": a small
+barrier, so that the solve stays in that optimum's basin).
 Per gait: c_et, the forward integration of its torques (ernie_rws.verify.integrate: each interval from the plan's
 own state, the largest error at its end; the first, the last and the largest interior one), and the swing clearance
 (11) between the points (ernie_rws.verify.clearance_between_points: the lowest height above c(s) along the collocation
 polynomial, negative below it).
 
-    python benchmarks/hybrid_mesh.py [--grids 20 40] [--gradings 0.0 0.8] [--store DIR]
+    python benchmarks/hybrid_mesh.py [--grids 20 40 80] [--gradings 0.0 0.8] [--direct-max 40] [--store DIR]
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 
 from ernie_rws.config import ProblemConfig
 from ernie_rws.result import cached_gait
-from ernie_rws.solve import refine_gait, solve_gait
+from ernie_rws.solve import hybrid_config, refine_gait, solve_gait, solve_hybrid
 from ernie_rws.studies.reporting.markdown import markdown_table
 from ernie_rws.verify import clearance_between_points, integrate_gait
 
@@ -40,11 +42,22 @@ def row(case: str, grading: float, n: int, protocol: str, g) -> dict:
             "q error max": float(check.interval_q_errors.max()), "clearance gap mm": 1e3 * clearance_between_points(g)["min_gap"]}
 
 
+def solve(src, n: int, grading: float, protocol: str):
+    """The hybrid optimum on n intervals from ``src``: refined (a nearby gait's start), or from a coarser grid's optimum
+    as a feasible point (a small barrier, so that the solve stays in its basin)."""
+    if protocol != "chained-feasible":
+        return refine_gait(src, n, mesh_grading=grading, double_support=0, wait=True)
+    config = hybrid_config(src.config.replace(transcription="contact-implicit", N=60, h_min=0.005, h_max=0.05, mesh_grading=0.0), n,
+                           mesh_grading=grading)
+    return solve_hybrid(config, src, feasible=True, wait=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grids", type=int, nargs="+", default=[20, 40])
     ap.add_argument("--gradings", type=float, nargs="+", default=[0.0, 0.8])
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    ap.add_argument("--direct-max", type=int, default=40, help="solve from the contact-implicit optimum up to this grid (finer: chained only)")
     ap.add_argument("--store", default="hybrid-mesh", help="folder for the gait files (re-running resumes)")
     args = ap.parse_args(argv)
     store = Path(args.store)
@@ -57,11 +70,11 @@ def main(argv=None) -> int:
             previous = None  # the cheaper converged optimum of this mesh on the coarser grid
             for n in args.grids:
                 solved = []
-                for protocol, src in (("direct", ci), ("chained", previous)):
+                starts = (("direct", ci), ("chained", previous)) if n <= args.direct_max else (("chained-feasible", previous),)
+                for protocol, src in starts:
                     if src is None:
                         continue
-                    g = cached_gait(store / f"{tag}_g{a:g}_hyb{n}_{protocol}.npz",
-                                    lambda src=src, n=n, a=a: refine_gait(src, n, mesh_grading=a, double_support=0, wait=True))
+                    g = cached_gait(store / f"{tag}_g{a:g}_hyb{n}_{protocol}.npz", lambda src=src, n=n, a=a, p=protocol: solve(src, n, a, p))
                     rows.append(row(case, a, n, protocol, g))
                     print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # progress; the table is the report
                     solved.append(g)
