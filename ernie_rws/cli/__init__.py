@@ -11,7 +11,7 @@ from ..errors import ErnieError
 # optional dependencies, by the extra of pyproject.toml that installs them
 EXTRAS = {"mujoco": "sim", "scipy": "sim", "proxsuite": "sim"}
 # subcommand modules, in the order of the pipeline
-COMMANDS = ("urdf", "variants", "optimize", "parametric", "codesign", "demo", "sweep", "search", "figures", "reproduce", "report",
+COMMANDS = ("urdf", "variants", "optimize", "parametric", "codesign", "demo", "sweep", "search", "chains", "figures", "reproduce", "report",
             "convergence", "store", "simulate", "play", "plot")
 # a command whose module has another name (two modules of one name are not allowed: studies/reporting/report.py)
 MODULES = {"report": "documents"}
