@@ -77,7 +77,7 @@ def run(args) -> int:
     document = Path(args.document) if args.document else out / cr.DOCUMENT
     command = "ernie-rws " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["chains"] else "ernie-rws chains"
     stamp = cr.Stamp(command, _commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
-    path = cr.write_document(out, document, stamp, plan)
+    path = cr.write_document(out, document, stamp)
     print(f"wrote {path}")
     return 0
 
