@@ -164,6 +164,17 @@ def test_the_long_step_claim_is_read_at_the_longest_step_both_are_settled():
     assert "does not hold there" in sentence
 
 
+def test_a_wheel_above_its_point_mass_or_a_less_regenerating_wheel_is_named():
+    """The point-mass gait with the wheel idling is a wheel gait, and regeneration only lowers the cost: a wheel value
+    above either bound is listed with both values; one below them is not."""
+    rows = [_r("up", 0.2), _r("up", 0.201, case="wheel-0"), _r("up", 0.1995, case="wheel-1")]
+    (line,) = cr.ordering_breaks(cr.verdicts(rows))
+    assert "0 % regeneration 0.2010 above 10 kg point mass 0.2000 (0.50 %)" in line
+    rows[1] = _r("up", 0.199, case="wheel-0")
+    (line,) = cr.ordering_breaks(cr.verdicts(rows))
+    assert "100 % regeneration 0.1995 above 10 kg RWS, 0 % regeneration 0.1990" in line
+
+
 # -- the document ---------------------------------------------------------------------------------------------
 STAMP = cr.Stamp("ernie-rws chains --store S --out F", "0123456789ab", "2026-12-25 00:00 UTC")
 
@@ -259,3 +270,13 @@ def test_a_short_chain_on_the_full_grid_converges_both_ways(tmp_path):
     rows = cr.read_rows(cr.export(plan, stores, tmp_path / "out"))
     assert sorted((r["kind"], r["step"]) for r in rows if r["success"]) == [("down", 0.4), ("source", 0.4), ("up", 0.4), ("up", 0.45)]
     assert cr.chosen_gait_path(tmp_path / "out", case.name, 0.4).is_file()
+
+
+def test_the_committed_walks_walked_the_committed_chosen_gaits():
+    """Each walk in walks.json names the SHA-256 of the chosen gait file it walked, and that file is still the chosen one."""
+    walks = cr.read_walks(COMMITTED)
+    if not walks:
+        pytest.skip("the study's walks are not committed yet")
+    assert set(walks) == {cr.walk_name(c, s) for c, s in cr.WALKED}
+    for w in walks.values():
+        assert w["walked"] and w["gait_sha256"] == cr.sha256(cr.chosen_gait_path(COMMITTED, w["case"], w["step"]))

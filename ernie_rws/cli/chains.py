@@ -83,22 +83,23 @@ def run(args) -> int:
 
 
 def _simulate(out: Path, cr) -> None:
-    """The walks of :data:`~ernie_rws.studies.reporting.chains_report.WALKED` into ``out/walks.json`` (those not there)."""
+    """The walks of :data:`~ernie_rws.studies.reporting.chains_report.WALKED` into ``out/walks.json`` (those not there, or
+    whose chosen gait changed since), with the walking controller's defaults (``ernie-rws simulate GAIT --steps 30``)."""
     from ..result import load_gait
     from ..simulate.measure import simulate_gait
 
     walks = cr.read_walks(out)
     for case, step in cr.WALKED:
         name = cr.walk_name(case, step)
-        if name in walks:
-            continue
         path = cr.chosen_gait_path(out, case, step)
+        if name in walks and path.is_file() and walks[name].get("gait_sha256") == cr.sha256(path):
+            continue  # walked before, and still the chosen gait
         if not path.is_file():
             walks[name] = {"case": case, "step": step, "walked": False, "reason": f"no chosen gait ({path.name} missing)"}
         else:
             gait = load_gait(path)
             m, _, log = simulate_gait(gait, WALK_STEPS)
             walks[name] = {"case": case, "step": step, "walked": True, "gait": path.name, "gait_sha256": cr.sha256(path),
-                           "half_steps": WALK_STEPS, **cr.walk_figures(m.to_json(), gait.cost_of_transport, log.fall_mode)}
+                           "half_steps": WALK_STEPS, **cr.walk_figures(m.to_json(), gait, log.fall_mode)}
         cr.write_walks(out, walks)
         print(f"walk {name}: {walks[name]}", file=sys.stderr, flush=True)

@@ -22,6 +22,7 @@ from pathlib import Path
 from ...errors import ConfigError
 from ...files import atomic_write
 from ...plots import DPI, new_figure
+from ...robot import WHEEL
 from ..hybrid_chains import (
     BASELINE,
     CASES,
@@ -36,6 +37,7 @@ from ..hybrid_chains import (
     attempt_rows,
     write_rows,
 )
+from ..ordering import ORDERING_RTOL
 from .markdown import markdown_table
 
 ATTEMPTS, WALKS, DOCUMENT, FIGURE, GAITS = "attempts.csv", "walks.json", "hybrid_fig7.md", "hybrid_fig7.png", "gaits"
@@ -228,13 +230,26 @@ def write_walks(folder: str | Path, walks: dict) -> Path:
     return atomic_write(Path(folder) / WALKS, lambda fh: fh.write(text + "\n"))
 
 
-def walk_figures(measured: dict, planned: float, fall_mode: str | None) -> dict:
-    """What the document reads of a walk: planned and simulated c_et, speeds, half steps walked, a fall."""
+def torque_limited(gait) -> list[str]:
+    """The motors whose planned torque reaches its limit (Table I: joints, the wheel) somewhere in ``gait``."""
+    cfg = gait.config
+    out = []
+    for j, name in enumerate(gait.actuator_names):
+        limit = cfg.wheel_torque_max if name == WHEEL else cfg.joint_torque_max
+        if float(abs(gait.u[:, j]).max()) >= limit * (1 - 1e-6):
+            out.append(name)
+    return out
+
+
+def walk_figures(measured: dict, gait, fall_mode: str | None) -> dict:
+    """What the document reads of a walk: planned and simulated c_et, speeds, half steps walked, a fall, and the motors
+    the plan holds at their torque limit (the feedback has no margin there)."""
     keep = ("half_steps_walked", "fell", "stop_reason", "mean_speed", "planned_speed", "cost_of_transport_sim",
             "cost_of_transport_plan_rate_v", "feedback_effort")
     figures = {k: measured[k] for k in keep}
-    figures["cost_of_transport_plan"] = float(planned)
+    figures["cost_of_transport_plan"] = float(gait.cost_of_transport)
     figures["failure_mode"] = fall_mode or None
+    figures["plan_at_torque_limit"] = torque_limited(gait)
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in figures.items()}
 
 
@@ -297,7 +312,7 @@ def _cost_table(rows: Sequence[dict], graded: dict) -> tuple[str, list[str]]:
             if not v.settled:
                 notes.append(f"{len(notes) + 1}. {_label(c)} at d_s/l {step:.2f}: {v.reason}.")
                 mark = f"no ({len(notes)})"
-            line += [_cost(v.value) + ("" if v.settled or v.value is None else " (unsettled)"), mark]
+            line += [_cost(v.value), mark]
             if c in wheels and BASELINE in cases:
                 pm = graded.get((BASELINE, step))
                 r = reduction(pm, v)
@@ -334,6 +349,23 @@ def _multistart_table(rows: Sequence[dict], graded: dict) -> str:
                       f"{v.ms_converged} of {v.ms_tried}", str(v.ms_refused), _cost(v.multistart), _cost(min(chains) if chains else None), vs])
     return markdown_table(["case", "d_s/l", "contact-implicit optima converged", "refinements converged",
                            "refused (double support)", "best c_et", "chains' cheapest", "best vs chains"], lines)
+
+
+def ordering_breaks(graded: dict) -> list[str]:
+    """Where a value breaks an ordering physics guarantees (the point-mass gait with the wheel idling is a wheel gait of
+    the same cost; more regeneration never costs more): that value is then no global optimum."""
+    order = [c.name for c in CASES]  # point mass, then the wheels by rising eta_neg
+    out = []
+    for (case, step), v in sorted(graded.items(), key=lambda kv: (kv[0][1], order.index(kv[0][0]))):
+        if v.value is None or case == BASELINE:
+            continue
+        bounds = [BASELINE] + [c for c in order[1:order.index(case)]]
+        for b in bounds:
+            other = graded.get((b, step))
+            if other is not None and other.value is not None and v.value > other.value * (1 + ORDERING_RTOL):
+                out.append(f"- d_s/l {step:.2f}: {_label(case)} {_cost(v.value)} above {_label(b)} {_cost(other.value)} "
+                           f"({_percent(v.value / other.value - 1, '.2f')})")
+    return out
 
 
 def longest_settled(graded: dict, wheel: str) -> float | None:
@@ -377,11 +409,14 @@ def _walks_section(walks: dict) -> list[str]:
         plan, sim = w["cost_of_transport_plan"], w["cost_of_transport_sim"]
         gap = None if sim is None or w["fell"] else sim / plan - 1.0
         within = gap is not None and abs(gap) <= WALK_RTOL
-        walked = f"{w['half_steps_walked']} of {w['half_steps']}" + (f" (fell: {w['stop_reason']})" if w["fell"] else "")
+        walked = f"{w['half_steps_walked']} of {w['half_steps']}" + (f" ({w['stop_reason']})" if w["fell"] else "")
         lines.append([_label(w["case"]), f"{w['step']:.2f}", _cost(plan), _cost(sim), _percent(gap, "+.1f"),
-                      "yes" if within else "no", walked])
+                      "-" if gap is None else "yes" if within else "no", walked])
+        limited = w.get("plan_at_torque_limit") or []
+        held = f" Its plan holds {', '.join(limited)} at the torque limit, leaving the feedback no margin there." if limited else ""
         if gap is None:
-            sentences.append(f"The {_label(w['case'])} gait did not complete its walk, so its simulated c_et is not compared.")
+            sentences.append(f"The {_label(w['case'])} gait did not complete its walk ({w['stop_reason']}), so its simulated c_et "
+                             f"is not compared.{held}")
         else:
             sentences.append(f"Walked, the {_label(w['case'])} gait costs {_percent(abs(gap))} {'more' if gap > 0 else 'less'} than "
                              f"planned: {'within' if within else 'outside'} {_percent(WALK_RTOL, '.0f')}.")
@@ -417,7 +452,13 @@ def document_text(rows: Sequence[dict], walks: dict, facts: dict, stamp: Stamp, 
         parts += ["Why a point is not settled:", "", *notes, ""]
     if figure:
         parts += [f"![c_et and the wheel's reduction against d_s/l]({figure})", ""]
-    parts += ["## Each robot's limit on the chains", "", _limits_table(rows, facts), "",
+    breaks = ordering_breaks(graded)
+    parts += ["## The orderings physics guarantees", ""]
+    parts += (["A wheel costs no more than the point mass (the point-mass gait with the wheel idling is a wheel gait of the "
+               "same cost), and more regeneration costs no more. Where a value breaks that, it is a local optimum the chains "
+               "and the multi-start did not get past:", "", *breaks] if breaks else
+              ["Every value keeps the orderings: a wheel costs no more than the point mass, more regeneration no more."])
+    parts += ["", "## Each robot's limit on the chains", "", _limits_table(rows, facts), "",
               "## The multi-start", "", _multistart_table(rows, graded), "",
               "## The long-step claim, read from the table", ""]
     if BASELINE in cases_of(rows) and wheels:
