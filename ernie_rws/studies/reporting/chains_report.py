@@ -279,7 +279,22 @@ def _cost(x: float | None) -> str:
 
 
 def _percent(x: float | None, spec: str = ".1f") -> str:
-    return "-" if x is None else f"{100 * x:{spec}} %"
+    if x is None:
+        return "-"
+    text = f"{100 * x:{spec}}"
+    return (text.replace("-", "+") if "+" in spec else text.lstrip("-")) + " %" if float(text) == 0.0 else text + " %"
+
+
+DISTINCT_RTOL = 1e-5  # [-] two optima of one point whose c_et differ by less are counted as one
+
+
+def distinct(costs: Iterable[float], rtol: float = DISTINCT_RTOL) -> int:
+    """How many distinct values ``costs`` holds, values within ``rtol`` of the last counted one taken as the same."""
+    count, last = 0, None
+    for c in sorted(costs):
+        if last is None or c > last * (1 + rtol):
+            count, last = count + 1, c
+    return count
 
 
 def reduction(pm: Verdict | None, w: Verdict | None) -> float | None:
@@ -338,6 +353,8 @@ def _limits_table(rows: Sequence[dict], facts: dict) -> str:
 
 
 def _multistart_table(rows: Sequence[dict], graded: dict) -> str:
+    """One row per multi-start: its sources and refinements converged, refused and distinct (c_et within
+    :data:`DISTINCT_RTOL`), its best against the chains'."""
     lines = []
     for (c, step), v in graded.items():
         if not v.ms_tried:
@@ -345,10 +362,13 @@ def _multistart_table(rows: Sequence[dict], graded: dict) -> str:
         sources = [r for r in rows if r["case"] == c and abs(r["step"] - step) < 1e-9 and r["kind"] == SOURCE and r["index"] is not None]
         chains = [x for x in (v.up, v.down) if x is not None]
         vs = "-" if v.multistart is None or not chains else _percent(v.multistart / min(chains) - 1, "+.1f")
+        refined = [r["cost_of_transport"] for r in rows if r["case"] == c and abs(r["step"] - step) < 1e-9
+                   and r["kind"] == MULTISTART and r["success"]]
         lines.append([_label(c), f"{step:.2f}", f"{sum(r['success'] for r in sources)} of {len(sources)}",
-                      f"{v.ms_converged} of {v.ms_tried}", str(v.ms_refused), _cost(v.multistart), _cost(min(chains) if chains else None), vs])
-    return markdown_table(["case", "d_s/l", "contact-implicit optima converged", "refinements converged",
-                           "refused (double support)", "best c_et", "chains' cheapest", "best vs chains"], lines)
+                      str(distinct(r["cost_of_transport"] for r in sources if r["success"])), f"{v.ms_converged} of {v.ms_tried}",
+                      str(v.ms_refused), str(distinct(refined)), _cost(v.multistart), _cost(min(chains) if chains else None), vs])
+    return markdown_table(["case", "d_s/l", "contact-implicit optima converged", "distinct", "refinements converged",
+                           "refused (double support)", "distinct", "best c_et", "chains' cheapest", "best vs chains"], lines)
 
 
 def ordering_breaks(graded: dict) -> list[str]:
@@ -441,13 +461,26 @@ def _method(facts: dict) -> str:
             "cheapest converged attempt. A solve that did not converge is reported as such and never gives a value.")
 
 
+def _run_summary(rows: Sequence[dict]) -> str:
+    """How many attempts of each kind the folder holds, how many converged, and their solve time."""
+    names = {UP: "up-chain", DOWN: "down-chain", SOURCE: "contact-implicit", MULTISTART: "multi-start refinement"}
+    parts = []
+    for kind in (UP, DOWN, SOURCE, MULTISTART):
+        mine = [r for r in rows if r["kind"] == kind]
+        if mine:
+            parts.append(f"{len(mine)} {names[kind]} solves ({sum(r['success'] for r in mine)} converged)")
+    seconds = sum(r["solve_time_s"] or 0.0 for r in rows)
+    return f"The folder holds {', '.join(parts)}; IPOPT's wall time over all of them: {seconds / 60:.1f} min."
+
+
 def document_text(rows: Sequence[dict], walks: dict, facts: dict, stamp: Stamp, figure: str | None = FIGURE) -> str:
     """The document (every number from ``rows``, ``walks`` and ``facts``)."""
     graded = verdicts(rows)
     cost_table, notes = _cost_table(rows, graded)
     wheels = [c for c in cases_of(rows) if c != BASELINE]
     parts = [stamp.line(), "", "# Fig. 7 on the hybrid transcription: continuation chains and a multi-start", "", _method(facts), "",
-             "## c_et against d_s/l", "", cost_table, ""]
+             _run_summary(rows), "", "## c_et against d_s/l", "",
+             "Reduction: 1 - c_et(wheel) / c_et(point mass), positive where the wheel costs less.", "", cost_table, ""]
     if notes:
         parts += ["Why a point is not settled:", "", *notes, ""]
     if figure:
