@@ -516,6 +516,7 @@ def plot_chains(rows: Sequence[dict], path: str | Path) -> Path:
             red = [(s, 100 * r, ok) for s, r, ok in red if r is not None]
             bottom.plot([s for s, _, _ in red], [r for _, r, _ in red], "-", color=line.get_color(), label=_label(c))
             _markers(bottom, red, line.get_color())
+    top.set_yscale("log")
     top.set_ylabel("c_et [-]")
     bottom.set_ylabel("reduction vs point mass [%]")
     bottom.axhline(0.0, color="0.5", lw=0.8)
