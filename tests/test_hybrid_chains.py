@@ -159,8 +159,10 @@ def test_the_long_step_claim_is_read_at_the_longest_step_both_are_settled():
     assert cr.longest_settled(graded, "wheel-1") == 1.0
     (sentence,) = cr.claim_sentences(graded, ["wheel-1"])
     assert "is 1.00" in sentence and "25.0 % less" in sentence and "holds there" in sentence
+    rows.append(_r("up", 0.4, 1.2, "wheel-1"))  # the wheel alone at 1.2
+    assert "at d_s/l 1.20: there the comparison is one of feasibility" in cr.claim_sentences(cr.verdicts(rows), ["wheel-1"])[1]
     rows[4:] = [_r(k, 0.19, 1.0, "wheel-1") for k in ("up", "down")]  # the wheel only 5 % cheaper at 1.0
-    (sentence,) = cr.claim_sentences(cr.verdicts(rows[:2] + rows[4:]), ["wheel-1"])
+    (sentence,) = cr.claim_sentences(cr.verdicts(rows[:2] + rows[4:]), ["wheel-1"])  # noqa: RUF005
     assert "does not hold there" in sentence
 
 

@@ -215,8 +215,10 @@ def first_point(plan: ChainPlan, case: ChainCase, stores: ChainStores, solvers: 
 
 def run_up(plan: ChainPlan, case: ChainCase, stores: ChainStores, solvers: Solvers, progress=None) -> GaitResult | None:
     """The up-chain of ``case`` to its first failure; returns its last converged point (None if the first failed)."""
+    stored = stores.up.has(plan.target(case, plan.start))
     last = first_point(plan, case, stores, solvers)
-    _say(progress, case, UP, plan.start, last)
+    if not stored:
+        _say(progress, case, UP, plan.start, last)
     if last is None:
         return None
     for step in list(plan.steps_up())[1:]:

@@ -414,6 +414,13 @@ def claim_sentences(graded: dict, wheels: Sequence[str]) -> list[str]:
             verdict = f"the paper's saving of more than {_percent(PAPER_LONG_STEP_REDUCTION, '.0f')} at long steps does not hold there"
         out.append(f"- {_label(w)}: the longest d_s/l at which it and the point mass are both settled is {step:.2f}; there it "
                    f"{direction}; {verdict}.")
+    for w in wheels:
+        alone = sorted(s for (c, s), v in graded.items() if c == w and v.value is not None
+                       and (graded.get((BASELINE, s)) is None or graded[(BASELINE, s)].value is None))
+        if alone:
+            out.append(f"- {_label(w)} has a converged gait where the point mass has none (neither on its chains nor in a "
+                       f"multi-start) at d_s/l {', '.join(f'{s:.2f}' for s in alone)}: there the comparison is one of "
+                       "feasibility, not of cost.")
     return out
 
 
