@@ -418,8 +418,8 @@ def claim_sentences(graded: dict, wheels: Sequence[str]) -> list[str]:
         alone = sorted(s for (c, s), v in graded.items() if c == w and v.value is not None
                        and (graded.get((BASELINE, s)) is None or graded[(BASELINE, s)].value is None))
         if alone:
-            out.append(f"- {_label(w)} has a converged gait where the point mass has none (neither on its chains nor in a "
-                       f"multi-start) at d_s/l {', '.join(f'{s:.2f}' for s in alone)}: there the comparison is one of "
+            out.append(f"- {_label(w)} has a converged gait where no attempt of the point mass converged "
+                       f"at d_s/l {', '.join(f'{s:.2f}' for s in alone)}: there the comparison is one of "
                        "feasibility, not of cost.")
     return out
 
