@@ -227,6 +227,17 @@ def test_the_figure_is_written_beside_the_document(tmp_path):
     assert (folder / cr.FIGURE).stat().st_size > 1000 and f"]({cr.FIGURE})" in text
 
 
+def test_the_command_writes_the_document_from_a_folder_and_refuses_a_missing_store(tmp_path, capsys):
+    """``ernie-rws chains --report-only --out F`` writes the document from F's files; without --store (or --report-only
+    --out) the command stops with an error naming the option."""
+    from ernie_rws.cli import main
+
+    folder = _folder(tmp_path, _small_rows())
+    assert main(["chains", "--report-only", "--out", str(folder), "--document", str(folder / "doc.md")]) == 0
+    assert (folder / "doc.md").read_text().startswith("Written by `ernie-rws chains")
+    assert main(["chains"]) == 2 and "--store" in capsys.readouterr().err
+
+
 def test_bad_input_is_refused_naming_the_field():
     """An unknown robot, a folder without attempts.csv, a coarse step below the step: each a ConfigError naming it."""
     with pytest.raises(ConfigError, match="robots.*biped"):
