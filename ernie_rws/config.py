@@ -242,9 +242,6 @@ def validate(cfg: ProblemConfig) -> None:
         raise ConfigError("mesh_grading", cfg.mesh_grading, "a number in [0, 1)")
     if not (isinstance(cfg.double_support, int) and not isinstance(cfg.double_support, bool) and cfg.double_support >= 0):
         raise ConfigError("double_support", cfg.double_support, "a whole number of collocation intervals >= 0 (0: no double support)")
-    if cfg.double_support and cfg.transcription != TranscriptionKind.HYBRID.value:
-        raise ConfigError("double_support", cfg.double_support, "0 unless transcription is 'hybrid' (the contact-implicit "
-                          "transcription finds its contact sequence itself)")
     if cfg.transcription not in TRANSCRIPTIONS:
         raise ConfigError("transcription", cfg.transcription, f"one of {list(TRANSCRIPTIONS)}")
     if cfg.rate_rule not in RATE_RULES:

@@ -153,11 +153,19 @@ def test_the_default_sequence_is_the_sources(point_mass_gait, gait):
     assert source_double_support(gait) == N_D
 
 
-@pytest.mark.parametrize("changes, field", [({"double_support": -1}, "double_support"), ({"double_support": 1.5}, "double_support"),
-                                            ({"double_support": 2, "transcription": "contact-implicit"}, "double_support")])
-def test_a_bad_double_support_is_refused_naming_the_field(changes, field):
-    with pytest.raises(ConfigError, match=field):
-        ProblemConfig(**{"transcription": "hybrid", **changes})
+@pytest.mark.parametrize("value", [-1, 1.5, True])
+def test_a_bad_double_support_is_refused_naming_the_field(value):
+    with pytest.raises(ConfigError, match="double_support"):
+        ProblemConfig(transcription="hybrid", double_support=value)
+
+
+def test_the_contact_implicit_transcription_refuses_a_double_support_phase_naming_the_field():
+    """It finds its contact sequence itself: its check (run by build_transcription and the solver) refuses one."""
+    from ernie_rws.transcription import transcription_class
+
+    config = ProblemConfig(double_support=2)
+    with pytest.raises(ConfigError, match="double_support"):
+        transcription_class(config).check(config)
 
 
 def test_the_contact_implicit_plan_of_the_single_support_phase_is_still_checked_alone(gait):

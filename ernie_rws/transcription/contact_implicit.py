@@ -38,6 +38,7 @@ import numpy as np
 from ..config import RATE_RULES, ProblemConfig, TranscriptionKind
 from ..dynamics import Dynamics
 from ..dynamics.functions import build_mass_dynamics
+from ..errors import ConfigError
 from ..model import ErnieModel, cost_of_transport
 from ..robot import FOOT_FRAMES
 from . import constraints as C
@@ -147,6 +148,12 @@ class ContactImplicitTranscription(NLP):
     @classmethod
     def build(cls, config: ProblemConfig, robot: ErnieModel, dyn: Dynamics) -> ContactImplicitTranscription:
         return build_transcription(config, robot, dyn)
+
+    @classmethod
+    def check(cls, config: ProblemConfig) -> None:
+        if config.double_support:
+            raise ConfigError("double_support", config.double_support, "0 for the contact-implicit transcription (it finds its "
+                              "contact sequence itself); a double-support phase is the hybrid transcription's")
 
     @classmethod
     def point_count(cls, config: ProblemConfig) -> int:
