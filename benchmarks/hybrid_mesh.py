@@ -5,7 +5,8 @@ waypoints, then the hybrid problem on N_h intervals with the uniform mesh and wi
 (``mesh_grading`` a: intervals (1 - a) h at the phase's ends, (1 + a) h mid-phase), each solved twice: from the
 contact-implicit optimum directly ("direct") and from the same mesh's optimum on the next coarser grid ("chained");
 above ``--direct-max`` only from the coarser grid's optimum, started as a feasible point ("chained-feasible": a small
-barrier, so that the solve stays in that optimum's basin).
+barrier, so that the solve stays in that optimum's basin); a graded mesh also from the uniform mesh's optimum on the
+same grid, as a feasible start ("from-uniform": does that optimum survive the denser ends?).
 Per gait: c_et, the forward integration of its torques (ernie_rws.verify.integrate: each interval from the plan's
 own state, the largest error at its end; the first, the last and the largest interior one), and the swing clearance
 (11) between the points (ernie_rws.verify.clearance_between_points: the lowest height above c(s) along the collocation
@@ -45,7 +46,7 @@ def row(case: str, grading: float, n: int, protocol: str, g) -> dict:
 def solve(src, n: int, grading: float, protocol: str):
     """The hybrid optimum on n intervals from ``src``: refined (a nearby gait's start), or from a coarser grid's optimum
     as a feasible point (a small barrier, so that the solve stays in its basin)."""
-    if protocol != "chained-feasible":
+    if protocol not in ("chained-feasible", "from-uniform"):
         return refine_gait(src, n, mesh_grading=grading, double_support=0, wait=True)
     config = hybrid_config(src.config.replace(transcription="contact-implicit", N=60, h_min=0.005, h_max=0.05, mesh_grading=0.0), n,
                            mesh_grading=grading)
@@ -66,11 +67,14 @@ def main(argv=None) -> int:
     for case in args.cases:
         tag = case.replace("/", "").replace("*", "")
         ci = cached_gait(store / f"{tag}_ci60.npz", lambda case=case: solve_gait(ProblemConfig(**ROBOT, **CASES[case]), wait=True))
+        uniform = {}  # the uniform mesh's cheaper converged optimum on each grid
         for a in args.gradings:
             previous = None  # the cheaper converged optimum of this mesh on the coarser grid
             for n in args.grids:
                 solved = []
                 starts = (("direct", ci), ("chained", previous)) if n <= args.direct_max else (("chained-feasible", previous),)
+                if a != 0.0:  # the same grid's uniform optimum as a feasible start: does it survive this mesh?
+                    starts += (("from-uniform", uniform.get(n)),)
                 for protocol, src in starts:
                     if src is None:
                         continue
@@ -80,6 +84,8 @@ def main(argv=None) -> int:
                     solved.append(g)
                 converged = [g for g in solved if g.is_optimal()]
                 previous = min(converged, key=lambda g: g.cost_of_transport) if converged else None
+                if a == 0.0:
+                    uniform[n] = previous
     cols = ["case", "mesh", "N_h", "start", "status", "iterations", "c_et", "v*", "d_s/l", "v error first", "v error last",
             "v error interior", "v error max", "q error max", "clearance gap mm"]
     print(markdown_table(cols, [[f"{r[c]:.4g}" if isinstance(r[c], float) else r[c] for c in cols] for r in rows]))
