@@ -465,7 +465,9 @@ def _method(facts: dict) -> str:
             f"{', '.join(f'{s:g}' for s in facts['multistart_steps'])} and at each case's limit. Every hybrid solve is capped at "
             f"{facts['cpu_cap']:g} s of IPOPT CPU time. A point is settled when its up-chain, its down-chain and (where computed) "
             f"the multi-start's best converged refinement agree within {_percent(facts['settled_rtol'])} in c_et; its value is the "
-            "cheapest converged attempt. A solve that did not converge is reported as such and never gives a value.")
+            "cheapest converged attempt. A solve that did not converge is reported as such and never gives a value. Settled "
+            "means that the starts agree on this one mesh; it is not a grid-convergence grade: the same optima on finer and "
+            "graded meshes are in docs/benchmarks/long_step_mesh.md and docs/benchmarks/hybrid_mesh.md.")
 
 
 def _run_summary(rows: Sequence[dict]) -> str:
