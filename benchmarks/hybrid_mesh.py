@@ -12,7 +12,7 @@ own state, the largest error at its end; the first, the last and the largest int
 (11) between the points (ernie_rws.verify.clearance_between_points: the lowest height above c(s) along the collocation
 polynomial, negative below it).
 
-    python benchmarks/hybrid_mesh.py [--grids 20 40 80] [--gradings 0.0 0.8] [--direct-max 40] [--store DIR]
+    python benchmarks/hybrid_mesh.py [--grids 20 40 80] [--gradings 0.0 0.8] [--direct-max 40] [--no-clearance] [--store DIR]
 """
 
 from __future__ import annotations
@@ -43,13 +43,13 @@ def row(case: str, grading: float, n: int, protocol: str, g) -> dict:
             "q error max": float(check.interval_q_errors.max()), "clearance gap mm": 1e3 * clearance_between_points(g)["min_gap"]}
 
 
-def solve(src, n: int, grading: float, protocol: str):
+def solve(src, n: int, grading: float, protocol: str, clearance: bool = True):
     """The hybrid optimum on n intervals from ``src``: refined (a nearby gait's start), or from a coarser grid's optimum
     as a feasible point (a small barrier, so that the solve stays in its basin)."""
     if protocol not in ("chained-feasible", "from-uniform"):
-        return refine_gait(src, n, mesh_grading=grading, double_support=0, wait=True)
+        return refine_gait(src, n, mesh_grading=grading, double_support=0, clearance=clearance, wait=True)
     config = hybrid_config(src.config.replace(transcription="contact-implicit", N=60, h_min=0.005, h_max=0.05, mesh_grading=0.0), n,
-                           mesh_grading=grading)
+                           mesh_grading=grading, clearance=clearance)
     return solve_hybrid(config, src, feasible=True, wait=True)
 
 
@@ -59,6 +59,8 @@ def main(argv=None) -> int:
     ap.add_argument("--gradings", type=float, nargs="+", default=[0.0, 0.8])
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--direct-max", type=int, default=40, help="solve from the contact-implicit optimum up to this grid (finer: chained only)")
+    ap.add_argument("--no-clearance", action="store_true", help="drop the swing clearance (11) from the hybrid problems (the "
+                    "contact-implicit sources keep it); the report is hybrid_mesh_no_clearance")
     ap.add_argument("--store", default="hybrid-mesh", help="folder for the gait files (re-running resumes)")
     args = ap.parse_args(argv)
     store = Path(args.store)
@@ -78,7 +80,9 @@ def main(argv=None) -> int:
                 for protocol, src in starts:
                     if src is None:
                         continue
-                    g = cached_gait(store / f"{tag}_g{a:g}_hyb{n}_{protocol}.npz", lambda src=src, n=n, a=a, p=protocol: solve(src, n, a, p))
+                    suffix = "_nc" if args.no_clearance else ""
+                    g = cached_gait(store / f"{tag}_g{a:g}_hyb{n}_{protocol}{suffix}.npz",
+                                    lambda src=src, n=n, a=a, p=protocol: solve(src, n, a, p, not args.no_clearance))
                     rows.append(row(case, a, n, protocol, g))
                     print(json.dumps(rows[-1]), file=sys.stderr, flush=True)  # progress; the table is the report
                     solved.append(g)
@@ -95,6 +99,6 @@ def main(argv=None) -> int:
 if __name__ == "__main__":
     from _report import report  # the script's folder, benchmarks/, is sys.path[0]
 
-    with report("hybrid_mesh"):
+    with report("hybrid_mesh_no_clearance" if "--no-clearance" in sys.argv else "hybrid_mesh"):
         code = main()
     raise SystemExit(code)
