@@ -48,8 +48,7 @@ def solve(src, n: int, grading: float, protocol: str, clearance: bool = True):
     as a feasible point (a small barrier, so that the solve stays in its basin)."""
     if protocol not in ("chained-feasible", "from-uniform"):
         return refine_gait(src, n, mesh_grading=grading, double_support=0, clearance=clearance, wait=True)
-    config = hybrid_config(src.config.replace(transcription="contact-implicit", N=60, h_min=0.005, h_max=0.05, mesh_grading=0.0), n,
-                           mesh_grading=grading, clearance=clearance)
+    config = hybrid_config(src.config, n, mesh_grading=grading, clearance=clearance)  # a hybrid source's bounds, rescaled
     return solve_hybrid(config, src, feasible=True, wait=True)
 
 

@@ -29,8 +29,7 @@ MESHES = (("uniform", 20, 0.0), ("uniform", 40, 0.0), ("graded 0.8", 20, 0.8), (
 
 def refined(src, n: int, grading: float):
     """``src`` on n intervals of the given mesh, started as a feasible point."""
-    base = src.config.replace(transcription="contact-implicit", N=60, h_min=0.005, h_max=0.05, mesh_grading=0.0)
-    return solve_hybrid(hybrid_config(base, n, mesh_grading=grading), src, feasible=True, wait=True)
+    return solve_hybrid(hybrid_config(src.config, n, mesh_grading=grading), src, feasible=True, wait=True)
 
 
 def main(argv=None) -> int:

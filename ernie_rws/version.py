@@ -26,3 +26,18 @@ def source_hash(root: Path = PACKAGE_DIR) -> str:
 
 SOURCE_HASH = source_hash()
 STAMP = f"{__version__}+{SOURCE_HASH[:16]}"  # what a worker must match: version and source
+
+
+def git_commit() -> str:
+    """The checkout's commit (12 hex digits), with " (work tree changed)" when tracked files differ from it, or
+    "unknown (not a git checkout)": what a generated document's header names."""
+    import subprocess
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=True, cwd=PACKAGE_DIR).stdout.strip()
+
+    try:
+        head, dirty = git("rev-parse", "--short=12", "HEAD"), git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+    return head + (" (work tree changed)" if dirty else "")

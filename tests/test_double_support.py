@@ -208,3 +208,17 @@ def test_at_a_long_step_on_the_papers_grid_double_support_converges_checks_out_a
     assert check["drift"].max() <= 1e-6 and check["speed"].max() <= 1e-5 and check["v_plus_error"] < 1e-7
     assert check["interval_v_errors"].max() < 2e-2 and check["liftoff_acceleration"] >= -1e-6
     assert double.cost_of_transport > single.cost_of_transport
+
+
+def test_a_double_support_gait_seeds_a_single_support_problem_from_its_single_support_phase(gait):
+    """Without a double-support phase wanted, a hybrid source's single-support phase is resampled alone: the seed's last
+    point is the source's pre-impact state, not a state from its double-support phase."""
+    from ernie_rws.transcription.hybrid import hybrid_seed
+
+    config = gait.config.replace(double_support=0)
+    n = single_support_points(gait)
+    seed = hybrid_seed(gait, config, build_solver(config).numeric.robot)
+    assert seed.q.shape[0] == 2 * N_H + 1
+    assert seed.h == pytest.approx((gait.t[n - 1] - gait.t[0]) / N_H, rel=1e-12)  # its phase's duration, not the half step's
+    np.testing.assert_allclose(seed.q, gait.q[:n], atol=1e-9)
+    np.testing.assert_allclose(seed.v[-1], gait.v[n - 1], atol=1e-12)

@@ -11,12 +11,12 @@ DIR) gets ``attempts.csv`` (every attempt), ``gaits/`` (each point's chosen gait
 from __future__ import annotations
 
 import shlex
-import subprocess
 import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..version import git_commit
 
 WALK_STEPS = 30  # half steps of the walk (issue 37, item 6)
 
@@ -38,17 +38,6 @@ def register(sub) -> None:
     p.add_argument("--no-document", action="store_true", help="solve (and export), but write no document")
     p.add_argument("--solve-only", action="store_true", help="solve, export nothing, write no document")
     p.set_defaults(run=run)
-
-
-def _commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, check=True,
-                             cwd=Path(__file__).resolve().parent)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
-                               cwd=Path(__file__).resolve().parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return out.stdout.strip() + (" (work tree changed)" if dirty else "")
 
 
 def run(args) -> int:
@@ -76,7 +65,7 @@ def run(args) -> int:
         return 0
     document = Path(args.document) if args.document else out / cr.DOCUMENT
     command = "ernie-rws " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["chains"] else "ernie-rws chains"
-    stamp = cr.Stamp(command, _commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
+    stamp = cr.Stamp(command, git_commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
     path = cr.write_document(out, document, stamp)
     print(f"wrote {path}")
     return 0

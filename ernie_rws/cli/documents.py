@@ -20,7 +20,6 @@ def register(sub) -> None:
 
 
 def build(data: str, sources: list[str]) -> None:
-    import subprocess
     from datetime import datetime, timezone
     from pathlib import Path
 
@@ -28,17 +27,12 @@ def build(data: str, sources: list[str]) -> None:
     from ..studies.reporting.dataset import DatasetStore, build_dataset, copy_gaits, load_dataset
     from ..studies.reporting.documents import gait_keys
     from ..studies.storage.store import ResultStore
-    from ..version import STAMP
+    from ..version import STAMP, git_commit
 
     pairs = dict(s.split("=", 1) for s in sources if "=" in s)
     if len(pairs) != len(sources):
         raise ConfigError("--build", sources, "NAME=PATH pairs (a store folder or an index.csv each)")
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown (not a git checkout)"
-    build_dataset(data, pairs, command="ernie-rws report DATA --build " + " ".join(sources), commit=commit,
+    build_dataset(data, pairs, command="ernie-rws report DATA --build " + " ".join(sources), commit=git_commit(),
                   date=datetime.now(timezone.utc).strftime("%Y-%m-%d"), code=STAMP)
     stores = {name: ResultStore(path, repair=False) for name, path in pairs.items() if Path(path).is_dir()}
     copy_gaits(data, stores, gait_keys(DatasetStore(load_dataset(data))))  # the gaits a claim or a figure reads

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from datetime import datetime, timezone
 from pathlib import Path
@@ -20,31 +19,24 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-
-
 def run(args) -> int:
     from ..studies.phase_sequence import run_study, sequence_document
+    from ..studies.reporting.markdown import first_difference
+    from ..version import git_commit
 
     command = f"ernie-rws phases {args.folder} --no-solve"
     if not (args.check or args.no_solve):
-        run_study(args.folder, {"command": f"ernie-rws phases {args.folder}", "commit": _commit(),
+        run_study(args.folder, {"command": f"ernie-rws phases {args.folder}", "commit": git_commit(),
                                 "date": datetime.now(timezone.utc).strftime("%Y-%m-%d")},
                   progress=lambda line: print(line, file=sys.stderr, flush=True))
     text = sequence_document(args.folder, command)
     path = Path(args.document)
     if args.check:
-        old = path.read_text(encoding="utf-8") if path.exists() else ""
-        if old == text:
+        diff = first_difference(path.read_text(encoding="utf-8") if path.exists() else "", text)
+        if diff is None:
             return 0
-        a, b = old.splitlines(), text.splitlines()
-        line = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
-        print(f"{path}:{line + 1}: differs from what the gait files write\n  committed: {a[line] if line < len(a) else '(end of file)'}\n"
-              f"  generated: {b[line] if line < len(b) else '(end of file)'}", file=sys.stderr)
+        line, committed, generated = diff
+        print(f"{path}:{line}: differs from what the gait files write\n  committed: {committed}\n  generated: {generated}", file=sys.stderr)
         return 1
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding="utf-8")

@@ -18,18 +18,6 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _commit() -> str:
-    import subprocess
-
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, check=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
-                               check=True)
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
-    return head.stdout.strip() + (" (work tree changed)" if dirty.stdout.strip() else "")
-
-
 def run(args) -> int:
     import sys
     from datetime import datetime, timezone
@@ -43,6 +31,7 @@ def run(args) -> int:
         write_document,
         write_manifest,
     )
+    from ..version import git_commit
 
     store = Path(args.store)
     out = Path(args.out) if args.out else store.parent / DOCUMENT_NAME
@@ -57,6 +46,6 @@ def run(args) -> int:
     written = solve_study(study, store, args.reuse)
     if written or not manifest:
         command = " ".join(["ernie-rws", COMMAND, args.store] + (["--reuse", *args.reuse] if args.reuse else []))
-        write_manifest(store, study, command, _commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d"))
+        write_manifest(store, study, command, git_commit(), datetime.now(timezone.utc).strftime("%Y-%m-%d"))
     print(f"wrote {write_document(store, out)}")
     return 0

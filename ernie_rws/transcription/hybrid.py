@@ -734,21 +734,23 @@ def hybrid_seed(result: GaitResult, config: ProblemConfig, robot: ErnieModel) ->
 
     From a hybrid gait of the same grid and phases its points, v+, impulse and slacks as they are; otherwise
     each phase from the source's matching span (:func:`_sample`): with double support wanted and the source
-    without it, a short one constructed after its touchdown (:func:`_constructed_double_support`); a source's
-    double support is ignored when none is wanted (the single-support phase then spans its half step). The
+    without it, a short one constructed after its touchdown (:func:`_constructed_double_support`). When none is
+    wanted, a contact-implicit source's double support is ignored (the single-support phase spans its half step) and
+    a hybrid source's single-support phase is taken alone. The
     velocity after the impact from periodicity (single support) or the double-support phase's start, the
     impulse by least squares from the impact's momentum balance.
     """
     T, (t_td, k) = result.duration, touchdown_split(result)
     same = _same_grid(result, config)
     Nd = config.double_support
-    t_s = (t_td if (Nd and k is not None) else T) * mesh(config.N, config.mesh_grading)[1]
-    single = _sample(result, t_s, slice(0, k) if (k is not None and result.impact is not None) else slice(None), robot)
+    own_phases = k is not None and result.impact is not None  # a hybrid source with double support: its phases' rows
+    t_s = (t_td if (Nd and k is not None) or own_phases else T) * mesh(config.N, config.mesh_grading)[1]
+    single = _sample(result, t_s, slice(0, k) if own_phases else slice(None), robot)
     phases, h_d = [single], None
     if Nd:
         h_d = (T - t_td) / Nd if k is not None else config.h_min
         t_d = h_d * np.arange(2 * Nd + 1) / 2.0
-        rows = slice(k, None) if result.impact is not None else slice(None)
+        rows = slice(k, None) if own_phases else slice(None)
         phases.append(_sample(result, t_td + t_d, rows, robot) if k is not None
                       else _constructed_double_support(robot, single["q"][-1], _impact_velocity(result, single, robot), t_d))
     z = {name: np.vstack([ph[name] for ph in phases]) for name in ("q", "v", "a", "u", "lam")}
@@ -813,8 +815,14 @@ def hybrid_energy(config: ProblemConfig, robot: ErnieModel, u: np.ndarray, v: np
     """E [J] and per motor: eqs. (12)-(13) with the sharp switch at the points, Simpson's rule on each phase."""
     m = motor_constants(config, robot)
     power = motor_power(u, v @ robot.B, m.resistive, m.eta_pos, m.eta_neg, None)  # (points, nu) [W]
-    n = 2 * config.N + 1
-    per_motor = h / 6.0 * simpson_weights(config.N, config.mesh_grading) @ power[:n]
-    if config.double_support:
-        per_motor = per_motor + h_double / 6.0 * simpson_weights(config.double_support) @ power[n:]
+    per_motor = point_weights(config, h, h_double) @ power
     return float(per_motor.sum()), per_motor
+
+
+def point_weights(config: ProblemConfig, h: float, h_double: float | None = None) -> np.ndarray:
+    """Simpson's weights [s] of a hybrid gait's points, each phase on its own intervals: h the single-support phase's
+    interval (T_s / N; the points' spacing is half of it), h_double the double-support phase's."""
+    weights = h / 6.0 * simpson_weights(config.N, config.mesh_grading)
+    if not config.double_support:
+        return weights
+    return np.concatenate([weights, h_double / 6.0 * simpson_weights(config.double_support)])

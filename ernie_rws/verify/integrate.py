@@ -72,25 +72,35 @@ class _Plant:
         self.B = robot.B
 
     def _kinematics(self, q, v, foot: int):
+        qp = self._update(q, v)
+        return (qp, *self._frame(foot))
+
+    def _update(self, q, v) -> np.ndarray:
+        """Forward kinematics, joint Jacobians and frame placements at (q, v, a = 0); Pinocchio's q."""
         model, data, robot = self.robot.model, self.data, self.robot
         qp = robot.to_pinocchio_q(q)
         pin.forwardKinematics(model, data, qp, v, np.zeros(robot.nv))
         pin.computeJointJacobians(model, data, qp)
         pin.updateFramePlacements(model, data)
+        return qp
+
+    def _frame(self, foot: int):
+        """(x, z) Jacobian, Jdot v and position of ``foot`` after :meth:`_update`."""
+        model, data, robot = self.robot.model, self.data, self.robot
         fid = robot.foot_frame_id(robot.foot_frames[foot])
         J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[[0, 2], :]
         Jdot_v = pin.getFrameClassicalAcceleration(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
-        return qp, J, Jdot_v, data.oMf[fid].translation[[0, 2]].copy()
+        return J, Jdot_v, data.oMf[fid].translation[[0, 2]].copy()
+
+    def _pinned(self, q, v, feet):
+        """(Pinocchio's q, the stacked (x, z) Jacobians of ``feet`` (a foot or a tuple of feet), their Jdot v)."""
+        qp = self._update(q, v)
+        rows = [self._frame(f) for f in ((feet,) if isinstance(feet, int) else tuple(feet))]
+        return qp, np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
 
     def mass(self, qp):
         M = pin.crba(self.robot.model, self.data, qp)
         return np.triu(M) + np.triu(M, 1).T
-
-    def _pinned(self, q, v, feet):
-        """(Pinocchio's q, the stacked (x, z) Jacobians of ``feet`` (a foot or a tuple of feet), their Jdot v)."""
-        feet = (feet,) if isinstance(feet, int) else tuple(feet)
-        rows = [self._kinematics(q, v, f) for f in feet]
-        return rows[0][0], np.vstack([r[1] for r in rows]), np.concatenate([r[2] for r in rows])
 
     def acceleration(self, q, v, u, foot=0) -> np.ndarray:
         """a of the robot with ``foot`` (a foot or a tuple of feet) pinned, under the torques u."""

@@ -24,7 +24,7 @@ import pinocchio as pin
 from ..model import build_model
 from ..result import GaitResult
 from ..robot import load_description
-from ..transcription.hybrid import simpson_weights
+from ..transcription.hybrid import point_weights
 from .integrate import single_support_points
 
 
@@ -73,10 +73,8 @@ def quadrature_weights(result: GaitResult) -> np.ndarray:
     """Simpson's weights [s] of a hybrid gait's points, each phase on its own intervals (a phase's duration over its
     intervals; the points' spacing is half an interval)."""
     cfg, n = result.config, single_support_points(result)
-    weights = [(result.t[n - 1] - result.t[0]) / cfg.N / 6.0 * simpson_weights(cfg.N, cfg.mesh_grading)]
-    if n < len(result.t):
-        weights.append((result.t[-1] - result.t[n]) / cfg.double_support / 6.0 * simpson_weights(cfg.double_support))
-    return np.concatenate(weights)
+    h_double = (result.t[-1] - result.t[n]) / cfg.double_support if n < len(result.t) else None
+    return point_weights(cfg, (result.t[n - 1] - result.t[0]) / cfg.N, h_double)
 
 
 def booked_work(result: GaitResult) -> dict[str, float]:
